@@ -26,7 +26,7 @@ from _util import median_time, print_table  # noqa: E402
 from kinchain import models  # noqa: E402
 from kinchain.urdf import load_urdf  # noqa: E402
 
-PANDA = pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "data" / "urdf" / "panda.urdf"
+PANDA = pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" / "panda.urdf"
 
 
 def _loaders():

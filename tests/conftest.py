@@ -1,4 +1,4 @@
-"""Shared fixtures: a seeded rng, the lecture's numbers, the shared data folder."""
+"""Shared fixtures: a seeded rng, the lecture's numbers, the test data folder (tests/data)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,7 @@ import pathlib
 import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-# ../shared beside the checkout (the session's and CI's layout)
-SHARED = ROOT.parent / "shared"
+DATA = pathlib.Path(__file__).resolve().parent / "data"
 
 
 @pytest.fixture
@@ -19,21 +17,21 @@ def rng():
 
 
 @pytest.fixture(scope="session")
-def shared_dir():
-    if not SHARED.is_dir():
-        pytest.fail(f"shared data folder not found at {SHARED}")
-    return SHARED
+def data_dir():
+    """tests/data: everything the tests read, inside the repository (see tests/data/README.md)."""
+    return DATA
 
 
 @pytest.fixture(scope="session")
-def lecture(shared_dir):
-    """The lecture's worked numbers (../shared/data/lecture_examples.json)."""
-    return json.loads((shared_dir / "data" / "lecture_examples.json").read_text())
+def lecture(data_dir):
+    """The lecture's worked numbers (tests/data/lecture_examples.json)."""
+    return json.loads((data_dir / "lecture_examples.json").read_text())
 
 
 @pytest.fixture(scope="session")
-def urdf_dir(shared_dir):
-    return shared_dir / "data" / "urdf"
+def urdf_dir(data_dir):
+    """Real URDF files with their licences (tests/data/urdf/README.md)."""
+    return data_dir / "urdf"
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""Fuzz the URDF loader with mutated copies of the shared files.
+"""Fuzz the URDF loader with mutated copies of the test data files (tests/data/urdf).
 
 Every mutated input must either load (and then survive FK and a write/read
 round trip) or raise kinchain's own `URDFError` (a ValueError;
@@ -27,7 +27,7 @@ from kinchain.urdf import URDFError, from_urdf_string, to_urdf_string
 # FK at q = 0 may lie outside a mutated file's limits: that warning is expected here
 pytestmark = pytest.mark.filterwarnings("ignore:.*outside the joint limits")
 
-DATA = pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "data" / "urdf"
+DATA = pathlib.Path(__file__).resolve().parent / "data" / "urdf"
 FILES = ("panda.urdf", "ur5_robot.urdf", "ur10_robot.urdf", "double_pendulum.urdf")
 EXAMPLES = int(os.environ.get("KINCHAIN_FUZZ_EXAMPLES", "200"))
 TALLY = {"tried": 0, "loaded": 0, "urdf_error": 0}
@@ -46,7 +46,7 @@ TAGS = st.sampled_from(["link", "joint", "origin", "axis", "limit", "mimic", "pa
 @pytest.fixture(scope="module")
 def sources():
     if not DATA.is_dir():
-        pytest.fail(f"shared URDF folder not found at {DATA}")
+        pytest.fail(f"test URDF folder not found at {DATA}")
     return {f: (DATA / f).read_text() for f in FILES}
 
 

@@ -24,7 +24,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _util import median_time, print_table  # noqa: E402
 
 from kinchain import models  # noqa: E402
-from kinchain.urdf import load_urdf  # noqa: E402
+from kinchain.io.urdf import load_urdf  # noqa: E402
 
 PANDA = pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" / "panda.urdf"
 

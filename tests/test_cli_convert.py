@@ -9,7 +9,7 @@ import pytest
 
 from kinchain import load_robot, models
 from kinchain.cli import main
-from kinchain.urdf import load_urdf
+from kinchain.io.urdf import load_urdf
 
 from test_urdf import MIMIC
 
@@ -73,12 +73,13 @@ def test_table_convention_change(tmp_path, rng):
     (["{d}/panda.urdf", "x.yaml", "--tip", "nope"], r"panda.urdf: `tip` link 'nope' does not exist"),
     (["{t}/arm.yaml", "x.urdf", "--tip", "a"], r"--base/--tip apply to URDF input only"),
     (["{t}/bad.urdf", "x.yaml"], r"bad.urdf: joint 'j': origin xyz must be 3 numbers; got '1 2'"),
-    (["{t}/arm.urdf.xacro", "x.yaml"], r"run xacro first"),
+    (["{t}/arm.urdf.xacro", "x.yaml"], r"arm.urdf.xacro: \$\(find nopkg\): package 'nopkg' not found"),
 ])
 def test_errors_are_one_line_without_traceback(urdf_dir, tmp_path, capsys, monkeypatch, args, match):
     monkeypatch.chdir(tmp_path)
     models.lecture_arm().save(tmp_path / "arm.yaml")
-    (tmp_path / "arm.urdf.xacro").write_text("<robot/>")
+    (tmp_path / "arm.urdf.xacro").write_text('<robot xmlns:xacro="http://www.ros.org/wiki/xacro">'
+                                             '<xacro:include filename="$(find nopkg)/arm.xacro"/></robot>')
     (tmp_path / "bad.urdf").write_text('<robot><link name="a"/><link name="b"/><joint name="j" type="fixed">'
                                        '<parent link="a"/><child link="b"/><origin xyz="1 2"/></joint></robot>')
     (tmp_path / "mimic.urdf").write_text(MIMIC)

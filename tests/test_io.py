@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import sys
-import types
 
 import numpy as np
 import pytest
@@ -202,11 +201,11 @@ def test_malformed_json(tmp_path):
 
 
 def test_bad_paths_and_arguments(tmp_path):
-    with pytest.raises(ValueError, match=r"`path` must end in \.yaml, \.yml, \.json or \.urdf; got 'arm\.txt'"):
+    with pytest.raises(ValueError, match=r"`path` must end in \.yaml, \.yml, \.json, \.urdf or \.xacro; got 'arm\.txt'"):
         io.load_robot(tmp_path / "arm.txt")
     with pytest.raises(FileNotFoundError, match=r"missing\.yaml"):
         io.load_robot(tmp_path / "missing.yaml")
-    with pytest.raises(TypeError, match=r"keyword arguments \['tip'\] apply to \.urdf files only"):
+    with pytest.raises(TypeError, match=r"load_robot: tip apply to \.urdf and \.xacro files only"):
         io.load_robot(_write(tmp_path, "arm.yaml", LECTURE_YAML), tip="x")
     with pytest.raises(ValueError, match=r"`path` must end in \.yaml, \.yml or \.json; got 'arm\.urdf'"):
         io.save_robot(models.lecture_arm(), tmp_path / "arm.urdf")
@@ -232,16 +231,19 @@ def test_missing_pyyaml_names_the_extra(tmp_path, monkeypatch):
 
 def test_urdf_dispatch_passes_keywords(tmp_path, monkeypatch):
     seen = {}
-    fake = types.ModuleType("kinchain.urdf")
-    fake.load_urdf = lambda path, **kw: seen.update(path=path, **kw) or "robot"
-    monkeypatch.setitem(sys.modules, "kinchain.urdf", fake)
-    monkeypatch.setattr(kinchain, "urdf", fake, raising=False)
-    assert io.load_robot(tmp_path / "r.urdf", base="base_link", tip="tool0") == "robot"
-    assert seen == {"path": tmp_path / "r.urdf", "base": "base_link", "tip": "tool0"}
+    from kinchain.io import urdf as urdf_module
+    monkeypatch.setattr(urdf_module, "load_urdf", lambda path, **kw: seen.update(path=path, **kw) or "robot")
+    assert io.load_robot(tmp_path / "r.urdf", base="base_link", tip="tool0", package_dirs=["x"]) == "robot"
+    assert seen == {"path": tmp_path / "r.urdf", "base": "base_link", "tip": "tool0", "package_dirs": ["x"],
+                    "xacro_args": None, "_stacklevel": 3}
 
 
-def test_urdf_without_module_is_a_clear_error(tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "kinchain.urdf", None)
-    monkeypatch.delattr(kinchain, "urdf", raising=False)
-    with pytest.raises(NotImplementedError, match=r"r\.urdf: URDF import needs kinchain\.urdf"):
-        io.load_robot(tmp_path / "r.urdf")
+def test_urdf_options_on_a_dh_table_are_an_error(tmp_path):
+    path = _write(tmp_path, "arm.yaml", LECTURE_YAML)
+    with pytest.raises(TypeError, match=r"load_robot: tip, xacro_args apply to \.urdf and \.xacro files only"):
+        io.load_robot(path, tip="tool0", xacro_args={"a": "1"})
+
+
+def test_unknown_extension_lists_the_formats(tmp_path):
+    with pytest.raises(ValueError, match=r"must end in \.yaml, \.yml, \.json, \.urdf or \.xacro; got 'r\.sdf'"):
+        io.load_robot(tmp_path / "r.sdf")

@@ -21,7 +21,9 @@ LAYERS = {
     "kinchain.robot.link": 3,
     "kinchain.robot.chain": 3,
     "kinchain.robot._jit": 3,
+    "kinchain.robot.visual": 3,
     "kinchain.robot.fk": 4,
+    "kinchain.robot.dh": 4,   # DH tables from a chain (works on Chain, returns Link rows)
     "kinchain.robot._kernels": 4,
     "kinchain.robot.jacobian": 5,
     "kinchain.robot.ik": 6,
@@ -32,8 +34,7 @@ LAYERS = {
     "kinchain.robot.symbolic": 4,
     "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name
     "kinchain.robot.serial": 7,
-    "kinchain.io": 8,
-    "kinchain.urdf": 8,
+    "kinchain.io": 8,         # file formats: io/tables.py (DH tables), io/urdf.py, private _xacro, _xml, ...
     "kinchain.models": 8,
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
@@ -41,16 +42,15 @@ LAYERS = {
     "kinchain.cli": 11,
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
-# conveniences that API.md/issues ask for (robot.save -> io, robot.plot -> plot,
-# robot.to_urdf -> urdf, robot.ik_all -> analytic is downward anyway).
+# conveniences that API.md/issues ask for (robot.save / from_dh_table / to_urdf -> io,
+# robot.plot -> plot, robot.follow -> traj; robot.ik_all -> analytic and
+# from_chain_dh -> robot.dh are downward anyway).
 ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.io"),
-    ("kinchain.robot.serial", "kinchain.urdf"),
     ("kinchain.robot.serial", "kinchain.plot"),
     ("kinchain.robot.serial", "kinchain.traj"),
-    ("kinchain.io", "kinchain.urdf"),  # load_robot dispatches .urdf files at call time
 }
-HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL")
+HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro")
 
 
 def _module_name(path: pathlib.Path) -> str:

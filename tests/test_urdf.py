@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from kinchain import models, se3
-from kinchain.urdf import URDFError, URDFNotSupportedError, from_urdf_string, load_urdf
+from kinchain.io.urdf import URDFError, URDFNotSupportedError, from_urdf_string, load_urdf
 
 # random configurations may leave the joint limits on purpose: FK must still be right
 pytestmark = pytest.mark.filterwarnings("ignore:.*outside the joint limits")
@@ -221,7 +221,6 @@ BAD = [
     (urdf(("j", "revolute", "a", "b", '<origin rpy="0 nan 0"/>')), URDFError, r"joint 'j': origin rpy must be finite"),
     (urdf(("j", "revolute", "a", "b", '<limit lower="x" upper="1"/>')), URDFError,
      r"joint 'j': limit lower must be a number; got 'x'"),
-    (urdf(("j", "revolute", "a", "b", '<limit lower="1" upper="0"/>')), URDFError, r"lower must be <= upper"),
     (urdf(("j", "revolute", "a", "b", '<limit lower="nan" upper="0"/>')), URDFError,
      r"joint 'j': limit lower must be a number, not NaN; got 'nan'"),
     (urdf(("j", "revolute", "a", "b", '<axis xyz="0 0 0"/>')), URDFError, r"joint 'j': axis xyz must not be the zero"),
@@ -232,12 +231,10 @@ BAD = [
     ('<robot><link name="a"/><joint name="j" type="fixed"><child link="a"/></joint></robot>', URDFError,
      r"joint 'j': missing <parent link=...>"),
     (urdf(J, ("k", "revolute", "b", "a", "")), URDFError, r"cycle"),
-    (urdf(J, ("k", "revolute", "c", "d", ""), ("m", "revolute", "d", "c", "")), URDFError,
-     r"joints form a cycle through link\(s\) 'c', 'd'"),
     (urdf(("j", "fixed", "a", "a", ""), links=["a"]), URDFError, r"parent and child are the same link 'a'"),
     (urdf(J, ("k", "revolute", "c", "b", "")), URDFError, r"link 'b' has two parents: joints 'j' and 'k'"),
     (urdf(J, ("k", "revolute", "a", "c", "")), URDFError,
-     r"link 'a' has 2 leaf links below it \(b, c\); pass `tip`"),
+     r"link 'a' has 2 leaf links below it \(b, c\) reached through a moving joint; pass `tip`"),
     (urdf(J, ("k", "revolute", "c", "d", "")), URDFError, r"several root links \(a, c\); pass `base`"),
     (urdf(("j", "fixed", "a", "b", "")), URDFError, r"no revolute, continuous or prismatic joint"),
     (urdf(("j", "revolute", "a", "b", '<mimic joint="zz"/>')), URDFError, r"joint 'j': mimic joint 'zz' is not"),
@@ -274,10 +271,6 @@ def test_errors_name_the_file_and_bad_base_or_tip(urdf_dir, tmp_path):
         load_urdf(urdf_dir / "panda.urdf", base="x", tip="panda_link8")
     with pytest.raises(URDFError, match=r"links 'a' and 'd' are not connected"):
         from_urdf_string(urdf(J, ("k", "revolute", "c", "d", "")), base="a", tip="d")
-    xacro = tmp_path / "arm.urdf.xacro"
-    xacro.write_text("<robot/>")
-    with pytest.raises(URDFNotSupportedError, match=r"arm.urdf.xacro: this is a xacro file; run xacro first"):
-        load_urdf(xacro)
     with pytest.raises(FileNotFoundError, match=r"missing\.urdf"):
         load_urdf(tmp_path / "missing.urdf")
 

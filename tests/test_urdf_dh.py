@@ -7,7 +7,7 @@ import pytest
 
 from kinchain import Link, SerialRobot, models, se3, so3
 from kinchain.robot.chain import Chain
-from kinchain.urdf import chain_to_dh, from_urdf_string, load_urdf, to_urdf, to_urdf_string
+from kinchain.io.urdf import chain_to_dh, from_urdf_string, load_urdf, to_urdf, to_urdf_string
 
 from test_urdf import MIMIC
 

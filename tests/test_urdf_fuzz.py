@@ -22,7 +22,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kinchain.urdf import URDFError, from_urdf_string, to_urdf_string
+from kinchain.io.urdf import URDFError, from_urdf_string, to_urdf_string
 
 # FK at q = 0 may lie outside a mutated file's limits: that warning is expected here
 pytestmark = pytest.mark.filterwarnings("ignore:.*outside the joint limits")

@@ -16,7 +16,7 @@ from . import se3, so3
 __version__ = "0.1.0"
 
 __all__ = ["so3", "se3", "FrameTree", "UnknownFrameError", "Link", "SerialRobot", "IKResult",
-           "IKSolutions", "JointLimitWarning", "load_robot", "models", "traj", "symbolic", "__version__"]
+           "IKSolutions", "JointLimitWarning", "Visual", "load_robot", "models", "traj", "symbolic", "__version__"]
 
 # name -> (module, attribute or None for the module itself); resolved on first access
 _LAZY = {
@@ -27,6 +27,7 @@ _LAZY = {
     "JointLimitWarning": ("kinchain.robot.serial", "JointLimitWarning"),
     "IKResult": ("kinchain.robot.ik", "IKResult"),
     "IKSolutions": ("kinchain.robot.analytic", "IKSolutions"),
+    "Visual": ("kinchain.robot.visual", "Visual"),
     "load_robot": ("kinchain.io", "load_robot"),
     "models": ("kinchain.models", None),
     "traj": ("kinchain.traj", None),

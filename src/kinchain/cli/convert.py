@@ -2,7 +2,7 @@
 
 Reading a URDF picks the chain with ``--base``/``--tip``; writing a DH table
 from a URDF finds the DH parameters (``--convention``) with
-`kinchain.urdf.chain_to_dh`. The maths lives in `kinchain.urdf` and
+`kinchain.io.urdf.chain_to_dh`. The maths lives in `kinchain.io.urdf` and
 `kinchain.io`; this module only parses and reports.
 """
 
@@ -52,7 +52,7 @@ def _load(args):
             raise ValueError(f"--base/--tip apply to URDF input only; {src!r} is a DH table.")
         from kinchain.io import load_robot
         return load_robot(src)
-    from kinchain.urdf import load_urdf
+    from kinchain.io.urdf import load_urdf
     return load_urdf(src, **urdf_opts)
 
 
@@ -63,13 +63,13 @@ def _convert(args) -> int:
     robot = _load(args)
     note = ""
     if out_ext == ".urdf":
-        from kinchain.urdf import to_urdf
+        from kinchain.io.urdf import to_urdf
         to_urdf(robot, args.output)
         kind = "URDF" + (f" (lengths converted from {robot.unit} to m)" if robot.unit != "m" else "")
     else:
         convention = args.convention or robot.convention or "standard"
         if robot.links is None or convention != robot.convention:
-            from kinchain.urdf import chain_to_dh
+            from kinchain.io.urdf import chain_to_dh
             robot = chain_to_dh(robot, convention)
             extra = [k for k in ("base", "tool") if not np.allclose(getattr(robot.chain, k), np.eye(4),
                                                                     rtol=0, atol=1e-12)]

@@ -20,7 +20,9 @@ from . import fk as _fk
 from . import ik as _ik
 from . import jacobian as _jacobian
 from .chain import Chain, chain_from_dh
+from .dh import dh_from_chain
 from .link import Link
+from .visual import Visual, check_visuals
 
 __all__ = ["SerialRobot", "JointLimitWarning"]
 
@@ -58,7 +60,7 @@ class SerialRobot:
     """
 
     __slots__ = ("_chain", "_links", "_convention", "_name", "_unit", "_qlim",
-                 "_joint_names", "_configs", "_frozen", "_packed", "_qshape", "__weakref__")
+                 "_joint_names", "_configs", "_visuals", "_frozen", "_packed", "_qshape", "__weakref__")
 
     def __init__(self, links: Sequence[Link], convention: str = "standard", base: ArrayLike | None = None,
                  tool: ArrayLike | None = None, name: str = "", unit: str = "m",
@@ -79,8 +81,12 @@ class SerialRobot:
 
     @classmethod
     def from_chain(cls, chain: Chain, *, qlim: ArrayLike | None = None, joint_names: Sequence[str] | None = None,
-                   name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None) -> "SerialRobot":
-        """Build a robot directly from a compiled `Chain` (URDF import, conversions)."""
+                   name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None,
+                   visuals: Sequence[Visual] = ()) -> "SerialRobot":
+        """Build a robot directly from a compiled `Chain` (URDF import, conversions).
+
+        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`.
+        """
         if not isinstance(chain, Chain):
             raise TypeError(f"`chain` must be a kinchain.robot.chain.Chain; got {type(chain).__name__}.")
         n = chain.n
@@ -89,7 +95,7 @@ class SerialRobot:
             raise ValueError(f"`qlim` must have shape ({n}, 2); got {qlim.shape}.")
         names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
         self = object.__new__(cls)
-        self._setup(chain, qlim, names, name, unit, configs, None, None)
+        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals)
         return self
 
     @classmethod
@@ -121,7 +127,7 @@ class SerialRobot:
         return robot_from_rows(rows, convention=convention, angles=angles, unit=unit, base=base,
                                tool=tool, name=name, configs=configs)
 
-    def _setup(self, chain, qlim, names, name, unit, configs, links, convention):
+    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=()):
         set_ = object.__setattr__
         if not isinstance(name, str):
             raise TypeError(f"`name` must be a str; got {type(name).__name__}.")
@@ -139,9 +145,11 @@ class SerialRobot:
             check_finite(v, f"configs[{key!r}]")
             v.setflags(write=False)
             cfg[str(key)] = v
+        visuals = check_visuals(visuals, chain.n_motions + 1)
         for attr, val in (("_chain", chain), ("_links", links), ("_convention", convention), ("_name", name),
                           ("_unit", unit), ("_qlim", qlim), ("_joint_names", names),
-                          ("_configs", types.MappingProxyType(cfg)), ("_packed", _fk.pack(chain, qlim)),
+                          ("_configs", types.MappingProxyType(cfg)), ("_visuals", visuals),
+                          ("_packed", _fk.pack(chain, qlim)),
                           ("_qshape", (n,)), ("_frozen", True)):
             set_(self, attr, val)
 
@@ -150,7 +158,7 @@ class SerialRobot:
 
     def __reduce__(self):  # pickle / copy / multiprocessing: rebuild through _setup
         return (_restore, (self._chain, self._qlim, self._joint_names, self._name, self._unit, dict(self._configs),
-                           self._links, self._convention))
+                           self._links, self._convention, self._visuals))
 
     # -- description -------------------------------------------------------
     @property
@@ -195,6 +203,14 @@ class SerialRobot:
     def configs(self) -> Mapping[str, np.ndarray]:
         """Named configurations (read-only mapping of name -> (n,) array)."""
         return self._configs
+
+    @property
+    def visuals(self) -> tuple[Visual, ...]:
+        """Visual geometry for viewers (`kinchain.Visual`): one per URDF ``<visual>``; ``()`` for DH robots.
+
+        World pose at q: ``robot.fk_all(q)[..., v.frame, :, :] @ v.T_frame_visual`` (docs/urdf.md#visuals).
+        """
+        return self._visuals
 
     @property
     def revolute(self) -> np.ndarray:
@@ -561,26 +577,28 @@ class SerialRobot:
         return fk_symbolic(self, simplify=simplify)
 
     def to_urdf(self, path) -> None:
-        """Write the chain as a URDF file, lengths in m (`kinchain.urdf.to_urdf`)."""
-        from ..urdf import to_urdf
+        """Write the chain as a URDF file, lengths in m (`kinchain.io.urdf.to_urdf`)."""
+        from ..io.urdf import to_urdf
 
         to_urdf(self, path)
 
     @classmethod
     def from_chain_dh(cls, robot: "SerialRobot", convention: str = "standard", *,
                       tol: float = 1e-9) -> "SerialRobot":
-        """A DH-table robot (plus base/tool) with `robot`'s FK (`kinchain.urdf.chain_to_dh`).
+        """A DH-table robot (plus base/tool) with `robot`'s FK (`kinchain.robot.dh.dh_from_chain`).
 
-        Raises ValueError naming the joints when a joint is coupled (mimic).
+        Names, limits, unit and configs carry over. Raises ValueError naming the joints when a
+        joint is coupled (mimic).
         """
-        from ..urdf import chain_to_dh
+        links, base, tool = dh_from_chain(robot.chain, convention, qlim=robot.qlim, joint_names=robot.joint_names,
+                                          tol=tol)
+        return cls(links, convention=convention, base=base, tool=tool, name=robot.name, unit=robot.unit,
+                   configs=robot.configs)
 
-        return chain_to_dh(robot, convention, tol=tol)
 
-
-def _restore(chain, qlim, names, name, unit, configs, links, convention) -> SerialRobot:
+def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=()) -> SerialRobot:
     robot = object.__new__(SerialRobot)
-    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention)
+    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention, visuals)
     return robot
 
 

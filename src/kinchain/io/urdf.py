@@ -1,15 +1,19 @@
 """URDF import and export: one serial chain of a URDF file as a `SerialRobot`, and back.
 
 `load_urdf` reads the kinematics of a URDF file (links, joints, origins,
-axes, limits, mimic joints) with the standard library's XML parser and
-compiles the chain from `base` to `tip` into a ``robot.chain.Chain``, so FK,
-Jacobians and IK work unchanged. `to_urdf` writes any robot's chain as a
-URDF; `chain_to_dh` (in ``kinchain.urdf_dh``) finds a DH table for it.
-See docs/urdf.md for the rules (frames, fixed joints, mimic, limits, errors).
+axes, limits, mimic joints) and its visual geometry with the standard
+library's XML parser and compiles the chain from `base` to `tip` into a
+``robot.chain.Chain``, so FK, Jacobians and IK work unchanged. Only that chain
+has to be well-formed: problems elsewhere in the file are reported in one
+`URDFWarning`. `.xacro` files are expanded first (``_xacro.py``, the
+``xacro`` extra). `to_urdf` writes any robot's chain as a URDF; `chain_to_dh`
+finds a DH table for it (``kinchain.robot.dh``). See docs/urdf.md for the
+rules (frames, fixed joints, mimic, limits, files as found in the wild, errors).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import xml.etree.ElementTree as ET
@@ -17,24 +21,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import se3
-from .robot.chain import Chain
-from .robot.serial import SerialRobot
+from .. import se3
+from ..robot.chain import Chain
+from ..robot.serial import SerialRobot
+from ._errors import URDFError, URDFNotSupportedError, URDFWarning, strip_source, warn_once, with_context
+from ._urdf_tree import Tree, default_tip
+from ._xml import is_xacro as _is_xacro
+from ._xml import local as _local
+from ._xml import numbers as _numbers
+from ._xml import origin as _origin
+from ._xml import parse_xml as _parse_xml
+from ._xml import xacro_in as _xacro_in
 
-__all__ = ["URDFError", "URDFNotSupportedError", "load_urdf", "from_urdf_string", "to_urdf",
-           "to_urdf_string", "chain_to_dh"]
+__all__ = [
+    "URDFError",
+    "URDFNotSupportedError",
+    "URDFWarning",
+    "chain_to_dh",
+    "from_urdf_string",
+    "load_urdf",
+    "to_urdf",
+    "to_urdf_string",
+]
 
 _MOVING = ("revolute", "continuous", "prismatic")
 _TYPES = _MOVING + ("fixed", "floating", "planar")
 _UNIT_TO_M = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254, "ft": 0.3048}
-
-
-class URDFError(ValueError):
-    """A URDF file kinchain cannot read: the message names the file and the element."""
-
-
-class URDFNotSupportedError(URDFError, NotImplementedError):
-    """A valid URDF feature kinchain's serial chains do not model (floating/planar joints, xacro)."""
 
 
 @dataclass(frozen=True)
@@ -43,42 +55,61 @@ class _Joint:
     type: str
     parent: str
     child: str
-    origin: np.ndarray          # T_parent_jointframe, (4, 4)
+    origin: np.ndarray | None   # T_parent_jointframe, (4, 4); None when unreadable
     axis: np.ndarray            # unit, (3,)
     lower: float
     upper: float
     mimic: tuple | None         # (master name, multiplier, offset)
+    broken: URDFError | None = None   # why a chain may not use this joint (raised only when one does)
 
 
 # -- reading -----------------------------------------------------------------------------
-def load_urdf(path, base: str | None = None, tip: str | None = None) -> SerialRobot:
-    """Read the serial chain from link `base` to link `tip` of a URDF file.
+def load_urdf(path, base: str | None = None, tip: str | None = None, *, package_dirs=None,
+              xacro_args=None, _stacklevel: int = 2) -> SerialRobot:
+    """Read the serial chain from link `base` to link `tip` of a URDF (or xacro) file.
 
     Parameters
     ----------
     path : str or os.PathLike
-        A ``.urdf`` file (xacro files must be expanded with ``xacro`` first).
+        A ``.urdf`` file, or a ``.xacro`` file (expanded first with the
+        ``xacro`` extra: ``pip install "kinchain[xacro]"``).
     base : str, optional
         Link whose frame is the robot's base frame; default: the root link.
     tip : str, optional
         Link whose frame is the tool frame; default: the only leaf link below
-        `base` (an error lists the leaves when there are several).
+        `base` reached through a moving joint (an error lists the leaves when
+        there are several).
+    package_dirs : path or sequence of paths, optional
+        Folders holding ROS packages (or a package itself), for
+        ``package://pkg/...`` mesh paths and xacro's ``$(find pkg)``; then
+        ``ROS_PACKAGE_PATH``.
+    xacro_args : mapping of str to str, optional
+        xacro arguments (``name:=value``); xacro files only.
 
     Returns
     -------
     SerialRobot
         Built with `SerialRobot.from_chain`: joint names, limits (continuous
         joints unlimited) and mimic couplings from the file, unit "m",
-        ``configs["home"]`` = zero clipped into the limits.
+        ``configs["home"]`` = zero clipped into the limits, ``visuals`` (see
+        docs/urdf.md#visuals).
 
     Raises
     ------
     URDFError
-        (a ValueError) for malformed XML or URDF, naming the file and element.
+        (a ValueError) for malformed XML, or a chain that uses a broken
+        element, naming the file and element.
     URDFNotSupportedError
-        (also a NotImplementedError) for floating/planar joints in the chain and xacro files.
+        (also a NotImplementedError) for floating/planar joints in the chain and unexpanded xacro.
     OSError
         When the file cannot be read.
+
+    Warns
+    -----
+    URDFWarning
+        At most one per load, naming the elements outside the chain that were
+        ignored (see docs/urdf.md#wild), a swapped limit on the chain, or mesh
+        files that were not found.
 
     Examples
     --------
@@ -101,127 +132,105 @@ def load_urdf(path, base: str | None = None, tip: str | None = None) -> SerialRo
     path = os.fspath(path)
     src = os.path.basename(path)
     if path.lower().endswith(".xacro"):
-        raise URDFNotSupportedError(f"{src}: this is a xacro file; run xacro first "
-                                    "(`xacro {src} > robot.urdf`) and load the .urdf.")
-    with open(path, "rb") as fh:
-        data = fh.read()
-    return from_urdf_string(data, base=base, tip=tip, source=src)
+        from ._xacro import expand_xacro
+        data: str | bytes = expand_xacro(path, xacro_args, package_dirs)
+    else:
+        if xacro_args:
+            raise TypeError(f"{src}: `xacro_args` apply to .xacro files only.")
+        with open(path, "rb") as fh:
+            data = fh.read()
+    return from_urdf_string(data, base=base, tip=tip, source=src, package_dirs=package_dirs,
+                            base_dir=os.path.dirname(os.path.abspath(path)), _stacklevel=_stacklevel + 1)
 
 
 def from_urdf_string(text: str | bytes, base: str | None = None, tip: str | None = None, *,
-                     source: str = "<string>") -> SerialRobot:
-    """Like `load_urdf`, for URDF text; `source` names it in error messages."""
-    root = _parse_xml(text, source)
-    name = root.get("name") or ""
-    links, joints = _read_tree(root, source)
-    steps = _select_path(links, joints, base, tip, source)
-    chain, qlim, names = _compile(steps, joints, source)
+                     source: str = "<string>", package_dirs=None, base_dir: str | None = None,
+                     _stacklevel: int = 2) -> SerialRobot:
+    """Like `load_urdf`, for URDF text; `source` names it in messages, `base_dir` anchors relative mesh paths.
+
+    Examples
+    --------
+    >>> robot = from_urdf_string('''<robot name="r"><link name="a"/><link name="b"/>
+    ...   <joint name="j" type="prismatic"><parent link="a"/><child link="b"/>
+    ...     <axis xyz="0 0 1"/><limit lower="0" upper="0.5"/></joint></robot>''')
+    >>> robot.qlim
+    array([[0. , 0.5]])
+    """
+    src = source
+    root = _parse_xml(text, src)
+    tree = _read_tree(root, src)
+    try:
+        steps, base, tip = _select_path(tree, base, tip, src)
+        chain, qlim, names = _compile(steps, tree.joints, src)
+    except URDFError as exc:
+        raise with_context(exc, tree.notes, tree.xacro) from None
+    from ._urdf_visuals import chain_visuals
+
+    visuals, missing = chain_visuals(root, tree, steps, base, chain, src, base_dir, package_dirs)
+    warn_once(tree.notes, tree.xacro, missing, src, _stacklevel + 1)
     home = np.clip(np.zeros(len(names)), qlim[:, 0], qlim[:, 1])
-    return SerialRobot.from_chain(chain, qlim=qlim, joint_names=names, name=name, unit="m",
-                                  configs={"home": home})
-
-
-def _parse_xml(text, src):
-    if isinstance(text, str):
-        text = text.encode("utf-8")
-    if b"<!ENTITY" in text:
-        raise URDFError(f"{src}: XML entity declarations (<!ENTITY>) are not accepted in URDF files.")
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        if b"<xacro:" in text or b"${" in text:
-            raise URDFNotSupportedError(f"{src}: looks like a xacro file; run xacro first.") from None
-        raise URDFError(f"{src}: malformed XML: {exc}.") from None
-    if root.tag != "robot":
-        raise URDFError(f"{src}: the root element must be <robot>; got <{root.tag}>.")
-    for el in root.iter():
-        if isinstance(el.tag, str) and "xacro" in el.tag:
-            local = el.tag.rsplit("}", 1)[-1]
-            raise URDFNotSupportedError(f"{src}: <xacro:{local}> element found; this is a xacro file, "
-                                        "run xacro first.")
-        if any("${" in v or "$(" in v for v in el.attrib.values()):
-            raise URDFNotSupportedError(f"{src}: xacro expression ('${{...}}' or '$(...)') in <{el.tag}>; "
-                                        "run xacro first.")
-    return root
-
-
-def _numbers(el, attr, count, default, src, where, allow_inf=False):
-    """`count` finite floats from a whitespace-separated attribute (default when absent)."""
-    raw = None if el is None else el.get(attr)
-    if raw is None:
-        return np.array(default, dtype=float)
-    parts = raw.split()
-    try:
-        vals = [float(s) for s in parts]
-    except ValueError:
-        vals = None
-    if vals is None or len(vals) != count:
-        what = "a number" if count == 1 else f"{count} numbers"
-        raise URDFError(f"{src}: {where}: {el.tag} {attr} must be {what}; got {raw!r}.")
-    if not all(math.isfinite(v) or (allow_inf and not math.isnan(v)) for v in vals):
-        what = "a number, not NaN" if allow_inf else "finite"
-        raise URDFError(f"{src}: {where}: {el.tag} {attr} must be {what}; got {raw!r}.")
-    return np.array(vals)
-
-
-def _origin(el, src, where):
-    org = el.find("origin")
-    xyz = _numbers(org, "xyz", 3, (0.0, 0.0, 0.0), src, where)
-    rpy = _numbers(org, "rpy", 3, (0.0, 0.0, 0.0), src, where)
-    return _rpy_xyz(rpy, xyz)
-
-
-def _rpy_xyz(rpy, xyz):
-    """T with R = Rz(yaw) Ry(pitch) Rx(roll) (URDF rpy: fixed axes x, then y, then z)."""
-    (cr, sr), (cp, sp), (cy, sy) = ((math.cos(a), math.sin(a)) for a in rpy)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, xyz[0]],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, xyz[1]],
-                     [-sp, cp * sr, cp * cr, xyz[2]],
-                     [0.0, 0.0, 0.0, 1.0]])
+    return SerialRobot.from_chain(chain, qlim=qlim, joint_names=names, name=root.get("name") or "", unit="m",
+                                  configs={"home": home}, visuals=visuals)
 
 
 def _read_joint(el, link_names, src):
+    """(_Joint or None, why it has no place in the tree). Detail errors go into ``_Joint.broken``."""
     name = el.get("name")
     if not name:
-        raise URDFError(f"{src}: a <joint> has no name attribute.")
+        return None, "a <joint> has no name attribute"
     where = f"joint {name!r}"
-    jtype = el.get("type")
-    if jtype not in _TYPES:
-        raise URDFError(f"{src}: {where}: type must be one of {', '.join(_TYPES)}; got {jtype!r}.")
     ends = []
     for tag in ("parent", "child"):
         sub = el.find(tag)
         link = None if sub is None else sub.get("link")
         if not link:
-            raise URDFError(f"{src}: {where}: missing <{tag} link=...>.")
+            return None, f"{where}: missing <{tag} link=...>"
         if link not in link_names:
-            raise URDFError(f"{src}: {where}: {tag} link {link!r} is not defined by a <link>.")
+            return None, f"{where}: {tag} link {link!r} is not defined by a <link>"
         ends.append(link)
     if ends[0] == ends[1]:
-        raise URDFError(f"{src}: {where}: parent and child are the same link {ends[0]!r} (a cycle).")
-    axis = _numbers(el.find("axis"), "xyz", 3, (1.0, 0.0, 0.0), src, where)
-    big = float(np.max(np.abs(axis)))
-    if big == 0.0:
-        if jtype in _MOVING:
-            raise URDFError(f"{src}: {where}: axis xyz must not be the zero vector.")
-        axis, big = np.array([1.0, 0.0, 0.0]), 1.0
-    axis = axis / big               # scale first: no overflow or underflow in the norm
-    lower, upper = _limits(el, jtype, src, where)
-    return _Joint(name, jtype, ends[0], ends[1], _origin(el, src, where), axis / np.linalg.norm(axis),
-                  lower, upper, _mimic(el, jtype, src, where))
+        return None, f"{where}: parent and child are the same link {ends[0]!r} (a cycle)"
+    jtype = el.get("type") or ""
+    try:
+        if jtype not in _TYPES:
+            raise URDFError(f"{src}: {where}: type must be one of {', '.join(_TYPES)}; got {jtype!r}.")
+        hint = _xacro_in(el)
+        if hint is not None:
+            raise URDFNotSupportedError(f"{src}: {where}: {hint}; run xacro first.")
+        origin = _origin(el, src, where)
+        axis = _numbers(el.find("axis"), "xyz", 3, (1.0, 0.0, 0.0), src, where)
+        big = float(np.max(np.abs(axis)))
+        if big == 0.0:
+            if jtype in _MOVING:
+                raise URDFError(f"{src}: {where}: axis xyz must not be the zero vector.")
+            axis, big = np.array([1.0, 0.0, 0.0]), 1.0
+        axis = axis / big               # scale first: no overflow or underflow in the norm
+        lower, upper, note = _limits(el, jtype, src, where)
+        mimic = _mimic(el, jtype, src, where)
+    except URDFError as exc:
+        good = None
+        try:
+            good = _origin(el, src, where)
+        except URDFError:
+            pass
+        return _Joint(name, jtype, ends[0], ends[1], good, np.array([1.0, 0.0, 0.0]), -math.inf, math.inf,
+                      None, broken=exc), None
+    return _Joint(name, jtype, ends[0], ends[1], origin, axis / np.linalg.norm(axis), lower, upper, mimic,
+                  broken=None), note
 
 
 def _limits(el, jtype, src, where):
+    """(lower, upper, note): a missing <limit>, lower == upper and lower > upper are unlimited."""
     lim = el.find("limit")
     if jtype not in ("revolute", "prismatic") or lim is None:
-        return -math.inf, math.inf
+        return -math.inf, math.inf, None
     lower = float(_numbers(lim, "lower", 1, (0.0,), src, where, allow_inf=True)[0])   # "-inf": no bound
     upper = float(_numbers(lim, "upper", 1, (0.0,), src, where, allow_inf=True)[0])
-    if lower > upper:
-        raise URDFError(f"{src}: {where}: limit lower must be <= upper; got {lower} > {upper}.")
+    if lower > upper:      # a swapped sign, or PyBullet's way of writing "no limit"
+        return -math.inf, math.inf, f"limit lower {lower:g} > upper {upper:g}, read as unlimited"
     if lower == upper:    # e.g. "0 0" in double_pendulum.urdf: no usable range, read as unlimited
-        return -math.inf, math.inf
-    return lower, upper
+        return -math.inf, math.inf, None
+    return lower, upper, None
 
 
 def _mimic(el, jtype, src, where):
@@ -239,73 +248,133 @@ def _mimic(el, jtype, src, where):
     return master, mult, offset
 
 
-def _read_tree(root, src):
-    links = []
+def _read_tree(root, src) -> Tree:
+    """Links and joints; a problem is raised only if the chain needs the element (see `_select_path`)."""
+    notes: dict = {}
+    links: dict = {}
+    twice_links: set = set()
     for el in root.findall("link"):
         name = el.get("name")
         if not name:
-            raise URDFError(f"{src}: a <link> has no name attribute.")
-        if name in links:
-            raise URDFError(f"{src}: link {name!r} is defined twice.")
-        links.append(name)
+            notes.setdefault("<link>", "a <link> has no name attribute, ignored")
+        elif name in links:
+            notes[f"link {name!r}"] = f"link {name!r} is defined twice, its first definition is used"
+            twice_links.add(name)
+        else:
+            links[name] = el
+    xacro = [f"<xacro:{_local(el.tag)}>" for el in root if _is_xacro(el)]
+    for el in root:
+        if el.tag not in ("link", "joint") and not _is_xacro(el):
+            hint = _xacro_in(el)
+            if hint is not None:
+                xacro.append(f"{hint.replace(' element', '')} in <{_local(el.tag)}>")
+    for name, el in links.items():
+        hint = _xacro_in(el)
+        if hint is not None:
+            xacro.append(f"{hint.replace(' element', '')} in link {name!r}")
     if not links:
-        raise URDFError(f"{src}: no <link> elements.")
-    link_set = set(links)
-    joints = {}
-    parent_of = {}
+        what = "a <link> has no name attribute" if notes else "no <link> elements"
+        if xacro:
+            raise URDFNotSupportedError(f"{src}: {what}; {xacro[0]} element found; this looks like a xacro file: "
+                                        "load it as a .xacro file (xacro extra) or run xacro first.")
+        raise URDFError(f"{src}: {what}.")
+    joints: dict = {}
+    up: dict = {}
+    link_problems: dict = {}
+    twice: set = set()
     for el in root.findall("joint"):
-        j = _read_joint(el, link_set, src)
-        if j.name in joints:
-            raise URDFError(f"{src}: joint {j.name!r} is defined twice.")
-        if j.child in parent_of:
-            raise URDFError(f"{src}: link {j.child!r} has two parents: joints "
-                            f"{parent_of[j.child]!r} and {j.name!r}.")
+        j, why = _read_joint(el, links, src)
+        if j is None:
+            notes[why.split(":")[0] if why.startswith("joint") else "<joint>"] = f"{why}, ignored"
+            child = el.find("child")
+            if child is not None and child.get("link") in links and "same link" not in why:
+                link_problems.setdefault(child.get("link"), f"{src}: {why}.")
+            continue
+        if why is not None:
+            notes[f"joint {j.name!r}"] = f"joint {j.name!r}: {why}"
+        if j.name in joints or j.name in twice:
+            twice.add(j.name)
+            continue
         joints[j.name] = j
-        parent_of[j.child] = j.name
+    for name in twice:     # ambiguous: no chain may use any joint of that name
+        joints.pop(name)
+        notes[f"joint {name!r}"] = f"joint {name!r} is defined twice, ignored"
+    for el in root.findall("joint"):
+        name = el.get("name")
+        if name in twice:
+            child = el.find("child")
+            if child is not None and child.get("link") in links:
+                link_problems[child.get("link")] = f"{src}: joint {name!r} is defined twice."
+    for name, j in list(joints.items()):
+        if j.mimic is not None and j.broken is None and (j.mimic[0] not in joints
+                                                         or joints[j.mimic[0]].type not in _MOVING):
+            joints[name] = dataclasses.replace(j, broken=URDFError(
+                f"{src}: joint {name!r}: mimic joint {j.mimic[0]!r} is not a revolute, continuous or prismatic "
+                "joint of this file."))
     for j in joints.values():
-        if j.mimic is not None and (j.mimic[0] not in joints or joints[j.mimic[0]].type not in _MOVING):
-            raise URDFError(f"{src}: joint {j.name!r}: mimic joint {j.mimic[0]!r} is not a "
-                            "revolute, continuous or prismatic joint of this file.")
-    return links, joints
+        if j.child in link_problems:
+            continue
+        if j.child in up:
+            first = up.pop(j.child)
+            link_problems[j.child] = (f"{src}: link {j.child!r} has two parents: joints {first.name!r} "
+                                      f"and {j.name!r}.")
+            notes[f"link {j.child!r}"] = (f"link {j.child!r} has two parents: joints {first.name!r} and "
+                                          f"{j.name!r}, both ignored")
+            continue
+        up[j.child] = j
+    for name, j in joints.items():
+        if j.broken is not None and f"joint {name!r}" not in notes:
+            notes[f"joint {name!r}"] = strip_source(str(j.broken), src) + \
+                " (ignored: not on the chain)"
+    return Tree(links, joints, up, link_problems, notes, xacro, twice_links)
 
 
-def _select_path(links, joints, base, tip, src):
-    """Joint steps [(joint, inverted)] from link `base` to link `tip`."""
-    up = {j.child: j for j in joints.values()}           # link -> joint to its parent
-    children = {}
-    for j in joints.values():
-        children.setdefault(j.parent, []).append(j.child)
-    roots = [lk for lk in links if lk not in up]
+def _select_path(tree, base, tip, src):
+    """Joint steps [(joint, inverted)] from link `base` to link `tip`, and the two link names."""
+    links, up = tree.links, tree.up
+    children: dict = {}
+    for j in up.values():
+        children.setdefault(j.parent, []).append(j)
+    roots = [lk for lk in links if lk not in up and lk not in tree.link_problems]
     if not roots:
+        if tree.link_problems:
+            raise URDFError(next(iter(tree.link_problems.values())))
         raise URDFError(f"{src}: every link has a parent: the joints form a cycle.")
-    reached, todo = set(roots), list(roots)
+    reached, todo = set(roots) | set(tree.link_problems), list(roots) + list(tree.link_problems)
     while todo:
-        for c in children.get(todo.pop(), ()):
-            reached.add(c)
-            todo.append(c)
-    if len(reached) < len(links):
-        cyc = sorted(set(links) - reached)
-        raise URDFError(f"{src}: joints form a cycle through link(s) {', '.join(map(repr, cyc))}.")
+        for j in children.get(todo.pop(), ()):
+            if j.child not in reached:
+                reached.add(j.child)
+                todo.append(j.child)
+    cycle = sorted(set(links) - reached)
     for which, link in (("base", base), ("tip", tip)):
-        if link is not None and link not in up and link not in roots:  # i.e. not in links
+        if link is not None and link not in links:
             raise URDFError(f"{src}: `{which}` link {link!r} does not exist; links: {', '.join(links)}.")
+        if link in cycle:
+            raise URDFError(f"{src}: joints form a cycle through link(s) {', '.join(map(repr, cycle))}.")
+    if cycle:
+        tree.notes["links " + ", ".join(map(repr, cycle))] = f"links {', '.join(map(repr, cycle))} form a cycle, ignored"
     if base is None:
         if len(roots) > 1:
             raise URDFError(f"{src}: several root links ({', '.join(roots)}); pass `base`.")
         base = roots[0]
     if tip is None:
-        leaves = _leaves(base, children)
-        if len(leaves) != 1:
-            raise URDFError(f"{src}: link {base!r} has {len(leaves)} leaf links below it "
-                            f"({', '.join(leaves)}); pass `tip` to choose one.")
-        tip = leaves[0]
+        tip = default_tip(base, children, src)
     chain_b, chain_t = _ancestors(base, up), _ancestors(tip, up)
     common = next((lk for lk in chain_t if lk in set(chain_b)), None)
+    used = chain_b + chain_t if common is None else (chain_b[:chain_b.index(common)]
+                                                      + chain_t[:chain_t.index(common)])
+    for lk in used:
+        if lk in tree.link_problems:
+            raise URDFError(tree.link_problems[lk])
+    for lk in (chain_b + chain_t if common is None else used + [common]):
+        if lk in tree.twice_links:
+            raise URDFError(f"{src}: link {lk!r} is defined twice.")
     if common is None:
         raise URDFError(f"{src}: links {base!r} and {tip!r} are not connected by joints.")
     ups = [(up[lk], True) for lk in chain_b[:chain_b.index(common)]]
     downs = [(up[lk], False) for lk in reversed(chain_t[:chain_t.index(common)])]
-    return ups + downs
+    return ups + downs, base, tip
 
 
 def _ancestors(link, up):
@@ -316,20 +385,11 @@ def _ancestors(link, up):
     return out
 
 
-def _leaves(base, children):
-    out, todo = [], [base]
-    while todo:
-        lk = todo.pop()
-        kids = children.get(lk, ())
-        if not kids:
-            out.append(lk)
-        todo.extend(reversed(kids))
-    return out
-
-
 def _compile(steps, joints, src):
     """Chain, qlim (n, 2) and variable names from the joint steps."""
     for j, _ in steps:
+        if j.broken is not None:
+            raise type(j.broken)(str(j.broken))
         if j.type in ("floating", "planar"):
             raise URDFNotSupportedError(f"{src}: joint {j.name!r}: type {j.type!r} is not supported "
                                         "(kinchain chains have revolute, continuous, prismatic and fixed joints).")
@@ -371,6 +431,8 @@ def _resolve_mimic(joint, joints, src):
             raise URDFError(f"{src}: mimic joints form a cycle: {' -> '.join(seen + [master])}.")
         seen.append(master)
         joint = joints[master]
+        if joint.broken is not None:
+            raise type(joint.broken)(str(joint.broken))
     return joint.name, mult, off
 
 
@@ -514,6 +576,13 @@ def _fmt(values):
 
 
 def chain_to_dh(robot_or_chain, convention: str = "standard", *, tol: float = 1e-9) -> SerialRobot:
-    """DH table (plus base and tool) with the same FK; see `kinchain.urdf_dh.chain_to_dh`."""
-    from .urdf_dh import chain_to_dh as _impl
-    return _impl(robot_or_chain, convention, tol=tol)
+    """DH table (plus base and tool) with the same FK; see `kinchain.robot.dh.dh_from_chain`.
+
+    `robot_or_chain` is a SerialRobot or a Chain; names, limits, unit and configs carry over
+    (``SerialRobot.from_chain_dh``). ValueError names the joints when a joint is coupled (mimic).
+    """
+    if isinstance(robot_or_chain, Chain):
+        robot_or_chain = SerialRobot.from_chain(robot_or_chain)
+    if not isinstance(robot_or_chain, SerialRobot):
+        raise TypeError(f"`robot_or_chain` must be a SerialRobot or a Chain; got {type(robot_or_chain).__name__}.")
+    return SerialRobot.from_chain_dh(robot_or_chain, convention, tol=tol)

@@ -1,43 +1,44 @@
-"""Robot files: DH tables in YAML or JSON (`load_robot`, `save_robot`), URDF via ``kinchain.urdf``.
+"""DH table files in YAML or JSON: `load_table`, `save_robot`, and the mapping behind them.
 
 The file format is documented in ``docs/robot-files.md``. A DH table file is a
 mapping with the keys ``name``, ``convention``, ``unit``, ``angles`` (deg or
-rad; applies to ``alpha``, ``theta``, ``offset``, a revolute joint's
-``offset``, revolute limits and the revolute entries of ``configs``), ``links`` (one mapping per joint with
+rad; applies to ``alpha``, ``theta``, a revolute joint's ``offset``,
+revolute limits and the revolute entries of ``configs``), ``links`` (one mapping per joint with
 ``a, alpha, d, theta, joint`` and optional ``offset, qlim, name``) and the
 optional ``configs``, ``base`` and ``tool`` (4x4 lists). Every error names
 the file and the row, e.g. ``arm.yaml: links[2]: `joint` must be 'revolute'
 or 'prismatic'; got 'rev'.``
 
-``load_robot(save_robot(robot, path))`` rebuilds an identical robot: same
+``load_table(save_robot(robot, path))`` rebuilds an identical robot: same
 links, limits, configurations, base, tool, name, unit and convention.
+`kinchain.load_robot` dispatches here for .yaml/.yml/.json files.
 
 Examples
 --------
 >>> import tempfile, pathlib
 >>> from kinchain import models
 >>> path = pathlib.Path(tempfile.mkdtemp()) / "arm.json"
->>> arm = load_robot(save_robot(models.lecture_arm(), path))
+>>> arm = load_table(save_robot(models.lecture_arm(), path))
 >>> arm.name, arm.unit, arm.links == models.lecture_arm().links
 ('lecture_arm', 'mm', True)
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import numbers
 import pathlib
 import re
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from .robot.link import JOINT_TYPES, Link
-from .robot.serial import UNITS, SerialRobot
+from ..robot.link import JOINT_TYPES, Link
+from ..robot.serial import UNITS, SerialRobot
 
-__all__ = ["load_robot", "save_robot", "robot_from_dict", "robot_to_dict", "robot_from_rows", "RobotFileError"]
+__all__ = ["RobotFileError", "load_table", "robot_from_dict", "robot_from_rows", "robot_to_dict", "save_robot"]
 
 ROBOT_KEYS = ("name", "convention", "unit", "angles", "links", "configs", "base", "tool")
 LINK_KEYS = ("a", "alpha", "d", "theta", "joint", "offset", "qlim", "name")
@@ -50,6 +51,8 @@ _NUMBER = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*$")
 class RobotFileError(ValueError):
     """A malformed robot file or DH table; the message names the file (or source) and the row."""
 
+    __module__ = "kinchain.io"   # the public path (tracebacks, pickling)
+
 
 def _rad(x: float, deg: bool) -> float:
     return x * (math.pi / 180.0) if deg else x
@@ -57,16 +60,16 @@ def _rad(x: float, deg: bool) -> float:
 
 # -- reading ---------------------------------------------------------------------------
 
-def load_robot(path, **kwargs) -> SerialRobot:
-    """Read a robot from a DH table file (.yaml/.yml/.json) or a URDF file (.urdf).
+TABLE_SUFFIXES = (".yaml", ".yml", ".json")
+
+
+def load_table(path) -> SerialRobot:
+    """Read a robot from a DH table file (.yaml/.yml/.json; see docs/robot-files.md).
 
     Parameters
     ----------
     path : str or os.PathLike
-        The file; its extension selects the format.
-    **kwargs
-        Passed to ``kinchain.urdf.load_urdf`` for .urdf files (e.g. ``base=``,
-        ``tip=``); DH table files take none.
+        The file; its extension selects YAML or JSON.
 
     Returns
     -------
@@ -75,7 +78,7 @@ def load_robot(path, **kwargs) -> SerialRobot:
     Raises
     ------
     ValueError
-        Unknown extension, or a malformed file (the message names the file and row).
+        Unknown extension, or a malformed file (`RobotFileError`, naming the file and row).
     ImportError
         A .yaml file without PyYAML (``pip install 'kinchain[files]'``).
     OSError
@@ -83,27 +86,11 @@ def load_robot(path, **kwargs) -> SerialRobot:
     """
     path = pathlib.Path(path)
     ext = path.suffix.lower()
-    if ext == ".urdf":
-        return _load_urdf(path, **kwargs)
-    if ext not in (".yaml", ".yml", ".json"):
-        raise ValueError(f"`path` must end in .yaml, .yml, .json or .urdf; got {path.name!r}.")
-    if kwargs:
-        raise TypeError(f"load_robot: keyword arguments {sorted(kwargs)} apply to .urdf files only.")
+    if ext not in TABLE_SUFFIXES:
+        raise ValueError(f"`path` must end in .yaml, .yml or .json; got {path.name!r}.")
     text = path.read_text(encoding="utf-8")
     data = _parse_yaml(text, path.name) if ext in (".yaml", ".yml") else _parse_json(text, path.name)
     return robot_from_dict(data, source=path.name, default_name=path.stem)
-
-
-def _load_urdf(path: pathlib.Path, **kwargs) -> SerialRobot:
-    # resolved at call time: kinchain.urdf sits in the same layer and is optional here
-    try:
-        urdf = importlib.import_module("kinchain.urdf")
-    except ModuleNotFoundError as exc:
-        if exc.name != "kinchain.urdf":
-            raise
-        raise NotImplementedError(f"{path.name}: URDF import needs kinchain.urdf, "
-                                  "which this installation does not have.") from None
-    return urdf.load_urdf(path, **kwargs)
 
 
 def _parse_yaml(text: str, source: str):
@@ -359,7 +346,7 @@ def _plain(v: float):
 def _deg_converter(exact: bool):
     def conv(v: float):
         d = math.degrees(v)
-        for k in range(0, 13):
+        for k in range(13):
             c = round(d, k)
             if _rad(c, True) == v:
                 return _plain(c)

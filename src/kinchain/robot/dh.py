@@ -1,11 +1,13 @@
-"""DH parameters for a compiled chain (URDF robots and any other `SerialRobot`).
+"""DH parameters for a compiled chain (URDF robots and any other chain).
 
-`chain_to_dh` reads the joint axes as lines in space at q = 0 and places DH
+`dh_from_chain` reads the joint axes as lines in space at q = 0 and places DH
 frames on their common normals (Spong's rules for "standard", Craig's for
 "modified"); the base and tool transforms take what the table cannot hold.
 With base and tool free, every chain whose joints are each driven by one
 variable with multiplier +-1 has an exact DH description; coupled (mimic)
-joints do not. See docs/urdf.md#dh.
+joints do not. See docs/urdf.md#dh. It works on a `Chain` and returns plain
+`Link` rows, so it sits below `SerialRobot`, whose `from_chain_dh` builds the
+robot from them (``kinchain.io.urdf.chain_to_dh`` is the same for a robot or chain).
 """
 
 from __future__ import annotations
@@ -13,36 +15,44 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from . import se3
-from ._checks import check_choice, check_positive
-from .robot.chain import Chain, fk_chain_numpy
-from .robot.link import Link
-from .robot.serial import SerialRobot
+from .. import se3
+from .._checks import check_choice, check_positive
+from .chain import Chain, chain_from_dh, fk_chain_numpy
+from .link import Link
 
-__all__ = ["chain_to_dh"]
+__all__ = ["dh_from_chain"]
 
 
-def chain_to_dh(robot_or_chain, convention: str = "standard", *, tol: float = 1e-9) -> SerialRobot:
-    """A DH-table robot (plus base and tool transforms) with the same FK as the input.
+def dh_from_chain(chain: Chain, convention: str = "standard", *, qlim: ArrayLike | None = None,
+                  joint_names=None, tol: float = 1e-9) -> tuple[tuple[Link, ...], np.ndarray, np.ndarray]:
+    """DH rows plus base and tool transforms with the same FK as `chain`.
 
     Parameters
     ----------
-    robot_or_chain : SerialRobot or Chain
-        E.g. a robot from `load_urdf`. Names, limits, unit and configs carry over.
+    chain : Chain
+        A compiled chain, e.g. ``robot.chain`` of a robot from a URDF file.
     convention : {"standard", "modified"}
         "standard": A_i = Rz(theta) Tz(d) Tx(a) Rx(alpha); "modified" (Craig):
         A_i = Rx(alpha) Tx(a) Rz(theta) Tz(d).
+    qlim : array_like, shape (n, 2), optional
+        Joint limits copied into the rows (default unlimited).
+    joint_names : sequence of str, optional
+        Names copied into the rows and used in error messages (default q1..qn).
     tol : float
         Axes closer than this to parallel (sine of the angle) or to intersecting
         (distance, model unit) are treated as such; default 1e-9.
 
     Returns
     -------
-    SerialRobot
-        ``fk(q)`` equals the input's ``fk(q)`` for every q (``fk_all`` differs:
-        DH frames are not the URDF link frames). The zero angles are in each
-        link's ``offset`` (revolute) or ``offset`` along d (prismatic).
+    links : tuple of Link
+        The zero angles are in each row's ``offset`` (revolute) or ``offset``
+        along d (prismatic).
+    base, tool : ndarray, shape (4, 4)
+        ``chain_from_dh(links, convention, base=base, tool=tool)`` has the FK
+        of `chain` for every q (the intermediate frames differ: DH frames are
+        not URDF link frames).
 
     Raises
     ------
@@ -51,51 +61,42 @@ def chain_to_dh(robot_or_chain, convention: str = "standard", *, tol: float = 1e
 
     Examples
     --------
-    >>> from kinchain import Link
-    >>> arm = SerialRobot([Link(a=1.0, alpha=np.pi / 2), Link(a=0.5, d=0.2)])
-    >>> dh = chain_to_dh(arm)
-    >>> q = [0.3, -0.7]
-    >>> np.allclose(dh.fk(q), arm.fk(q), atol=1e-12)
+    >>> from kinchain.robot.chain import chain_from_dh
+    >>> arm = chain_from_dh([Link(a=1.0, alpha=np.pi / 2), Link(a=0.5, d=0.2)], "standard")
+    >>> links, base, tool = dh_from_chain(arm)
+    >>> q = np.array([0.3, -0.7])
+    >>> dh = chain_from_dh(links, "standard", base=base, tool=tool)
+    >>> bool(np.allclose(fk_chain_numpy(dh, q), fk_chain_numpy(arm, q), atol=1e-12))
     True
     """
-    robot = _as_robot(robot_or_chain)
+    if not isinstance(chain, Chain):
+        raise TypeError(f"`chain` must be a kinchain.robot.chain.Chain; got {type(chain).__name__}.")
     check_choice(convention, "convention", ("standard", "modified"))
     tol = check_positive(tol, "tol")
-    ch = robot.chain
-    motion, sign = _driving(robot)
-    frames = fk_chain_numpy(ch, np.zeros(robot.n), all_frames=True)
+    n = chain.n
+    names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
+    qlim = np.tile([-np.inf, np.inf], (n, 1)) if qlim is None else np.asarray(qlim, dtype=float)
+    motion, sign = _driving(chain, names)
+    frames = fk_chain_numpy(chain, np.zeros(n), all_frames=True)
     lines = []
     for k, i in enumerate(motion):
-        F = frames[i] @ ch.pre[i]
-        lines.append((F[:3, 3], sign[k] * (F[:3, :3] @ ch.axis[i])))
+        F = frames[i] @ chain.pre[i]
+        lines.append((F[:3, 3], sign[k] * (F[:3, :3] @ chain.axis[i])))
     T_tool = frames[-1]
     lines.append((T_tool[:3, 3], T_tool[:3, 2]))
     dh_frames = _place_frames(lines, convention, tol, T_tool[:3, 0])
-    links = []
-    for k in range(robot.n):
-        links.append(_link(se3.inv(dh_frames[k]) @ dh_frames[k + 1], convention, robot, k, motion))
-    tool = _tidy(se3.inv(dh_frames[-1]) @ T_tool)
-    out = SerialRobot(links, convention=convention, base=_tidy(dh_frames[0]), tool=tool, name=robot.name,
-                      unit=robot.unit, configs=robot.configs)
-    _verify(robot, out, tol)
-    return out
+    links = tuple(_link(se3.inv(dh_frames[k]) @ dh_frames[k + 1], convention, qlim[k], names[k],
+                        bool(chain.prismatic[motion[k]])) for k in range(n))
+    base, tool = _tidy(dh_frames[0]), _tidy(se3.inv(dh_frames[-1]) @ T_tool)
+    _verify(chain, chain_from_dh(links, convention, base=base, tool=tool), convention)
+    return links, base, tool
 
 
-def _as_robot(x) -> SerialRobot:
-    if isinstance(x, SerialRobot):
-        return x
-    if isinstance(x, Chain):
-        return SerialRobot.from_chain(x)
-    raise TypeError(f"`robot_or_chain` must be a SerialRobot or a Chain; got {type(x).__name__}.")
-
-
-def _driving(robot):
+def _driving(ch, names):
     """Motion index and sign (+-1) driven by each variable; ValueError for coupled joints."""
-    ch = robot.chain
     C = np.eye(ch.n_motions) if ch.coupling is None else ch.coupling
-    names = robot.joint_names
     motion, sign = [], []
-    for k in range(robot.n):
+    for k in range(ch.n):
         rows = np.flatnonzero(C[:, k])
         if len(rows) != 1:
             raise ValueError(f"joint {names[k]!r} drives {len(rows)} joint motions (mimic coupling); "
@@ -187,7 +188,7 @@ def _frame(origin, x, z):
     return se3.from_rt(np.stack([x, np.cross(z, x), z], axis=-1), origin)
 
 
-def _link(T, convention, robot, k, motion):
+def _link(T, convention, lim, name, prismatic):
     R, p = T[:3, :3], T[:3, 3]
     if convention == "standard":   # Rz(theta) Tz(d) Tx(a) Rx(alpha)
         theta, alpha = math.atan2(R[1, 0], R[0, 0]), math.atan2(R[2, 1], R[2, 2])
@@ -195,11 +196,10 @@ def _link(T, convention, robot, k, motion):
     else:                          # Rx(alpha) Tx(a) Rz(theta) Tz(d)
         theta, alpha = math.atan2(-R[0, 1], R[0, 0]), math.atan2(-R[1, 2], R[2, 2])
         a, d = p[0], -p[1] * math.sin(alpha) + p[2] * math.cos(alpha)
-    lim = robot.qlim[k]
     qlim = None if np.all(np.isinf(lim)) else (float(lim[0]), float(lim[1]))
     a, alpha, d, theta = (float(_tidy(v)) for v in (a, alpha, d, theta))
-    kw = dict(a=a, alpha=alpha, qlim=qlim, name=robot.joint_names[k])
-    if robot.chain.prismatic[motion[k]]:
+    kw = {"a": a, "alpha": alpha, "qlim": qlim, "name": name}
+    if prismatic:
         return Link(theta=theta, d=0.0, offset=d, joint="prismatic", **kw)
     return Link(theta=0.0, d=d, offset=theta, joint="revolute", **kw)
 
@@ -212,13 +212,13 @@ def _tidy(x):
     return np.where(np.abs(x) < 1e-14, 0.0, x)
 
 
-def _verify(robot, dh, tol):
+def _verify(chain, dh, convention):
     """FK of the DH table must match at a few configurations (guards the frame placement)."""
-    n = robot.n
+    n = chain.n
     q = np.stack([np.zeros(n), np.linspace(-1.3, 1.1, n), np.cos(np.arange(1, n + 1) * 1.7)])
-    A, B = fk_chain_numpy(robot.chain, q), fk_chain_numpy(dh.chain, q)   # no joint-limit warnings
+    A, B = fk_chain_numpy(chain, q), fk_chain_numpy(dh, q)   # no joint-limit warnings
     scale = max(1.0, float(np.max(np.abs(A[..., :3, 3]))))
     err = float(np.max(np.abs(A - B) / np.array([1.0, 1.0, 1.0, scale])))
     if not err <= 1e-9:
-        raise ValueError(f"no exact {dh.convention} DH description found (FK differs by {err:.3g}); "
+        raise ValueError(f"no exact {convention} DH description found (FK differs by {err:.3g}); "
                          "the joint axes are too close to degenerate for `tol`.")

@@ -11,13 +11,16 @@ from scipy.spatial.transform import Rotation
 from kinchain import models, se3
 from kinchain.io.urdf import URDFError, URDFNotSupportedError, from_urdf_string, load_urdf
 
-# random configurations may leave the joint limits on purpose: FK must still be right
-pytestmark = pytest.mark.filterwarnings("ignore:.*outside the joint limits")
+# random configurations may leave the joint limits on purpose: FK must still be right; the test
+# files come without their meshes (tests/data/urdf/README.md), which the loader reports once per load
+pytestmark = [pytest.mark.filterwarnings("ignore:.*outside the joint limits"),
+              pytest.mark.filterwarnings("ignore:.*mesh file\\(s\\) not found")]
 
 CHAINS = [("panda.urdf", None, "panda_link8"), ("panda.urdf", None, "panda_hand_tcp"),
           ("panda.urdf", None, "panda_rightfinger"), ("panda.urdf", "panda_link3", "panda_leftfinger"),
           ("ur5_robot.urdf", None, "tool0"), ("ur10_robot.urdf", None, "ee_link"),
-          ("double_pendulum.urdf", None, None)]
+          ("double_pendulum.urdf", None, None), ("kuka_iiwa.urdf", None, None),
+          ("kuka_iiwa.urdf", "lbr_iiwa_link_2", "lbr_iiwa_link_6")]
 
 
 # -- an independent reference: walk the XML by hand and multiply 4x4 matrices --------

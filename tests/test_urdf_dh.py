@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -134,9 +136,12 @@ def test_urdf_to_dh_preserves_fk(urdf_dir, rng, fname, base, tip, convention):
     dh = SerialRobot.from_chain_dh(robot, convention)
     assert dh.convention == convention and dh.links is not None
     assert dh.joint_names == robot.joint_names
-    np.testing.assert_array_equal(dh.qlim, robot.qlim)
+    # values within 1e-9 of a whole degree / round length are snapped to it (docs/urdf.md#dh): the UR files
+    # round pi/2 to 1.57079632679 and 2 pi to 6.28318530718 (5e-12 rad), so their tables agree to 1e-10 only
+    ur = fname.startswith("ur")
+    np.testing.assert_allclose(dh.qlim, robot.qlim, rtol=0, atol=1e-11 if ur else 0.0)
     q = _random_q(robot, rng, 50)
-    np.testing.assert_allclose(dh.fk(q), robot.fk(q), atol=1e-12)
+    np.testing.assert_allclose(dh.fk(q), robot.fk(q), atol=1e-10 if ur else 1e-12)
 
 
 def _table(robot):
@@ -223,3 +228,26 @@ def test_dh_errors_name_the_joints():
         chain_to_dh([1, 2])
     with pytest.raises(ValueError, match=r"`tol` must be finite and > 0"):
         chain_to_dh(models.ur5(), tol=-1.0)
+
+
+def test_iiwa_dh_table_has_no_rounding_noise(urdf_dir, rng, tmp_path):
+    """The file rounds pi/2 to 11 digits; extraction noise (2e-13 offsets, 1e-12 d) must not reach the table."""
+    from kinchain import load_robot
+    from kinchain.cli import main
+
+    robot = load_robot(urdf_dir / "kuka_iiwa.urdf")
+    for convention in ("standard", "modified"):
+        dh = chain_to_dh(robot, convention)
+        for lk in dh.links:
+            assert lk.a == 0.0 and lk.theta == 0.0 and lk.offset == 0.0
+            assert lk.alpha in (0.0, math.pi / 2, -math.pi / 2)
+            assert lk.d in (0.0, 0.36, 0.42, 0.4, 0.081)
+        np.testing.assert_array_equal(np.rad2deg(dh.qlim).round(9), [[-170, 170], [-120, 120]] * 3 + [[-175, 175]])
+    out = tmp_path / "iiwa.yaml"
+    assert main(["convert", str(urdf_dir / "kuka_iiwa.urdf"), str(out)]) == 0
+    text = out.read_text()
+    assert "angles: deg" in text and "e-" not in text and "1.5707" not in text, text
+    assert "{a: 0, alpha: -90, d: 0.36, theta: 0, joint: revolute, qlim: [-170, 170], name: lbr_iiwa_joint_1}" in text
+    back = load_robot(out)
+    q = _random_q(robot, rng, 50)
+    np.testing.assert_allclose(back.fk(q), robot.fk(q), atol=1e-10)   # the file's own pi/2 rounding: 5e-12 rad

@@ -325,7 +325,7 @@ def _read_tree(root, src) -> Tree:
     for name, j in joints.items():
         if j.broken is not None and f"joint {name!r}" not in notes:
             notes[f"joint {name!r}"] = strip_source(str(j.broken), src) + \
-                " (ignored: not on the chain)"
+                ", ignored (not on the chain)"
     return Tree(links, joints, up, link_problems, notes, xacro, twice_links)
 
 

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import se3
+from .. import se3, so3
 from .._checks import check_choice, check_positive
 from .chain import Chain, chain_from_dh, fk_chain_numpy
 from .link import Link
@@ -42,7 +42,10 @@ def dh_from_chain(chain: Chain, convention: str = "standard", *, qlim: ArrayLike
         Names copied into the rows and used in error messages (default q1..qn).
     tol : float
         Axes closer than this to parallel (sine of the angle) or to intersecting
-        (distance, model unit) are treated as such; default 1e-9.
+        (distance, model unit) are treated as such; default 1e-9. Parameters and
+        limits within ``min(tol, 1e-9)`` of 0, of a whole degree (multiples of
+        pi/2 included) or, for lengths, of a number with 4 decimals are set to
+        exactly that, so files that round pi/2 to 11 digits give a clean table.
 
     Returns
     -------
@@ -73,6 +76,7 @@ def dh_from_chain(chain: Chain, convention: str = "standard", *, qlim: ArrayLike
         raise TypeError(f"`chain` must be a kinchain.robot.chain.Chain; got {type(chain).__name__}.")
     check_choice(convention, "convention", ("standard", "modified"))
     tol = check_positive(tol, "tol")
+    snap = min(tol, 1e-9)   # rounding noise is far below; a coarse `tol` must not move real parameters
     n = chain.n
     names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
     qlim = np.tile([-np.inf, np.inf], (n, 1)) if qlim is None else np.asarray(qlim, dtype=float)
@@ -86,8 +90,8 @@ def dh_from_chain(chain: Chain, convention: str = "standard", *, qlim: ArrayLike
     lines.append((T_tool[:3, 3], T_tool[:3, 2]))
     dh_frames = _place_frames(lines, convention, tol, T_tool[:3, 0])
     links = tuple(_link(se3.inv(dh_frames[k]) @ dh_frames[k + 1], convention, qlim[k], names[k],
-                        bool(chain.prismatic[motion[k]])) for k in range(n))
-    base, tool = _tidy(dh_frames[0]), _tidy(se3.inv(dh_frames[-1]) @ T_tool)
+                        bool(chain.prismatic[motion[k]]), snap) for k in range(n))
+    base, tool = _snap_pose(dh_frames[0], snap), _snap_pose(se3.inv(dh_frames[-1]) @ T_tool, snap)
     _verify(chain, chain_from_dh(links, convention, base=base, tool=tool), convention)
     return links, base, tool
 
@@ -188,7 +192,7 @@ def _frame(origin, x, z):
     return se3.from_rt(np.stack([x, np.cross(z, x), z], axis=-1), origin)
 
 
-def _link(T, convention, lim, name, prismatic):
+def _link(T, convention, lim, name, prismatic, tol):
     R, p = T[:3, :3], T[:3, 3]
     if convention == "standard":   # Rz(theta) Tz(d) Tx(a) Rx(alpha)
         theta, alpha = math.atan2(R[1, 0], R[0, 0]), math.atan2(R[2, 1], R[2, 2])
@@ -196,20 +200,50 @@ def _link(T, convention, lim, name, prismatic):
     else:                          # Rx(alpha) Tx(a) Rz(theta) Tz(d)
         theta, alpha = math.atan2(-R[0, 1], R[0, 0]), math.atan2(-R[1, 2], R[2, 2])
         a, d = p[0], -p[1] * math.sin(alpha) + p[2] * math.cos(alpha)
-    qlim = None if np.all(np.isinf(lim)) else (float(lim[0]), float(lim[1]))
-    a, alpha, d, theta = (float(_tidy(v)) for v in (a, alpha, d, theta))
+    snap_q = _snap_length if prismatic else _snap_angle
+    qlim = None if np.all(np.isinf(lim)) else tuple(v if math.isinf(v) else snap_q(float(v), tol) for v in lim)
+    a, d = _snap_length(a, tol), _snap_length(d, tol)
+    alpha, theta = _snap_angle(alpha, tol), _snap_angle(theta, tol)
     kw = {"a": a, "alpha": alpha, "qlim": qlim, "name": name}
     if prismatic:
         return Link(theta=theta, d=0.0, offset=d, joint="prismatic", **kw)
     return Link(theta=0.0, d=d, offset=theta, joint="revolute", **kw)
 
 
-def _tidy(x):
-    """Drop rounding noise (|x| < 1e-14 -> 0; 0.6119999999999999 -> 0.612); FK moves by < 1e-15."""
-    x = np.asarray(x, dtype=float)
-    short = np.array([float(f"{v:.14g}") for v in x.ravel()]).reshape(x.shape)
-    x = np.where(np.abs(short - x) <= 4 * np.spacing(np.abs(x)), short, x)
-    return np.where(np.abs(x) < 1e-14, 0.0, x)
+_DEG = math.pi / 180.0   # the factor kinchain.io uses for "angles: deg", so snapped angles save as whole degrees
+
+
+def _snap_angle(x: float, tol: float) -> float:
+    """x exactly k deg (0, 90, 180, 170 ...) when within `tol` rad of it; else x."""
+    k = round(x / _DEG)
+    return k * _DEG if abs(x - k * _DEG) <= tol else float(x)
+
+
+def _snap_length(x: float, tol: float) -> float:
+    """x as 0 or a number of at most 4 decimals when within `tol` of it, else without ulp noise.
+
+    The noise of extraction (``d: -1.0e-12``) and of files that round pi/2 to 11
+    digits is far below `tol`; a length of 4 decimals (0.1 mm in m) is a round number.
+    """
+    x = float(x)
+    if abs(x) <= tol:
+        return 0.0
+    r = round(x, 4)
+    if abs(x - r) <= tol:
+        return r
+    short = float(f"{x:.14g}")   # 0.6119999999999999 -> 0.612
+    return short if abs(short - x) <= 4 * np.spacing(abs(x)) else x
+
+
+def _snap_pose(T, tol):
+    """T with its rpy angles and translation snapped (`_snap_angle`, `_snap_length`) when R moves by <= tol."""
+    T = np.array(T, dtype=float)
+    rpy = so3.to_rpy(T[:3, :3])
+    R = so3.from_rpy([_snap_angle(float(a), tol) for a in rpy])
+    out = np.eye(4)
+    out[:3, :3] = R if np.max(np.abs(R - T[:3, :3])) <= tol else T[:3, :3]
+    out[:3, 3] = [_snap_length(v, tol) for v in T[:3, 3]]
+    return out
 
 
 def _verify(chain, dh, convention):
@@ -219,6 +253,6 @@ def _verify(chain, dh, convention):
     A, B = fk_chain_numpy(chain, q), fk_chain_numpy(dh, q)   # no joint-limit warnings
     scale = max(1.0, float(np.max(np.abs(A[..., :3, 3]))))
     err = float(np.max(np.abs(A - B) / np.array([1.0, 1.0, 1.0, scale])))
-    if not err <= 1e-9:
+    if not err <= 5e-8:   # snapping (<= 1e-9 per parameter) moves FK by a few 1e-9 at most
         raise ValueError(f"no exact {convention} DH description found (FK differs by {err:.3g}); "
                          "the joint axes are too close to degenerate for `tol`.")

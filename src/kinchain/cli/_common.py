@@ -14,8 +14,9 @@ __all__ = ["resolve_robot", "format_matrix", "print_json", "add_robot_argument",
 def add_robot_argument(parser) -> None:
     parser.add_argument("robot", metavar="ROBOT",
                         help="a model name (see `kinchain robots`; planarN for an N-link planar arm), "
-                             "a .yaml/.json DH table, or a .urdf file (FILE.urdf:TIP picks the tip "
-                             "link, FILE.urdf:BASE:TIP both ends of the chain)")
+                             "a .yaml/.json DH table, or a .urdf/.xacro file (FILE.urdf:TIP picks the tip "
+                             "link, FILE.urdf:BASE:TIP both ends of the chain; $(find pkg) and package:// "
+                             "resolve through ROS_PACKAGE_PATH)")
 
 
 def resolve_robot(spec: str):
@@ -29,20 +30,20 @@ def resolve_robot(spec: str):
         return getattr(models, spec)()
     if spec.startswith("planar") and spec[6:].isdigit():
         return models.planar(int(spec[6:]))
-    path, _, ends = spec.partition(".urdf:")
-    if ends:
-        path += ".urdf"
-        base, _, tip = ends.rpartition(":")
-        kwargs = {"tip": tip or None, "base": base or None}
-    else:
-        path, kwargs = spec, {}
-    if os.path.splitext(path)[1].lower() in (".yaml", ".yml", ".json", ".urdf"):
+    path, kwargs = spec, {}
+    for ext in (".urdf", ".xacro"):
+        head, _, ends = spec.partition(ext + ":")
+        if ends:
+            base, _, tip = ends.rpartition(":")
+            path, kwargs = head + ext, {"tip": tip or None, "base": base or None}
+            break
+    if os.path.splitext(path)[1].lower() in (".yaml", ".yml", ".json", ".urdf", ".xacro"):
         if not os.path.exists(path):
             raise ValueError(f"robot file {path!r} does not exist.")
         from kinchain import load_robot
         return load_robot(path, **kwargs)
     raise ValueError(f"unknown robot {spec!r}: give a model name ({', '.join(models.names())}) "
-                     "or a path to a .yaml, .json or .urdf file.")
+                     "or a path to a .yaml, .json, .urdf or .xacro file.")
 
 
 def parse_joint_values(robot, tokens, *, degrees: bool = False, what: str = "Q") -> np.ndarray:

@@ -52,8 +52,8 @@ def _load(args):
             raise ValueError(f"--base/--tip apply to URDF input only; {src!r} is a DH table.")
         from kinchain.io import load_robot
         return load_robot(src)
-    from kinchain.io.urdf import load_urdf
-    return load_urdf(src, **urdf_opts)
+    from kinchain.io import load_robot
+    return load_robot(src, **urdf_opts)
 
 
 def _convert(args) -> int:

@@ -133,7 +133,7 @@ def chain_visuals(root, tree, steps, base, chain, src, base_dir, package_dirs):
                 rgba = _rgba(vis, materials, src, where)
             except URDFError as exc:
                 msg = str(exc)[len(src) + 2:].split(": ", 1)[-1].rstrip(".")
-                tree.notes[f"link {link!r} <visual> {i + 1}"] = f"{msg}, ignored"
+                tree.notes[f"link {link!r} <visual> {i + 1}"] = f"link {link!r} <visual> {i + 1}: {msg}, ignored"
                 continue
             mesh, found = None, False
             if uri is not None:

@@ -4,8 +4,9 @@ Run: ``.venv/bin/python bench/urdf.py [--repeats 15] [--batch 10000]``. Prints t
 tables (medians of repeats): loading panda.urdf (kinchain and, when installed,
 Pinocchio, pytransform3d and ikpy in the same process), and FK of the
 URDF-loaded Panda (link0 -> link8) against ``models.panda()`` (modified DH,
-flange tool), single configurations and a batch. Targets (issue 8): loading
-under 50 ms; URDF FK as fast as DH FK. Numbers from a loaded machine are
+flange tool), single configurations and a batch. Targets: loading under 5 ms
+(issue 11; it now also reads the visuals and checks the file's other parts
+leniently); URDF FK as fast as DH FK. Numbers from a loaded machine are
 indicative only.
 """
 
@@ -30,7 +31,11 @@ PANDA = pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" 
 
 
 def _loaders():
-    out = [("kinchain load_urdf", lambda: load_urdf(PANDA, tip="panda_link8"))]
+    def kc():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")      # the test files have no meshes: one URDFWarning per load
+            load_urdf(PANDA, tip="panda_link8")
+    out = [("kinchain load_urdf (with visuals)", kc)]
     try:
         import pinocchio as pin
         out.append(("pinocchio buildModelFromUrdf", lambda: pin.buildModelFromUrdf(str(PANDA))))
@@ -68,7 +73,10 @@ def bench_load(repeats):
 
 
 def bench_fk(repeats, batch):
-    urdf, dh = load_urdf(PANDA, tip="panda_link8"), models.panda()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        urdf = load_urdf(PANDA, tip="panda_link8")
+    dh = models.panda()
     rng = np.random.default_rng(0)
     lo, hi = dh.qlim[:, 0], dh.qlim[:, 1]
     q1 = rng.uniform(lo, hi)

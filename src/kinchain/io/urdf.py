@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -44,6 +45,7 @@ __all__ = [
     "to_urdf_string",
 ]
 
+_PREFIXED = re.compile(rb"<[A-Za-z_][\w.-]*:[A-Za-z_]")   # an element with an XML prefix (<xacro:..>, <sensor:..>)
 _MOVING = ("revolute", "continuous", "prismatic")
 _TYPES = _MOVING + ("fixed", "floating", "planar")
 _UNIT_TO_M = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254, "ft": 0.3048}
@@ -158,7 +160,8 @@ def from_urdf_string(text: str | bytes, base: str | None = None, tip: str | None
     """
     src = source
     root = _parse_xml(text, src)
-    tree = _read_tree(root, src)
+    raw = text.encode("utf-8") if isinstance(text, str) else text
+    tree = _read_tree(root, src, b"${" in raw or b"$(" in raw or _PREFIXED.search(raw) is not None)
     try:
         steps, base, tip = _select_path(tree, base, tip, src)
         chain, qlim, names = _compile(steps, tree.joints, src)
@@ -173,7 +176,7 @@ def from_urdf_string(text: str | bytes, base: str | None = None, tip: str | None
                                   configs={"home": home}, visuals=visuals)
 
 
-def _read_joint(el, link_names, src):
+def _read_joint(el, link_names, src, maybe_xacro=True):
     """(_Joint or None, why it has no place in the tree). Detail errors go into ``_Joint.broken``."""
     name = el.get("name")
     if not name:
@@ -194,7 +197,7 @@ def _read_joint(el, link_names, src):
     try:
         if jtype not in _TYPES:
             raise URDFError(f"{src}: {where}: type must be one of {', '.join(_TYPES)}; got {jtype!r}.")
-        hint = _xacro_in(el)
+        hint = _xacro_in(el) if maybe_xacro else None
         if hint is not None:
             raise URDFNotSupportedError(f"{src}: {where}: {hint}; run xacro first.")
         origin = _origin(el, src, where)
@@ -248,7 +251,7 @@ def _mimic(el, jtype, src, where):
     return master, mult, offset
 
 
-def _read_tree(root, src) -> Tree:
+def _read_tree(root, src, maybe_xacro=True) -> Tree:
     """Links and joints; a problem is raised only if the chain needs the element (see `_select_path`)."""
     notes: dict = {}
     links: dict = {}
@@ -263,12 +266,12 @@ def _read_tree(root, src) -> Tree:
         else:
             links[name] = el
     xacro = [f"<xacro:{_local(el.tag)}>" for el in root if _is_xacro(el)]
-    for el in root:
+    for el in root if maybe_xacro else ():    # maybe_xacro: "${", "$(" or a prefixed element in the text
         if el.tag not in ("link", "joint") and not _is_xacro(el):
             hint = _xacro_in(el)
             if hint is not None:
                 xacro.append(f"{hint.replace(' element', '')} in <{_local(el.tag)}>")
-    for name, el in links.items():
+    for name, el in links.items() if maybe_xacro else ():
         hint = _xacro_in(el)
         if hint is not None:
             xacro.append(f"{hint.replace(' element', '')} in link {name!r}")
@@ -283,7 +286,7 @@ def _read_tree(root, src) -> Tree:
     link_problems: dict = {}
     twice: set = set()
     for el in root.findall("joint"):
-        j, why = _read_joint(el, links, src)
+        j, why = _read_joint(el, links, src, maybe_xacro)
         if j is None:
             notes[why.split(":")[0] if why.startswith("joint") else "<joint>"] = f"{why}, ignored"
             child = el.find("child")

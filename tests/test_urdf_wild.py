@@ -169,3 +169,12 @@ def test_real_xml_errors_still_raise():
         from_urdf_string(urdf(LINKS + J1 + "<gazebo></sensor>"))
     with pytest.raises(URDFError, match=r"<string>: malformed XML"):
         from_urdf_string("\n  <?xml version='1.0'?>\n<?xml version='1.0'?><robot/>")
+
+
+def test_cli_prints_the_one_warning_as_one_line(urdf_dir, capsys):
+    from kinchain.cli import main
+
+    assert main(["show", f"{urdf_dir / 'wild' / 'swapped_limits.urdf'}:tool0"]) == 0
+    err = capsys.readouterr().err
+    assert err == ("kinchain: warning: swapped_limits.urdf: joint 'pan_joint': limit lower 1 > upper -1, "
+                   "read as unlimited.\n")

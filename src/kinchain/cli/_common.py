@@ -40,8 +40,20 @@ def resolve_robot(spec: str):
     if os.path.splitext(path)[1].lower() in (".yaml", ".yml", ".json", ".urdf", ".xacro"):
         if not os.path.exists(path):
             raise ValueError(f"robot file {path!r} does not exist.")
+        import warnings
+
         from kinchain import load_robot
-        return load_robot(path, **kwargs)
+        from kinchain.io.urdf import URDFWarning
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", URDFWarning)
+            robot = load_robot(path, **kwargs)
+        for w in caught:   # one plain line on stderr instead of Python's warning format
+            if issubclass(w.category, URDFWarning):
+                print(f"kinchain: warning: {w.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        return robot
     raise ValueError(f"unknown robot {spec!r}: give a model name ({', '.join(models.names())}) "
                      "or a path to a .yaml, .json, .urdf or .xacro file.")
 

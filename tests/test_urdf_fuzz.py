@@ -54,7 +54,7 @@ TAGS = st.sampled_from(["link", "joint", "origin", "axis", "limit", "mimic", "pa
                         "{http://wiki.ros.org/xacro}macro"])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _source(name):
     """The text of a test file (a plain function, not a fixture: hypothesis would print the whole dict)."""
     if not DATA.is_dir():

@@ -43,11 +43,11 @@ def _reference(path, q_by_joint, chain_joints, base):
         ax = j.find("axis")
         axis = np.array([float(v) for v in (ax.get("xyz") if ax is not None else "1 0 0").split()])
         mim = j.find("mimic")
-        joints[j.get("name")] = dict(type=j.get("type"), parent=j.find("parent").get("link"),
-                                     child=j.find("child").get("link"), T=_pose(j), axis=axis / np.linalg.norm(axis),
-                                     lim=(lo, hi) if lo < hi else (-np.inf, np.inf),
-                                     mimic=None if mim is None else (mim.get("joint"), float(mim.get("multiplier", 1)),
-                                                                     float(mim.get("offset", 0))))
+        joints[j.get("name")] = {"type": j.get("type"), "parent": j.find("parent").get("link"),
+                                     "child": j.find("child").get("link"), "T": _pose(j), "axis": axis / np.linalg.norm(axis),
+                                     "lim": (lo, hi) if lo < hi else (-np.inf, np.inf),
+                                     "mimic": None if mim is None else (mim.get("joint"), float(mim.get("multiplier", 1)),
+                                                                     float(mim.get("offset", 0)))}
 
     def value(name):
         j = joints[name]
@@ -193,8 +193,8 @@ def test_dh_robots_have_none_and_pickling_keeps_them(urdf_dir):
 
 
 def _visual(**kw):
-    args = dict(link="l", frame=0, T_frame_visual=np.eye(4), origin=np.eye(4), geometry="box", size=(1, 2, 3),
-                mesh=None, mesh_found=False, rgba=None)
+    args = {"link": "l", "frame": 0, "T_frame_visual": np.eye(4), "origin": np.eye(4), "geometry": "box", "size": (1, 2, 3),
+                "mesh": None, "mesh_found": False, "rgba": None}
     args.update(kw)
     return Visual(**args)
 

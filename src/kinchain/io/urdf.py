@@ -488,7 +488,7 @@ def to_urdf_string(robot: SerialRobot) -> str:
             if jtype != "continuous":
                 s = scale if jtype == "prismatic" else 1.0
                 lim_attrs.update(lower=_fmt([lim[0] * s]), upper=_fmt([lim[1] * s]))
-            ET.SubElement(el, "limit", **lim_attrs)
+            ET.SubElement(el, "limit", lim_attrs)
             if mimic is not None:
                 ET.SubElement(el, "mimic", joint=mimic[0], multiplier=_fmt([mimic[1]]), offset="0")
         carry, parent = ch.post[i], child

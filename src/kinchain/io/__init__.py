@@ -23,6 +23,7 @@ from __future__ import annotations
 import pathlib
 
 from ..robot.serial import SerialRobot
+from ._errors import URDFError, URDFNotSupportedError, URDFWarning
 from .tables import (
     TABLE_SUFFIXES,
     RobotFileError,
@@ -33,18 +34,8 @@ from .tables import (
     save_robot,
 )
 
-__all__ = [
-    "RobotFileError",
-    "expand_xacro",
-    "load_robot",
-    "load_table",
-    "load_urdf",
-    "robot_from_dict",
-    "robot_from_rows",
-    "robot_to_dict",
-    "save_robot",
-    "to_urdf",
-]
+__all__ = ["RobotFileError", "URDFError", "URDFNotSupportedError", "URDFWarning", "expand_xacro", "load_robot",
+           "load_table", "load_urdf", "robot_from_dict", "robot_from_rows", "robot_to_dict", "save_robot", "to_urdf"]
 
 
 def load_robot(path, base: str | None = None, tip: str | None = None, package_dirs=None,

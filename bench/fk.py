@@ -38,7 +38,10 @@ from kinchain.robot.chain import fk_chain_numpy  # noqa: E402
 # -- the Numba reference: a straight prange loop over standard DH rows -------------
 @numba.njit(parallel=True, cache=True)
 def numba_reference(dh, Q, out):
-    """T = prod Rz(q_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i), scalars only, rows (d, a, cos alpha, sin alpha, offset)."""
+    """T = prod Rz(q_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i), scalars only.
+
+    Rows (d, a, cos alpha, sin alpha, offset).
+    """
     for k in numba.prange(Q.shape[0]):
         r00, r01, r02, px = 1.0, 0.0, 0.0, 0.0
         r10, r11, r12, py = 0.0, 1.0, 0.0, 0.0

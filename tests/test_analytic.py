@@ -437,7 +437,8 @@ def test_empty_batches_and_integer_input():
 
 def test_urdf_chains_are_detected_from_their_structure(urdf_dir, rng):
     # the UR5/UR10 URDFs (joint frames not in DH form) and a 2R pendulum whose tip is on joint 2
-    for fname, tip, fam, k in (("ur5_robot.urdf", "tool0", "parallel3", 8), ("ur10_robot.urdf", "tool0", "parallel3", 8),
+    for fname, tip, fam, k in (("ur5_robot.urdf", "tool0", "parallel3", 8),
+                               ("ur10_robot.urdf", "tool0", "parallel3", 8),
                                ("double_pendulum.urdf", None, "planar", 1)):
         robot = kinchain.load_robot(urdf_dir / fname, **({"tip": tip} if tip else {}))
         q = _rand_q(robot, rng, 100)

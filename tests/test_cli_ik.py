@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from kinchain import models, se3, so3
+from kinchain import so3
 from kinchain.cli import main
 
 

@@ -96,7 +96,8 @@ def test_cartesian_with_robot_follows_by_ik(capsys):
     xyz0, rpy = T0[:3, 3], so3.to_rpy(T0[:3, :3])
     T1 = se3.transl([0.0, 0.05, 0.0]) @ T0
     argv = ["traj", "puma560", "--cartesian", "--from-pose", *(repr(float(x)) for x in [*xyz0, *rpy]),
-            "--to-pose", *(repr(float(x)) for x in [*T1[:3, 3], *rpy]), "--steps", "11", "--q0", *(repr(float(x)) for x in q0)]
+            "--to-pose", *(repr(float(x)) for x in [*T1[:3, 3], *rpy]), "--steps", "11",
+            "--q0", *(repr(float(x)) for x in q0)]
     status, out, err = run(capsys, *argv)
     assert status == 0, err
     _, data = parse_csv(out)

@@ -125,7 +125,8 @@ def test_from_dh_table(lecture):
 
 
 def test_prismatic_offset_is_a_length_not_an_angle(tmp_path):
-    text = """name: p\nunit: m\nangles: deg\nlinks:\n  - {a: 0, alpha: 90, d: 0, theta: 0, joint: prismatic, offset: 0.5, qlim: [0, 1]}\n"""
+    text = ("name: p\nunit: m\nangles: deg\nlinks:\n"
+            "  - {a: 0, alpha: 90, d: 0, theta: 0, joint: prismatic, offset: 0.5, qlim: [0, 1]}\n")
     robot = io.load_robot(_write(tmp_path, "p.yaml", text))
     assert robot.links[0].offset == 0.5 and robot.links[0].qlim == (0.0, 1.0)
     np.testing.assert_allclose(robot.fk([0.25])[:3, 3], [0, 0, 0.75], atol=1e-12)
@@ -139,7 +140,8 @@ def test_name_defaults_to_file_stem(tmp_path):
 BAD = [
     ("links:\n  - {a: 1, alpha: 0, d: 0, joint: revolute}\n",
      r"^arm\.yaml: links\[0\]: missing `theta` \(every row needs a, alpha, d, theta, joint\)\.$"),
-    ("links:\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: revolute}\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: rev}\n",
+    ("links:\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: revolute}\n"
+     "  - {a: 1, alpha: 0, d: 0, theta: 0, joint: rev}\n",
      r"^arm\.yaml: links\[1\]: `joint` must be 'revolute' or 'prismatic'; got 'rev'\.$"),
     ("links:\n  - {a: one, alpha: 0, d: 0, theta: 0, joint: revolute}\n",
      r"^arm\.yaml: links\[0\]: `a` must be a number; got 'one'\.$"),

@@ -104,7 +104,8 @@ def test_imports_point_down():
                 continue
             lay = _layer(target)
             pkg = mod.rsplit(".", 1)[0]
-            allowed = target.startswith(pkg + "._") or any(mod == a and (target == b or target.startswith(b + ".")) for a, b in ALLOWED_UPWARD)
+            allowed = target.startswith(pkg + "._") or any(
+                mod == a and (target == b or target.startswith(b + ".")) for a, b in ALLOWED_UPWARD)
             if lay is not None and lay >= own and not target.startswith(mod) and not allowed:
                 bad.append(f"{mod} (layer {own}) imports {target} (layer {lay})")
     assert not bad, "imports pointing up or sideways:\n" + "\n".join(bad)

@@ -78,6 +78,21 @@ def test_dh_matches_product_of_elementary_transforms(rng):
     np.testing.assert_allclose(M, se3.rotx(al) @ tx @ se3.rotz(th) @ tz, atol=1e-14)
 
 
+def test_dh_degrees_keyword_equals_radians(rng):
+    th, al = rng.uniform(-180, 180, size=(2, 7))
+    d, a = rng.uniform(-2, 2, size=(2, 7))
+    np.testing.assert_allclose(se3.from_dh(theta=th, d=d, a=a, alpha=al, degrees=True),
+                               se3.from_dh(theta=np.radians(th), d=d, a=a, alpha=np.radians(al)), atol=1e-14)
+    np.testing.assert_allclose(se3.from_mdh(alpha=al, a=a, theta=th, d=d, degrees=True),
+                               se3.from_mdh(alpha=np.radians(al), a=a, theta=np.radians(th), d=d), atol=1e-14)
+    # lengths are never converted: d = 90 stays 90 with degrees=True
+    assert se3.from_dh(theta=0, d=90.0, a=0, alpha=0, degrees=True)[2, 3] == 90.0
+    with pytest.raises(TypeError, match="`degrees` must be True or False"):
+        se3.from_mdh(alpha=0, a=0, theta=0, d=0, degrees="yes")
+    with pytest.raises(TypeError, match="positional"):
+        se3.from_dh(0.0, 0.0, 0.0, 0.0)  # keyword-only: the two conventions order them differently
+
+
 def test_is_transform(rng):
     T = _random_T(rng, (3,))
     assert se3.is_transform(T).tolist() == [True] * 3

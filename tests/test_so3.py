@@ -117,7 +117,8 @@ def test_rotvec_small_angles_full_relative_accuracy(rng, t):
     K = np.zeros((50, 3, 3))
     K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
     K -= np.swapaxes(K, -1, -2)
-    np.testing.assert_allclose(R, np.eye(3) + (t - t**3 / 6) * K + t * t / 2 * K @ K, atol=2.3e-16, rtol=0)  # 1 ulp of 1
+    # atol: 1 ulp of 1
+    np.testing.assert_allclose(R, np.eye(3) + (t - t**3 / 6) * K + t * t / 2 * K @ K, atol=2.3e-16, rtol=0)
     got = so3.to_rotvec(R)
     if t >= 1e-8:  # below that the matrix itself cannot hold the angle more exactly
         np.testing.assert_allclose(got, axis * t, rtol=2e-8, atol=0)

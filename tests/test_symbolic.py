@@ -128,8 +128,10 @@ PSI, THETA, PHI = sympy.symbols("psi theta phi", real=True)
 
 def test_euler_zxz_is_the_slides():
     slide = sympy.Matrix([
-        [C(PSI) * C(PHI) - S(PSI) * C(THETA) * S(PHI), -C(PSI) * S(PHI) - S(PSI) * C(THETA) * C(PHI), S(PSI) * S(THETA)],
-        [S(PSI) * C(PHI) + C(PSI) * C(THETA) * S(PHI), -S(PSI) * S(PHI) + C(PSI) * C(THETA) * C(PHI), -C(PSI) * S(THETA)],
+        [C(PSI) * C(PHI) - S(PSI) * C(THETA) * S(PHI), -C(PSI) * S(PHI) - S(PSI) * C(THETA) * C(PHI),
+         S(PSI) * S(THETA)],
+        [S(PSI) * C(PHI) + C(PSI) * C(THETA) * S(PHI), -S(PSI) * S(PHI) + C(PSI) * C(THETA) * C(PHI),
+         -C(PSI) * S(THETA)],
         [S(THETA) * S(PHI), S(THETA) * C(PHI), C(THETA)]])
     for seq in ("ZX'Z''", "Z-X'-Z''", "ZXZ"):
         assert _same(euler_matrix(seq), slide)

@@ -155,7 +155,8 @@ def lspb_literature(q0, q1, tf, V, t):
     tb = (q0 - q1 + V * tf) / V
     a = V / tb
     return np.where(t <= tb, q0 + a / 2 * t**2,
-                    np.where(t <= tf - tb, (q1 + q0 - V * tf) / 2 + V * t, q1 - a / 2 * tf**2 + a * tf * t - a / 2 * t**2))
+                    np.where(t <= tf - tb, (q1 + q0 - V * tf) / 2 + V * t,
+                             q1 - a / 2 * tf**2 + a * tf * t - a / 2 * t**2))
 
 
 def test_trapezoidal_default_matches_literature():
@@ -435,7 +436,8 @@ Q2 = ([0.0, 0.0], [1.0, 1.0])
     (lambda: traj.via_points([[0], [1], [2]], durations=1, blend=1.5), ValueError, "`blend` is too long"),
     (lambda: traj.via_points([[0], [1]], durations=1, blend=0.0), ValueError, "`blend` must be > 0"),
     (lambda: traj.via_points([[0], [1]], durations=-1), ValueError, "`durations` must be > 0"),
-    (lambda: traj.via_points([[0], [1]], durations=[1, 1]), ValueError, r"`durations` must be a scalar or have shape \(1,\)"),
+    (lambda: traj.via_points([[0], [1]], durations=[1, 1]), ValueError,
+     r"`durations` must be a scalar or have shape \(1,\)"),
     (lambda: traj.via_points([0, 1], durations=1), ValueError, r"`points` must have shape \(K \+ 1, n\)"),
     (lambda: traj.via_points([[0], [1]], durations=1, t=[0, 2]), ValueError, "`t` spans 2 s but the motion takes 1 s"),
     (lambda: traj.bspline([[0], [1]], 5, degree=2.0), TypeError, "`degree` must be an int"),
@@ -444,12 +446,14 @@ Q2 = ([0.0, 0.0], [1.0, 1.0])
     (lambda: traj.bspline([[0], [1], [2]], 5, rest=False), ValueError, "`points` needs at least 4 rows"),
     (lambda: traj.bspline([[0], [1]], 5, interpolate=False, rest=False), ValueError, "`points` needs at least 4 rows"),
     (lambda: traj.bspline([[0]], 5), ValueError, r"`points` must have shape \(M, n\) with M >= 2"),
-    (lambda: traj.cartesian(np.eye(4), np.eye(4), 5, scaling="cubic"), ValueError, "`scaling` must be 'trapezoidal' or"),
+    (lambda: traj.cartesian(np.eye(4), np.eye(4), 5, scaling="cubic"), ValueError,
+     "`scaling` must be 'trapezoidal' or"),
     (lambda: traj.cartesian(np.eye(3), np.eye(4), 5), ValueError, r"`T0` must have shape \(\.\.\., 4, 4\)"),
     (lambda: traj.cartesian(np.eye(4), np.zeros((2, 4, 4)), 5), ValueError, r"`T1` must have shape \(4, 4\)"),
     (lambda: traj.cartesian(np.eye(4), 2 * np.eye(4), 5), ValueError, "`T1` must be a rigid transform"),
     (lambda: traj.Trajectory([0, 1], [[0], [1]], [[0]], [[0], [0]]), ValueError, r"`qd` must have shape \(2, n\)"),
-    (lambda: traj.Trajectory([1, 0], [[0], [1]], [[0], [0]], [[0], [0]]), ValueError, "`t` must be finite and non-decreasing"),
+    (lambda: traj.Trajectory([1, 0], [[0], [1]], [[0], [0]], [[0], [0]]), ValueError,
+     "`t` must be finite and non-decreasing"),
     (lambda: traj.Trajectory([[1, 0]], [[0], [1]], [[0], [0]], [[0], [0]]), ValueError, r"`t` must have shape \(N,\)"),
     (lambda: traj.CartesianTrajectory([0, 1], np.eye(4)[None], np.zeros((2, 3)), np.zeros((2, 3))), ValueError,
      r"`T` must have shape \(2, 4, 4\)"),
@@ -457,7 +461,8 @@ Q2 = ([0.0, 0.0], [1.0, 1.0])
     (lambda: traj.quintic(*Q2, 5)([[0.5]]), ValueError, "`t_new` must be a scalar or 1-D"),
     (lambda: traj.CartesianTrajectory([0, 1], np.stack([np.eye(4)] * 2), np.zeros((2, 3)), np.zeros((2, 3)))(0.5),
      NotImplementedError, "cannot be resampled"),
-    (lambda: traj.follow(_StubRobot(np.zeros((2, 2)), True), "path", [0, 0]), TypeError, "`path` must be a CartesianTrajectory"),
+    (lambda: traj.follow(_StubRobot(np.zeros((2, 2)), True), "path", [0, 0]), TypeError,
+     "`path` must be a CartesianTrajectory"),
     (lambda: traj.follow(_StubRobot(np.zeros((1, 2)), True), traj.CartesianTrajectory(
         [0.0], np.eye(4)[None], np.zeros((1, 3)), np.zeros((1, 3))), [0, 0]), ValueError,
      r"`path` must have at least 2 samples; got 1"),

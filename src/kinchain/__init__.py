@@ -3,22 +3,39 @@
 Modules: ``so3`` (rotations), ``se3`` (homogeneous transforms), ``FrameTree``
 (named frames), ``Link``/``SerialRobot`` (DH and URDF chains: FK, Jacobians,
 IK), ``models`` (the lecture arm and classic industrial arms), ``traj``
-(trajectories), ``plot`` (matplotlib pictures). Heavy dependencies (scipy,
-sympy, matplotlib, numba) load only when a function needs them.
+(trajectories), ``plot`` (matplotlib pictures), ``io`` (robot files),
+``symbolic`` (sympy forms). Every public submodule is an attribute
+(``kinchain.plot.robot(...)`` works after a bare ``import kinchain``), loaded
+on first access; heavy dependencies (scipy, sympy, matplotlib, numba) load
+only when a function needs them.
+
+Examples
+--------
+>>> import kinchain
+>>> kinchain.models.lecture_arm().n
+4
+>>> kinchain.plot.__name__      # a public submodule, imported on first access
+'kinchain.plot'
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import pkgutil
+from typing import Any
 
 from . import se3, so3
 
-__version__ = "0.1.0"
+# The one source of the version: pyproject.toml reads it (`dynamic = ["version"]`).
+__version__ = "0.2.0.dev0"
 
 __all__ = ["so3", "se3", "FrameTree", "UnknownFrameError", "Link", "SerialRobot", "IKResult",
-           "IKSolutions", "JointLimitWarning", "load_robot", "models", "traj", "symbolic", "__version__"]
+           "IKSolutions", "JointLimitWarning", "load_robot", "models", "traj", "plot", "io", "symbolic",
+           "__version__"]
 
-# name -> (module, attribute or None for the module itself); resolved on first access
+# Names re-exported from a submodule: name -> (module, attribute); resolved on first access.
+# Submodules themselves need no entry: any public `kinchain.<name>` module is found by name.
 _LAZY = {
     "FrameTree": ("kinchain.frames", "FrameTree"),
     "UnknownFrameError": ("kinchain.frames", "UnknownFrameError"),
@@ -28,22 +45,27 @@ _LAZY = {
     "IKResult": ("kinchain.robot.ik", "IKResult"),
     "IKSolutions": ("kinchain.robot.analytic", "IKSolutions"),
     "load_robot": ("kinchain.io", "load_robot"),
-    "models": ("kinchain.models", None),
-    "traj": ("kinchain.traj", None),
-    "symbolic": ("kinchain.symbolic", None),
 }
 
 
-def __getattr__(name: str):
-    try:
+def _public_submodules() -> list[str]:
+    """Names of the public (no leading underscore) modules and packages directly under kinchain."""
+    return sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_"))
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
         module, attr = _LAZY[name]
-    except KeyError:
-        raise AttributeError(f"module 'kinchain' has no attribute {name!r}") from None
-    mod = importlib.import_module(module)
-    value = mod if attr is None else getattr(mod, attr)
+        value = getattr(importlib.import_module(module), attr)
+    elif not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        # find_spec only looks the name up on kinchain's path; an import error *inside* the
+        # submodule (say, a missing optional extra) propagates with its own message.
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module 'kinchain' has no attribute {name!r}")
     globals()[name] = value
     return value
 
 
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__) | set(_public_submodules()))

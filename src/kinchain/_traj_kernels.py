@@ -17,7 +17,7 @@ from ._checks import as_batch, as_float_array, check_finite, check_positive
 _MARGIN = 1.0 - 1e-12
 
 
-def _steps_or_times(t) -> tuple[int | None, np.ndarray | None]:
+def _steps_or_times(t) -> tuple:
     """(N, None) for an int number of steps, (None, times) for a time vector."""
     if isinstance(t, numbers.Integral) and not isinstance(t, bool):
         if t < 2:
@@ -303,7 +303,7 @@ def _via_layout(P, durations, vmax, amax, blend):
 def _check_degree(degree) -> int:
     if isinstance(degree, bool) or not isinstance(degree, numbers.Integral):
         raise TypeError(f"`degree` must be an int; got {type(degree).__name__}.")
-    if not 1 <= degree <= 5:
+    if not 1 <= int(degree) <= 5:
         raise ValueError(f"`degree` must be 1, 2, 3, 4 or 5; got {degree}.")
     return int(degree)
 

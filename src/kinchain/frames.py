@@ -328,7 +328,7 @@ class FrameTree:
         for (a, b), T in self._constraints.items():
             dp, da = self._disagreement(self.get(a, b), T)
             if dp > tol or da > tol:
-                up_a, up_b = self._path(a, b)
+                up_a, up_b = self._path(a, b)  # type: ignore[misc]  # a loop edge's ends are connected
                 cycle = " -> ".join(up_a + up_b[-2::-1] + [a])
                 raise ValueError(f"cycle {cycle} disagrees by {dp:.3g} in translation and "
                                  f"{da:.3g} rad in rotation (tol {tol:g}).")

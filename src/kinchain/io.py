@@ -325,7 +325,7 @@ def robot_to_dict(robot: SerialRobot, *, angles: str | None = None) -> dict:
         raise ValueError(f"`angles` must be 'deg' or 'rad'; got {angles!r}.")
     conv = _plain if angles == "rad" else (exact or _deg_converter(exact=False))
     rows = [_row_dict(lk, conv) for lk in robot.links]
-    data = {"name": robot.name, "convention": robot.convention, "unit": robot.unit,
+    data: dict = {"name": robot.name, "convention": robot.convention, "unit": robot.unit,
             "angles": angles, "links": rows}
     if robot.configs:
         data["configs"] = {k: [conv(v) if r else _plain(v) for v, r in zip(q.tolist(), robot.revolute)]
@@ -373,7 +373,7 @@ def _to_deg_table(robot: SerialRobot):
     """A rad -> deg converter if every angle of `robot` round-trips exactly, else None."""
     conv = _deg_converter(exact=True)
     values = []
-    for lk in robot.links:
+    for lk in robot.links or ():
         values += [getattr(lk, k) for k in _angle_keys(lk.joint)]
         if lk.is_revolute and lk.qlim is not None:
             values += [v for v in lk.qlim if not math.isinf(v)]

@@ -390,12 +390,12 @@ def _writer(path: pathlib.Path, fps: float):
     from matplotlib import animation
     ext = path.suffix.lower()
     if ext == ".gif":
-        return animation.PillowWriter(fps=fps)
+        return animation.PillowWriter(fps=fps)  # type: ignore[arg-type]  # float fps works; stubs say int
     if ext == ".mp4":
         if not animation.writers.is_available("ffmpeg"):
             raise FileNotFoundError("MP4 export needs the `ffmpeg` program, which was not found on PATH; "
                                     "install ffmpeg or write a .gif instead.")
-        return animation.FFMpegWriter(fps=fps)
+        return animation.FFMpegWriter(fps=fps)  # type: ignore[arg-type]
     raise ValueError(f"`path` must end in '.gif' or '.mp4'; got {path.name!r}.")
 
 
@@ -506,7 +506,7 @@ class Teach:
         self.figure = fig = plt.figure(figsize=figsize)
         bottom = 0.06 + 0.045 * n
         self.ax = ax = fig.add_axes((0.0, bottom, 0.6, 0.92 - bottom), projection="3d")
-        ax.computed_zorder = False
+        ax.computed_zorder = False  # type: ignore[attr-defined]  # an Axes3D attribute
         size = _reach(rob)
         base = rob.chain.base[:3, 3]
         _set_cube(ax, base[None], rob.unit, center=base, half=0.85 * size)
@@ -521,7 +521,7 @@ class Teach:
             s.on_changed(self._changed)
             sliders.append(s)
         self.sliders = tuple(sliders)
-        fig._kinchain_teach = self   # keep the sliders alive even if the caller drops the result
+        fig._kinchain_teach = self   # type: ignore[attr-defined]  # keep the sliders alive even if the caller drops the result
         self._changed(None)
 
     @property

@@ -109,6 +109,8 @@ def apply(T: ArrayLike, points: ArrayLike) -> np.ndarray:
 
     Batch shapes of `T` (...,4,4) and `points` (...,3) broadcast.
 
+    Examples
+    --------
     >>> apply(transl([1, 0, 0]), [[0, 0, 0], [1, 1, 1]])
     array([[1., 0., 0.],
            [2., 1., 1.]])
@@ -121,6 +123,8 @@ def apply(T: ArrayLike, points: ArrayLike) -> np.ndarray:
 def to_homogeneous(points: ArrayLike, h: ArrayLike = 1.0) -> np.ndarray:
     """(x, y, z) -> (h x, h y, h z, h); `h` must be non-zero (broadcasts over the batch).
 
+    Examples
+    --------
     >>> to_homogeneous([2, 5, 4], h=0.5)
     array([1. , 2.5, 2. , 0.5])
     """
@@ -135,6 +139,8 @@ def to_homogeneous(points: ArrayLike, h: ArrayLike = 1.0) -> np.ndarray:
 def from_homogeneous(points_h: ArrayLike) -> np.ndarray:
     """(hx, hy, hz, h) -> (x, y, z), dividing by h; h == 0 raises ValueError.
 
+    Examples
+    --------
     >>> from_homogeneous([[1, 2.5, 2, 0.5], [4, 10, 8, 2]])
     array([[2., 5., 4.],
            [2., 5., 4.]])
@@ -146,18 +152,38 @@ def from_homogeneous(points_h: ArrayLike) -> np.ndarray:
     return points_h[..., :3] / h
 
 
-def from_dh(*, theta: ArrayLike, d: ArrayLike, a: ArrayLike, alpha: ArrayLike) -> np.ndarray:
+def from_dh(*, theta: ArrayLike, d: ArrayLike, a: ArrayLike, alpha: ArrayLike,
+            degrees: bool = False) -> np.ndarray:
     """Standard DH link matrix A = Rz(theta) Tz(d) Tx(a) Rx(alpha) (the lecture's).
 
     Keyword-only, because the modified convention orders its parameters
-    differently. All four broadcast.
+    differently (docs/conventions.md). All four broadcast.
 
-    >>> A = from_dh(theta=0.0, d=100.0, a=20.0, alpha=-np.pi / 2)
+    Parameters
+    ----------
+    theta, alpha : array_like, shape (...)
+        Joint angle about z and link twist about x (rad, or deg with ``degrees=True``).
+    d, a : array_like, shape (...)
+        Offset along z and link length along x (model length unit).
+    degrees : bool, optional
+        Read `theta` and `alpha` in degrees.
+
+    Returns
+    -------
+    A : ndarray, shape (..., 4, 4)
+        ``T_{i-1}_i``, the pose of link frame i in frame i - 1.
+
+    Examples
+    --------
+    >>> A = from_dh(theta=0.0, d=100.0, a=20.0, alpha=-90.0, degrees=True)
     >>> A[:3, 3]
     array([ 20.,   0., 100.])
+    >>> bool(np.allclose(A, from_dh(theta=0.0, d=100.0, a=20.0, alpha=-np.pi / 2)))
+    True
     """
     theta, d, a, alpha = np.broadcast_arrays(*(as_float_array(v, n) for v, n in
                                               ((theta, "theta"), (d, "d"), (a, "a"), (alpha, "alpha"))))
+    theta, alpha = to_radians(theta, degrees), to_radians(alpha, degrees)
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
     A = np.zeros(theta.shape + (4, 4))
     A[..., 0, 0], A[..., 0, 1], A[..., 0, 2], A[..., 0, 3] = ct, -st * ca, st * sa, a * ct
@@ -167,15 +193,37 @@ def from_dh(*, theta: ArrayLike, d: ArrayLike, a: ArrayLike, alpha: ArrayLike) -
     return A
 
 
-def from_mdh(*, alpha: ArrayLike, a: ArrayLike, theta: ArrayLike, d: ArrayLike) -> np.ndarray:
+def from_mdh(*, alpha: ArrayLike, a: ArrayLike, theta: ArrayLike, d: ArrayLike,
+             degrees: bool = False) -> np.ndarray:
     """Modified (Craig) DH link matrix A = Rx(alpha) Tx(a) Rz(theta) Tz(d).
 
-    >>> A = from_mdh(alpha=0.0, a=1.0, theta=np.pi / 2, d=0.0)
+    Keyword-only like :func:`from_dh`; all four broadcast.
+
+    Parameters
+    ----------
+    alpha, theta : array_like, shape (...)
+        Twist about x_{i-1} and joint angle about z_i (rad, or deg with ``degrees=True``).
+    a, d : array_like, shape (...)
+        Length along x_{i-1} and offset along z_i (model length unit).
+    degrees : bool, optional
+        Read `alpha` and `theta` in degrees.
+
+    Returns
+    -------
+    A : ndarray, shape (..., 4, 4)
+        ``T_{i-1}_i`` in the modified convention.
+
+    Examples
+    --------
+    >>> A = from_mdh(alpha=0.0, a=1.0, theta=90.0, d=0.0, degrees=True)
     >>> A[:3, 3] + 0.0
     array([1., 0., 0.])
+    >>> bool(np.allclose(A, from_mdh(alpha=0.0, a=1.0, theta=np.pi / 2, d=0.0)))
+    True
     """
     alpha, a, theta, d = np.broadcast_arrays(*(as_float_array(v, n) for v, n in
                                               ((alpha, "alpha"), (a, "a"), (theta, "theta"), (d, "d"))))
+    alpha, theta = to_radians(alpha, degrees), to_radians(theta, degrees)
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
     A = np.zeros(theta.shape + (4, 4))
     A[..., 0, 0], A[..., 0, 1], A[..., 0, 3] = ct, -st, a
@@ -249,6 +297,8 @@ def distance(T0: ArrayLike, T1: ArrayLike, *, degrees: bool = False) -> tuple[np
     accurate for small angles (see :func:`kinchain.so3.angle_between`).
     Both have the broadcast batch shape of T0 and T1.
 
+    Examples
+    --------
     >>> d, angle = distance(np.eye(4), from_rt(so3.rotx(0.2), [3.0, 4.0, 0.0]))
     >>> float(d), float(angle.round(12))
     (5.0, 0.2)

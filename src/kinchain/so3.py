@@ -81,6 +81,8 @@ def rotx(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
 def roty(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
     """Rotation about the y axis, R_y(theta) of the lecture (+sin in row 1, column 3).
 
+    Examples
+    --------
     >>> roty(90, degrees=True).round(12) + 0.0
     array([[ 0.,  0.,  1.],
            [ 0.,  1.,  0.],
@@ -92,6 +94,8 @@ def roty(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
 def rotz(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
     """Rotation about the z axis, R_z(phi) of the lecture.
 
+    Examples
+    --------
     >>> rotz(90, degrees=True).round(12) @ [1, 1, 0] + 0.0
     array([-1.,  1.,  0.])
     """
@@ -133,7 +137,7 @@ def _parse_seq(seq: str) -> tuple[tuple[int, int, int], bool, bool]:
     proper = axes[0] == axes[2]
     if proper:
         axes[2] = 3 - axes[0] - axes[1]
-    return tuple(axes), intrinsic, proper
+    return (axes[0], axes[1], axes[2]), intrinsic, proper
 
 
 def _seq(seq) -> tuple[tuple[int, int, int], bool, bool]:
@@ -308,6 +312,8 @@ def from_rpy(rpy: ArrayLike, *, degrees: bool = False) -> np.ndarray:
     The lecture's X-Y-Z RPY, i.e. ``from_euler("xyz", rpy)``; see
     docs/conventions.md#rpy.
 
+    Examples
+    --------
     >>> bool(np.allclose(from_rpy([0.1, 0.2, 0.3]), rotz(0.3) @ roty(0.2) @ rotx(0.1)))
     True
     """
@@ -319,6 +325,8 @@ def to_rpy(R: ArrayLike, *, degrees: bool = False, return_singular: bool = False
 
     At pitch = +-90 degrees yaw is set to 0 (see :func:`to_euler`).
 
+    Examples
+    --------
     >>> to_rpy(from_rpy([10, 20, 30], degrees=True), degrees=True)
     array([10., 20., 30.])
     """
@@ -608,6 +616,8 @@ def is_rotation(R: ArrayLike, tol: float = 1e-9) -> np.ndarray | bool:
     Returns a bool array of the batch shape (a plain bool for one matrix);
     NaN or inf entries give False.
 
+    Examples
+    --------
     >>> is_rotation(rotz(0.3)), is_rotation(np.diag([1.0, 1.0, -1.0]))
     (True, False)
     """
@@ -627,6 +637,8 @@ def nearest_rotation(M: ArrayLike) -> np.ndarray:
     ``U diag(1, 1, det(U V^T)) V^T`` for ``M = U S V^T``. Items with NaN or
     inf give NaN matrices.
 
+    Examples
+    --------
     >>> R = nearest_rotation(rotz(0.3) + 1e-3)
     >>> bool(is_rotation(R)), bool(np.allclose(R, rotz(0.3), atol=2e-3))
     (True, True)
@@ -659,6 +671,8 @@ def angle_between(R1: ArrayLike, R2: ArrayLike, *, degrees: bool = False) -> np.
     Computed from the quaternion's vector norm, not ``arccos`` of the trace,
     so angles of 1e-8 rad come out with full relative accuracy.
 
+    Examples
+    --------
     >>> float(angle_between(rotz(0.1), rotz(0.1 + 1e-9)).round(20))
     1e-09
     """

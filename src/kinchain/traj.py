@@ -120,7 +120,7 @@ class Trajectory:
             object.__setattr__(self, name, arr)
 
     @classmethod
-    def _make(cls, t, q, qd, qdd, ev) -> "Trajectory":
+    def _make(cls, ev, t, q, qd, qdd) -> "Trajectory":
         """Internal: wrap freshly computed arrays without re-validating or copying them."""
         return _wrap(cls, ev, t=t, q=q, qd=qd, qdd=qdd)
 
@@ -144,7 +144,7 @@ class Trajectory:
         """
         tn = _check_times_new(t_new, self.t)
         ev = self._eval if self._eval is not None else _hermite_eval(self.t, self.q, self.qd)
-        return Trajectory._make(tn, *ev(tn), ev)
+        return Trajectory._make(ev, tn, *ev(tn))
 
     def to_csv(self, path) -> None:
         """Write columns t, q1..qn, qd1..qdn, qdd1..qddn with a header line."""
@@ -191,7 +191,7 @@ class CartesianTrajectory:
         return self.t.shape[0]
 
     @classmethod
-    def _make(cls, t, T, v, w, ev) -> "CartesianTrajectory":
+    def _make(cls, ev, t, T, v, w) -> "CartesianTrajectory":
         """Internal: wrap freshly computed arrays without re-validating or copying them."""
         return _wrap(cls, ev, t=t, T=T, v=v, w=w)
 
@@ -200,7 +200,7 @@ class CartesianTrajectory:
         if self._eval is None:
             raise NotImplementedError("this CartesianTrajectory was built by hand and cannot be resampled.")
         tn = _check_times_new(t_new, self.t)
-        return CartesianTrajectory._make(tn, *self._eval(tn), self._eval)
+        return CartesianTrajectory._make(self._eval, tn, *self._eval(tn))
 
     def to_csv(self, path) -> None:
         """Write columns t, x, y, z, r11..r33 (rotation row by row), vx, vy, vz, wx, wy, wz."""
@@ -224,7 +224,7 @@ def _poly(C, P, bounds, names, t, duration):
         V[row] = b if isinstance(b, float) and np.isfinite(b) else _like(b, name, q0.shape[0])
     at_rest = not V[P != 0].any()
     ev = _poly_eval(C, P, V, t0, T, at_rest)
-    return Trajectory._make(times, *ev(times), ev)
+    return Trajectory._make(ev, times, *ev(times))
 
 
 def cubic(q0: ArrayLike, q1: ArrayLike, t, *, qd0: ArrayLike = 0.0, qd1: ArrayLike = 0.0,
@@ -350,7 +350,7 @@ def trapezoidal(q0: ArrayLike, q1: ArrayLike, t, *, vmax: ArrayLike | None = Non
         V = _lspb_fixed(T, vs, as_)
     tb = 0.0 if T == 0.0 else max(T - 1.0 / V, V / as_)   # V / as_: no cancellation when amax binds
     ev = _lspb_eval(q0, q1, float(times[0]), T, V, tb)
-    return Trajectory._make(times, *ev(times), ev)
+    return Trajectory._make(ev, times, *ev(times))
 
 
 # -- via points: linear segments with parabolic blends ----------------------------------------------
@@ -409,7 +409,7 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
     elif times[-1] - times[0] > total * (1 + 1e-12):
         raise ValueError(f"`t` spans {times[-1] - times[0]:g} s but the motion takes {total:g} s.")
     ev = _via_eval(P, a, b, vel, float(times[0]))
-    return Trajectory._make(times, *ev(times), ev)
+    return Trajectory._make(ev, times, *ev(times))
 
 
 # -- B-splines ---------------------------------------------------------------------------------------
@@ -484,7 +484,7 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
         qdd = d2(tn) if d2 is not None else np.zeros_like(q)
         return q, d1(tn), qdd
 
-    return Trajectory._make(times, *ev(times), ev)
+    return Trajectory._make(ev, times, *ev(times))
 
 
 # -- Cartesian straight lines ----------------------------------------------------------------------
@@ -556,7 +556,7 @@ def cartesian(T0: ArrayLike, T1: ArrayLike, t, *, scaling: str = "trapezoidal",
         T[s == 0.0] = T0
         return T, sd * (p1 - p0), sd * w_base
 
-    return CartesianTrajectory._make(times, *ev(times), ev)
+    return CartesianTrajectory._make(ev, times, *ev(times))
 
 
 # -- following a Cartesian path with a robot ---------------------------------------------------------
@@ -651,7 +651,7 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         twist = np.concatenate([path.v, path.w], axis=1)
         qd = np.einsum("nij,nj->ni", np.linalg.pinv(robot.jacobian(q, "base")), twist)
     else:
-        qd = np.gradient(q, t, axis=0, edge_order=2 if N > 2 else 1)
+        qd = np.asarray(np.gradient(q, t, axis=0, edge_order=2 if N > 2 else 1))
     qdd = np.gradient(qd, t, axis=0, edge_order=2 if N > 2 else 1)
     code = getattr(res, "code", None)
     if code is not None:                 # ik_path's own verdict (robot/ik.py STATUS codes)

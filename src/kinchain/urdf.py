@@ -419,7 +419,7 @@ def to_urdf_string(robot: SerialRobot) -> str:
         else:
             el = _fixed(root, jname, parent, child, origin, scale, jtype=jtype)
             ET.SubElement(el, "axis", xyz=_fmt(axis))
-            lim_attrs = {"effort": "0", "velocity": "0"}
+            lim_attrs: dict = {"effort": "0", "velocity": "0"}
             if jtype != "continuous":
                 s = scale if jtype == "prismatic" else 1.0
                 lim_attrs.update(lower=_fmt([lim[0] * s]), upper=_fmt([lim[1] * s]))

@@ -81,7 +81,7 @@ def _fk(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", JointLimitWarning)
         frames = robot.fk_all(q) if args.all else None
-        T = frames[-1] if args.all else robot.fk(q)
+        T = frames[-1] if args.all else robot.fk(q)  # type: ignore[index]
     for w in caught:
         print(f"kinchain fk: warning: {w.message}", file=sys.stderr)
     point = T[:, 3]
@@ -94,8 +94,8 @@ def _fk(args) -> int:
     print(f"{robot.name or args.robot}: {caption}")
     if args.all:
         last = " (T6" + ("" if _is_identity(robot.chain.tool) else ", with the tool") + ")"
-        for i, F in enumerate(frames):
-            label = " (base)" if i == 0 else (last if i == len(frames) - 1 else "")
+        for i, F in enumerate(frames):  # type: ignore[arg-type]
+            label = " (base)" if i == 0 else (last if i == len(frames) - 1 else "")  # type: ignore[arg-type]
             print(f"T{i}{label} =\n{format_matrix(F)}")
     else:
         print(f"T6 =\n{format_matrix(T)}")

@@ -200,7 +200,7 @@ def _solve_pieper_parallel(plan, R_P, p_P):
 
 def _trig_quartic(h, rho2, plan, theta):
     """f(theta3) whose zeros are the joint-3 solutions of the general 3R position problem."""
-    geo, (ea, eb, Ginv, dv) = plan.geo, plan.data["frame"]
+    geo, (_, _, Ginv, dv) = plan.geo, plan.data["frame"]
     w, r = geo.w, geo.r
     c, r2 = plan.data["c"], plan.data["r2"]
     Y = r[2] + _rot(w[2], theta, c - r[2])
@@ -230,7 +230,7 @@ def _quartic_frame(plan):
 def _solve_pieper_general(plan, R_P, p_P):
     """General axes 1-3: joint 3 from a degree-2 trig polynomial (up to 4 real roots)."""
     geo, c, r1 = plan.geo, plan.data["c"], plan.data["r1"]
-    w, r, d = geo.w, geo.r, geo.default
+    w, d = geo.w, geo.default
     ea, eb, Ginv, dv = _quartic_frame(plan)
     p_w = _mv(R_P, c) + p_P
     h, rho2 = _dot(p_w - r1, w[0])[:, None], _dot(p_w - r1, p_w - r1)[:, None]
@@ -242,7 +242,8 @@ def _solve_pieper_general(plan, R_P, p_P):
     lead = 0.5 * (A2 - 1j * B2)
     lead = np.where(np.abs(lead) < 1e-300, 1e-300, lead)
     comp = np.zeros(f.shape[:1] + (4, 4), dtype=complex)
-    comp[:, 0, :] = -np.stack([0.5 * (A1 - 1j * B1), A0, 0.5 * (A1 + 1j * B1), 0.5 * (A2 + 1j * B2)], -1) / lead[:, None]
+    comp[:, 0, :] = -np.stack([0.5 * (A1 - 1j * B1), A0, 0.5 * (A1 + 1j * B1), 0.5 * (A2 + 1j * B2)],
+                              -1) / lead[:, None]
     comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
     v3 = np.sort(np.angle(np.linalg.eigvals(comp)), axis=-1)                        # (N, arm)
     for _ in range(3):   # Newton polish: f evaluated geometrically, f' from the trig coefficients

@@ -39,7 +39,7 @@ __all__ = ["pack_chain", "kernels"]
 HEAD = 27
 MU0 = 0.1  # LM multiplier start and floor (lambda = mu (E + w_n)); 0.1 beat 1 and 0.01 on the zoo
 REC = 29
-_STATE = {}
+_STATE: dict = {}
 
 
 def pack_chain(chain) -> np.ndarray:
@@ -134,7 +134,7 @@ def joint_values(P, q, v):
 
 def fk_jac(P, q, c, Z, O, J, want_j):
     """Tool pose c (12,) and, if want_j, the base-frame Jacobian J (6, n)."""
-    m, n = int(P[0]), int(P[1])
+    m = int(P[0])
     for k in range(12):
         c[k] = P[3 + k]
     for i in range(m):

@@ -251,7 +251,7 @@ def _plan(chain: Chain) -> _Plan:
         _CACHE[chain] = plan
     if isinstance(plan, NotImplementedError):
         raise NotImplementedError(str(plan))
-    return plan
+    return plan  # type: ignore[return-value]  # the cache holds a _Plan or the NotImplementedError
 
 
 def family(chain: Chain) -> str:

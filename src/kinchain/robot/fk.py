@@ -29,7 +29,7 @@ import numpy as np
 
 from . import _kernels
 from ._kernels import HEADER, REC
-from .chain import Chain, fk_chain_numpy
+from .chain import Chain
 
 __all__ = ["fk", "fk_all", "evaluate", "pack", "use_numba", "kernels",
            "NUMBA_MIN_BATCH", "NUMBA_AFTER_SECONDS", "PARALLEL_MIN_BATCH"]
@@ -39,7 +39,7 @@ NUMBA_AFTER_SECONDS = 0.25
 PARALLEL_MIN_BATCH = 2048
 
 # K: the loaded kernel module (False: Numba missing); spent: seconds the NumPy path has used so far
-_state = {"K": None, "spent": 0.0}
+_state: dict = {"K": None, "spent": 0.0}
 
 
 def use_numba() -> bool:

@@ -182,7 +182,7 @@ def default_q0(robot) -> np.ndarray:
 
 
 _SETTINGS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_LAST = [None]  # (weakref to robot, options key, settings) of the previous call
+_LAST: list = [None]  # (weakref to robot, options key, settings) of the previous call
 
 
 def settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, damping, mask_frame="base") -> dict:

@@ -27,7 +27,7 @@ __all__ = ["jacobian", "fk_jacobian_numpy", "singular_values", "manipulability",
            "is_singular", "packed"]
 
 _PACKED: "weakref.WeakKeyDictionary[Chain, np.ndarray]" = weakref.WeakKeyDictionary()
-_K = [None]  # the compiled kernel module, False without numba
+_K: list = [None]  # the compiled kernel module, False without numba
 BATCH_PARALLEL = 64  # batches at least this large use the parallel kernel
 
 
@@ -41,7 +41,7 @@ def packed(chain: Chain):
         return None, None
     P = _PACKED.get(chain)
     if P is None:
-        P = _PACKED[chain] = K.pack_chain(chain)
+        P = _PACKED[chain] = K.pack_chain(chain)  # type: ignore[union-attr]  # K is the module here
     return K, P
 
 

@@ -59,6 +59,18 @@ class SerialRobot:
 
     __slots__ = ("_chain", "_links", "_convention", "_name", "_unit", "_qlim",
                  "_joint_names", "_configs", "_frozen", "_packed", "_qshape", "__weakref__")
+    # the slots' types, for mypy (set once in _setup through object.__setattr__)
+    _chain: Chain
+    _links: tuple[Link, ...] | None
+    _convention: str | None
+    _name: str
+    _unit: str
+    _qlim: np.ndarray
+    _joint_names: tuple[str, ...]
+    _configs: Mapping[str, np.ndarray]
+    _frozen: bool
+    _packed: np.ndarray
+    _qshape: tuple[int, ...]
 
     def __init__(self, links: Sequence[Link], convention: str = "standard", base: ArrayLike | None = None,
                  tool: ArrayLike | None = None, name: str = "", unit: str = "m",
@@ -437,7 +449,8 @@ class SerialRobot:
         **options
             Keyword-only: ``mask`` (6 weights/bools for [vx vy vz wx wy wz]; default all 1),
             ``mask_frame="base"`` (or "tool": the masked error components are taken in the
-            tool frame, e.g. ``mask=[1, 1, 1, 1, 1, 0]`` = position plus approach axis), ``tol_pos=1e-9`` (length unit), ``tol_rot=1e-9`` (rad),
+            tool frame, e.g. ``mask=[1, 1, 1, 1, 1, 0]`` = position plus approach axis), ``tol_pos=1e-9``
+            (length unit), ``tol_rot=1e-9`` (rad),
             ``max_iter=60`` (per attempt), ``restarts=250`` (random in-limit restarts),
             ``rng=None``, ``joint_limits=True``, ``progress=None`` (tqdm bar: True,
             False, or None = only for >= 10,000 targets on a terminal),

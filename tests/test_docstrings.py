@@ -18,10 +18,15 @@ import pytest
 
 import kinchain
 
-# (module prefix, name): deliberate gaps, each with its reason. Keep this short.
+# (prefix of the function's home module, its name): deliberate gaps, each with its reason. Keep this short.
 ALLOW = {
     # argparse plumbing behind `kinchain COMMAND`; documented by --help, tested in tests/test_cli_*.py
     ("kinchain.cli.", "register"),
+    # TEMPORARY (issue 11, item 8): the file readers/writers are being moved into a kinchain/io/ package in
+    # parallel; their Examples come with the move. Delete these lines once that has landed.
+    ("kinchain.io", "load_robot"), ("kinchain.io", "save_robot"), ("kinchain.io", "robot_from_dict"),
+    ("kinchain.io", "robot_to_dict"), ("kinchain.io", "robot_from_rows"),
+    ("kinchain.urdf", "from_urdf_string"), ("kinchain.urdf", "to_urdf"), ("kinchain.urdf", "chain_to_dh"),
 }
 _EXAMPLES = re.compile(r"^\s*Examples\s*\n\s*-{3,}\s*\n(?:.*\n)*?\s*>>> ", re.MULTILINE)
 
@@ -61,7 +66,8 @@ def missing_examples(modules) -> list[str]:
     seen, missing = set(), []
     for modname in modules:
         for qualname, func in _functions(modname):
-            if id(func) in seen or any(qualname.startswith(p) and qualname.endswith("." + n) for p, n in ALLOW):
+            home = f"{func.__module__}.{func.__qualname__}"
+            if id(func) in seen or any(home.startswith(p) and home.endswith("." + n) for p, n in ALLOW):
                 continue
             seen.add(id(func))
             if not _EXAMPLES.search(inspect.getdoc(func) or ""):

@@ -1,6 +1,6 @@
 """Generate the documentation site's virtual pages at `mkdocs build` time (mkdocs-gen-files).
 
-- ``index.md``: the README, with its ``docs/`` links made relative to the site.
+- ``index.md``: the README, with its ``docs/`` links made relative to the site; ``changelog.md``.
 - ``api/<module>.md``: one API reference page per public module of kinchain, rendered by
   mkdocstrings from the numpydoc docstrings. The module list comes from the package itself
   (pkgutil), so a new public module (``kinchain.view``, ``kinchain.workspace``, ...) gets its
@@ -33,8 +33,8 @@ def public_modules() -> list[str]:
 
 
 def readme_as_index(text: str) -> str:
-    """The README with links into docs/ made relative to the site root."""
-    return re.sub(r"\]\(docs/", "](", text)
+    """The README with links into docs/ made relative to the site root (and CHANGELOG.md a page)."""
+    return re.sub(r"\]\(docs/", "](", text).replace("](CHANGELOG.md)", "](changelog.md)")
 
 
 def main() -> None:
@@ -42,7 +42,8 @@ def main() -> None:
 
     with mkdocs_gen_files.open("index.md", "w") as f:
         f.write(readme_as_index((ROOT / "README.md").read_text()))
-    mkdocs_gen_files.set_edit_path("index.md", str(ROOT / "README.md"))
+    with mkdocs_gen_files.open("changelog.md", "w") as f:
+        f.write((ROOT / "CHANGELOG.md").read_text())
 
     modules = public_modules()
     with mkdocs_gen_files.open("api/index.md", "w") as f:

@@ -170,7 +170,16 @@ class FrameTree:
                 stack.extend(self._children[f])
 
     def connected(self, a: str, b: str) -> bool:
-        """True if frames `a` and `b` are in one connected component."""
+        """True if frames `a` and `b` are in one connected component.
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", se3.transl([1.0, 0.0, 0.0]))
+        >>> tree.add("table", "cup", np.eye(4))
+        >>> tree.connected("world", "base"), tree.connected("world", "cup")
+        (True, False)
+        """
         return self._path(self._known(a, "a"), self._known(b, "b")) is not None
 
     def get(self, a: str, b: str) -> np.ndarray:
@@ -185,6 +194,14 @@ class FrameTree:
             For a frame name the tree does not know.
         ValueError
             If `a` and `b` are in different connected components.
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", se3.transl([1.0, 0.0, 0.0]))
+        >>> tree.add("world", "camera", se3.transl([0.0, 2.0, 0.0]))
+        >>> tree.get("base", "camera")[:3, 3]                            # via world, one edge inverted
+        array([-1.,  2.,  0.])
         """
         self._known(a, "a")
         self._known(b, "b")
@@ -201,7 +218,16 @@ class FrameTree:
         return _inv(self._T_root(a)) @ self._T_root(b)
 
     def transform(self, points: ArrayLike, src: str, dst: str) -> np.ndarray:
-        """Map points (..., 3) given in frame `src` to frame `dst`: p_dst = T_dst_src p_src."""
+        """Map points (..., 3) given in frame `src` to frame `dst`: p_dst = T_dst_src p_src.
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", se3.transl([1.0, 0.0, 0.0]))
+        >>> tree.transform([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]], "base", "world")
+        array([[1., 0., 0.],
+               [1., 0., 1.]])
+        """
         points = as_batch(points, "points", (3,))
         return se3.apply(self.get(dst, src), points)
 
@@ -230,6 +256,20 @@ class FrameTree:
         disagreement. With ``replace=True`` an existing direct edge (or loop
         constraint) between the two frames is replaced. A call that raises
         leaves the tree unchanged.
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", se3.transl([1.0, 0.0, 0.0]))
+        >>> tree.add("base", "tool", se3.transl([0.0, 0.0, 0.5]))
+        >>> tree.add("world", "tool", se3.transl([1.0, 0.0, 0.5]))      # closes a loop: must agree
+        >>> tree.add("world", "tool", se3.transl([1.0, 0.0, 0.6]))      # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        ValueError: ...
+        >>> tree.add("base", "tool", se3.transl([0.0, 0.0, 0.6]), replace=True)   # the robot moved
+        >>> tree.get("world", "tool")[:3, 3]
+        array([1. , 0. , 0.6])
         """
         self._check_name(parent, "parent")
         self._check_name(child, "child")
@@ -303,6 +343,15 @@ class FrameTree:
         """Remove a frame that is a leaf (or a root with one child); loop edges at it go too.
 
         Raises ValueError naming the frames it would split off otherwise.
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", np.eye(4))
+        >>> tree.add("base", "tool", np.eye(4))
+        >>> tree.remove("tool")
+        >>> tree.frames
+        ('world', 'base')
         """
         self._known(frame)
         kids = self._children[frame]
@@ -323,7 +372,16 @@ class FrameTree:
         self._constraints = {k: v for k, v in self._constraints.items() if frame not in k}
 
     def check_consistency(self, tol: float | None = None) -> None:
-        """Re-check every loop edge; raise ValueError naming a cycle that disagrees."""
+        """Re-check every loop edge; raise ValueError naming a cycle that disagrees.
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "a", se3.transl([1.0, 0.0, 0.0]))
+        >>> tree.add("a", "b", se3.transl([1.0, 0.0, 0.0]))
+        >>> tree.add("world", "b", se3.transl([2.0, 0.0, 0.0]))
+        >>> tree.check_consistency()                                     # no error: the loop agrees
+        """
         tol = self.tol if tol is None else check_positive(tol, "tol")
         for (a, b), T in self._constraints.items():
             dp, da = self._disagreement(self.get(a, b), T)
@@ -356,7 +414,18 @@ class FrameTree:
         return f"FrameTree({len(self)} frames, {len(self._constraints)} loop edges)"
 
     def to_dict(self) -> dict:
-        """Plain dict (JSON/YAML-ready): frames, tree edges and loop edges with nested-list T."""
+        """Plain dict (JSON/YAML-ready): frames, tree edges and loop edges with nested-list T.
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", se3.transl([1.0, 0.0, 0.0]))
+        >>> d = tree.to_dict()
+        >>> d["frames"]
+        ['world', 'base']
+        >>> bool(np.allclose(FrameTree.from_dict(d).get("world", "base"), tree.get("world", "base")))
+        True
+        """
         edges = [{"parent": p, "child": c, "T": self._edge[c].tolist()}
                  for c, p in self._parent.items() if p is not None]
         loops = [{"parent": a, "child": b, "T": T.tolist()} for (a, b), T in self._constraints.items()]
@@ -364,7 +433,16 @@ class FrameTree:
 
     @classmethod
     def from_dict(cls, data: dict) -> "FrameTree":
-        """Inverse of :meth:`to_dict` (checks every transform again)."""
+        """Inverse of :meth:`to_dict` (checks every transform again).
+
+        Examples
+        --------
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", se3.rotz(0.5))
+        >>> copy = FrameTree.from_dict(tree.to_dict())
+        >>> bool(np.allclose(copy.get("base", "world"), se3.rotz(-0.5)))
+        True
+        """
         if not isinstance(data, dict) or "edges" not in data:
             raise ValueError("`data` must be a dict with keys 'frames', 'edges' (and optional 'loops').")
         tree = cls(tol=data.get("tol", 1e-9))
@@ -381,7 +459,18 @@ class FrameTree:
         return tree
 
     def save(self, path) -> None:
-        """Write the tree to a .json or .yaml/.yml file."""
+        """Write the tree to a .json or .yaml/.yml file.
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> tree = FrameTree()
+        >>> tree.add("world", "base", se3.transl([1.0, 0.0, 0.0]))
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "frames.json"
+        >>> tree.save(path)
+        >>> FrameTree.load(path).get("world", "base")[:3, 3]
+        array([1., 0., 0.])
+        """
         path = pathlib.Path(path)
         data = self.to_dict()
         suffix = path.suffix.lower()
@@ -394,7 +483,18 @@ class FrameTree:
 
     @classmethod
     def load(cls, path) -> "FrameTree":
-        """Read a tree written by :meth:`save`."""
+        """Read a tree written by :meth:`save`.
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> tree = FrameTree()
+        >>> tree.add("world", "camera", se3.transl([0.0, 0.0, 2.0]))
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "frames.json"
+        >>> tree.save(path)
+        >>> FrameTree.load(path).frames
+        ('world', 'camera')
+        """
         path = pathlib.Path(path)
         suffix = path.suffix.lower()
         if suffix not in (".json", ".yaml", ".yml"):

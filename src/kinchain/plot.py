@@ -272,6 +272,17 @@ def robot(robot, q: ArrayLike, *, ax=None, frames: bool = True, link_frames: boo
     -------
     ax : Axes3D
         The axes drawn on.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from kinchain import models
+    >>> ax = robot(models.lecture_arm(), [0, -90, 0, 0], degrees=True)
+    >>> ax.name, ax.get_title().split()[0]
+    ('3d', 'lecture_arm')
+    >>> plt.close("all")
     """
     q = _robot_q(robot, q, degrees)
     size = _reach(robot) if size is None else check_positive(size, "size")
@@ -310,6 +321,17 @@ def frame(T: ArrayLike, *, ax=None, label=None, length: float = 1.0, linewidth: 
     Returns
     -------
     ax : Axes3D
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from kinchain import se3
+    >>> ax = frame(se3.transl([1.0, 0.0, 0.0]), label="tool", length=0.5)
+    >>> [t.get_text() for t in ax.texts]
+    ['tool']
+    >>> plt.close("all")
     """
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
     T = as_batch(T, "T", (4, 4))
@@ -358,6 +380,19 @@ def frames(tree, *, root: str | None = None, ax=None, length: float | None = Non
     Returns
     -------
     ax : Axes3D
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from kinchain import FrameTree, se3
+    >>> tree = FrameTree()
+    >>> tree.add("world", "base", se3.transl([1.0, 0.0, 0.0]))
+    >>> tree.add("base", "tool", se3.transl([0.0, 0.0, 0.5]))
+    >>> sorted(t.get_text() for t in frames(tree, root="world").texts)
+    ['base', 'tool', 'world']
+    >>> plt.close("all")
     """
     if not hasattr(tree, "frames") or not hasattr(tree, "get"):
         raise TypeError(f"`tree` must be a kinchain.FrameTree; got {type(tree).__name__}.")
@@ -448,6 +483,18 @@ def animate(robot, trajectory, path, *, fps: float = 20.0, trace: bool = True, p
     -------
     pathlib.Path
         The written file.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import pathlib, tempfile
+    >>> from kinchain import models, traj
+    >>> arm = models.planar(2)
+    >>> gif = animate(arm, traj.quintic([0, 0], [1, 1], 3), pathlib.Path(tempfile.mkdtemp()) / "move.gif",
+    ...               fps=5, dpi=30, progress=False)
+    >>> gif.suffix, gif.stat().st_size > 0
+    ('.gif', True)
     """
     from matplotlib.figure import Figure
     q = _trajectory_q(robot, trajectory, degrees)
@@ -530,7 +577,20 @@ class Teach:
         return np.array([s.val for s in self.sliders], dtype=float)
 
     def set_q(self, q: ArrayLike, *, degrees: bool = False) -> None:
-        """Move every slider (and so the drawing) to `q`."""
+        """Move every slider (and so the drawing) to `q`.
+
+        Examples
+        --------
+        >>> import matplotlib
+        >>> matplotlib.use("Agg")
+        >>> import matplotlib.pyplot as plt
+        >>> from kinchain import models
+        >>> panel = teach(models.planar(2))
+        >>> panel.set_q([0.5, -0.25])
+        >>> panel.q
+        array([ 0.5 , -0.25])
+        >>> plt.close("all")
+        """
         q = self.robot._q(q, degrees)
         if q.shape != (self.robot.n,):
             raise ValueError(f"`q` must have shape ({self.robot.n},); got {q.shape}.")
@@ -584,6 +644,17 @@ def teach(robot, q0: ArrayLike | None = None, *, degrees: bool = False) -> Teach
         ``.figure``, ``.ax``, ``.sliders`` (ranges = ``robot.qlim``; unlimited
         revolute joints get [-pi, pi], unlimited prismatic ones +- the reach
         bound), ``.text`` (T6, 4 decimals), ``.q``, ``.set_q(q)``.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from kinchain import models
+    >>> panel = teach(models.lecture_arm(), [0, -90, 0, 0], degrees=True)
+    >>> len(panel.sliders), bool(np.allclose(panel.q, np.radians([0, -90, 0, 0])))
+    (4, True)
+    >>> plt.close("all")
     """
     if q0 is None:
         q0, degrees = robot.configs.get("home", np.zeros(robot.n)), False

@@ -58,28 +58,61 @@ def from_rt(R: ArrayLike | None = None, p: ArrayLike | None = None) -> np.ndarra
 
 
 def to_rt(T: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Split T into ``(R, p)`` copies: R (..., 3, 3), p (..., 3)."""
+    """Split T into ``(R, p)`` copies: R (..., 3, 3), p (..., 3).
+
+    Examples
+    --------
+    >>> R, p = to_rt(from_rt(so3.rotz(0.5), [1.0, 2.0, 3.0]))
+    >>> bool(np.allclose(R, so3.rotz(0.5))), p
+    (True, array([1., 2., 3.]))
+    """
     T = as_batch(T, "T", (4, 4))
     return T[..., :3, :3].copy(), T[..., :3, 3].copy()
 
 
 def transl(p: ArrayLike) -> np.ndarray:
-    """Pure translation T_x/T_y/T_z of the lecture, for p of shape (..., 3)."""
+    """Pure translation T_x/T_y/T_z of the lecture, for p of shape (..., 3).
+
+    Examples
+    --------
+    >>> transl([1.0, 2.0, 3.0])[:3, 3]
+    array([1., 2., 3.])
+    >>> transl([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]).shape            # a batch of two
+    (2, 4, 4)
+    """
     return from_rt(p=p)
 
 
 def rotx(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
-    """4x4 rotation about x (see :func:`kinchain.so3.rotx`)."""
+    """4x4 rotation about x (see :func:`kinchain.so3.rotx`).
+
+    Examples
+    --------
+    >>> bool(np.allclose(rotx(90, degrees=True) @ [0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0]))
+    True
+    """
     return from_rt(so3.rotx(angle, degrees=degrees))
 
 
 def roty(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
-    """4x4 rotation about y (see :func:`kinchain.so3.roty`)."""
+    """4x4 rotation about y (see :func:`kinchain.so3.roty`).
+
+    Examples
+    --------
+    >>> bool(np.allclose(roty(90, degrees=True) @ [0.0, 0.0, 1.0, 1.0], [1.0, 0.0, 0.0, 1.0]))
+    True
+    """
     return from_rt(so3.roty(angle, degrees=degrees))
 
 
 def rotz(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
-    """4x4 rotation about z (see :func:`kinchain.so3.rotz`)."""
+    """4x4 rotation about z (see :func:`kinchain.so3.rotz`).
+
+    Examples
+    --------
+    >>> bool(np.allclose(rotz(90, degrees=True) @ [1.0, 0.0, 0.0, 1.0], [0.0, 1.0, 0.0, 1.0]))
+    True
+    """
     return from_rt(so3.rotz(angle, degrees=degrees))
 
 
@@ -238,6 +271,13 @@ def is_transform(T: ArrayLike, tol: float = 1e-9) -> np.ndarray | bool:
 
     Returns a bool array of the batch shape (a plain bool for a single T).
     NaN or inf entries give False.
+
+    Examples
+    --------
+    >>> is_transform(from_rt(so3.rotx(0.3), [1.0, 2.0, 3.0]))
+    True
+    >>> is_transform(np.stack([np.eye(4), 2 * np.eye(4)]))          # scaled: not rigid
+    array([ True, False])
     """
     tol = check_positive(tol, "tol")
     T = as_batch(T, "T", (4, 4))

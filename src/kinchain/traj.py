@@ -147,7 +147,18 @@ class Trajectory:
         return Trajectory._make(ev, tn, *ev(tn))
 
     def to_csv(self, path) -> None:
-        """Write columns t, q1..qn, qd1..qdn, qdd1..qddn with a header line."""
+        """Write columns t, q1..qn, qd1..qdn, qdd1..qddn with a header line.
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "motion.csv"
+        >>> quintic([0.0, 0.0], [1.0, 2.0], 5).to_csv(path)
+        >>> path.read_text().splitlines()[0]
+        't,q1,q2,qd1,qd2,qdd1,qdd2'
+        >>> np.loadtxt(path, delimiter=",", skiprows=1)[-1, :3]          # last sample: t = 1, q = q1
+        array([1., 1., 2.])
+        """
         n = self.n
         header = ",".join(["t"] + [f"{k}{i + 1}" for k in ("q", "qd", "qdd") for i in range(n)])
         data = np.column_stack([self.t, self.q, self.qd, self.qdd]) + 0.0   # no "-0"
@@ -203,7 +214,20 @@ class CartesianTrajectory:
         return CartesianTrajectory._make(self._eval, tn, *self._eval(tn))
 
     def to_csv(self, path) -> None:
-        """Write columns t, x, y, z, r11..r33 (rotation row by row), vx, vy, vz, wx, wy, wz."""
+        """Write columns t, x, y, z, r11..r33 (rotation row by row), vx, vy, vz, wx, wy, wz.
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "path.csv"
+        >>> T1 = np.eye(4)
+        >>> T1[:3, 3] = [1.0, 0.0, 0.0]
+        >>> cartesian(np.eye(4), T1, 5).to_csv(path)
+        >>> path.read_text().splitlines()[0]
+        't,x,y,z,r11,r12,r13,r21,r22,r23,r31,r32,r33,vx,vy,vz,wx,wy,wz'
+        >>> np.loadtxt(path, delimiter=",", skiprows=1)[-1, 1:4]
+        array([1., 0., 0.])
+        """
         rot = [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
         header = ",".join(["t", "x", "y", "z"] + rot + ["vx", "vy", "vz", "wx", "wy", "wz"])
         data = np.column_stack([self.t, self.T[:, :3, 3], self.T[:, :3, :3].reshape(-1, 9), self.v, self.w]) + 0.0
@@ -597,7 +621,20 @@ class FollowResult:
                     and not np.any(self.jump) and not np.any(self.singular))
 
     def problems(self) -> list[str]:
-        """One line per kind of problem, naming the sample indices and times."""
+        """One line per kind of problem, naming the sample indices and times.
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> arm = models.planar(2)
+        >>> T_far = np.eye(4)
+        >>> T_far[:3, 3] = [3.0, 0.0, 0.0]                               # out of reach: 2 unit links
+        >>> res = follow(arm, cartesian(arm.fk([0.3, 0.6]), T_far, 4), [0.3, 0.6])
+        >>> res.ok
+        False
+        >>> res.problems()[0].startswith("IK did not converge")
+        True
+        """
         out = []
         for mask, what in ((~self.success, "IK did not converge"), (~self.within_limits, "joint limits violated"),
                            (self.jump, "left the branch (joint jump)"),
@@ -636,6 +673,17 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
     FollowResult
         ``.traj`` is the joint trajectory; ``.ok`` and ``.problems()`` report
         samples where IK failed, limits were violated or the branch was left.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> puma = models.puma560()
+    >>> q0 = np.array([0.1, -0.6, 0.2, 0.3, 0.5, 0.1])
+    >>> res = follow(puma, cartesian(puma.fk(q0), puma.fk(q0 + 0.05), 10), q0)
+    >>> res.ok, res.problems()
+    (True, [])
+    >>> bool(np.allclose(puma.fk(res.traj.q[-1]), puma.fk(q0 + 0.05)))
+    True
     """
     check_choice(velocity, "velocity", ("differences", "jacobian"))
     if not isinstance(path, CartesianTrajectory):

@@ -58,7 +58,20 @@ def _missing(exc: ModuleNotFoundError) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 on success)."""
+    """Run the command line; returns the exit status (0 on success).
+
+    Examples
+    --------
+    >>> main(["fk", "lecture_arm", "15", "-75", "15", "15", "--deg"])    # the lecture's T6
+    lecture_arm: q1 = 15, q2 = -75, q3 = 15, q4 = 15 (deg)
+    T6 =
+         0.3995    -0.3750    -0.8365  -157.0575
+         0.3750     0.8995    -0.2241   -13.0957
+         0.8365    -0.2241     0.5000   379.5481
+         0.0000     0.0000     0.0000     1.0000
+    end point in the base frame (mm): [-157.0575 -13.0957 379.5481 1]
+    0
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -255,7 +255,14 @@ def _plan(chain: Chain) -> _Plan:
 
 
 def family(chain: Chain) -> str:
-    """Name of the closed-form family of `chain`; NotImplementedError (pointing to robot.ik) if none."""
+    """Name of the closed-form family of `chain`; NotImplementedError (pointing to robot.ik) if none.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> family(models.puma560().chain), family(models.ur5().chain)
+    ('pieper', 'parallel3')
+    """
     return _plan(chain).family
 
 
@@ -389,6 +396,17 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: 
 
     Called as ``robot.ik_all(T)``; see `kinchain.SerialRobot.ik_all` for the
     branch labels and the choices made at singularities.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> puma = models.puma560()
+    >>> T = puma.fk([0.1, -0.6, 0.2, 0.3, 0.5, 0.1])
+    >>> sols = ik_all(puma.chain, T, qlim=puma.qlim, revolute=puma.revolute)
+    >>> int(sols.valid.sum())                                          # the Puma's 8 branches
+    8
+    >>> bool(np.allclose(_fk.fk(puma.chain, sols.q[sols.valid]), T))   # each one reaches T (limits aside)
+    True
     """
     plan = _plan(chain)
     if not isinstance(degrees, (bool, np.bool_)):

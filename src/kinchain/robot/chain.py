@@ -98,13 +98,28 @@ class Chain:
         return float(L) if L > 0 else 1.0
 
     def joint_values(self, q: np.ndarray) -> np.ndarray:
-        """v (..., m) = q @ coupling.T + qoffset."""
+        """v (..., m) = q @ coupling.T + qoffset.
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> models.planar(2).chain.joint_values(np.array([0.1, 0.2]))    # no coupling, no offsets
+        array([0.1, 0.2])
+        """
         v = q if self.coupling is None else q @ self.coupling.T
         return v + self.qoffset
 
 
 def chain_from_dh(links, convention: str, base=None, tool=None) -> Chain:
-    """Compile DH rows (objects with a, alpha, d, theta, joint, offset) into a Chain."""
+    """Compile DH rows (objects with a, alpha, d, theta, joint, offset) into a Chain.
+
+    Examples
+    --------
+    >>> from kinchain import Link
+    >>> chain = chain_from_dh([Link(a=1.0), Link(a=1.0)], "standard")
+    >>> chain.n, fk_chain_numpy(chain, np.array([0.0, np.pi / 2]))[:3, 3].round(12)
+    (2, array([1., 1., 0.]))
+    """
     m = len(links)
     pre = np.tile(np.eye(4), (m, 1, 1))
     post = np.tile(np.eye(4), (m, 1, 1))
@@ -136,7 +151,17 @@ def chain_from_dh(links, convention: str, base=None, tool=None) -> Chain:
 
 
 def joint_motion(axis: np.ndarray, prismatic: bool, v: np.ndarray) -> np.ndarray:
-    """Motion transforms (..., 4, 4) for joint values v (...) about/along a unit axis."""
+    """Motion transforms (..., 4, 4) for joint values v (...) about/along a unit axis.
+
+    Examples
+    --------
+    >>> M = joint_motion(np.array([0.0, 0.0, 1.0]), False, np.array(np.pi / 2))
+    >>> bool(np.allclose(M, se3.rotz(np.pi / 2)))
+    True
+    >>> joint_motion(np.array([1.0, 0.0, 0.0]), True, np.array([0.5, 2.0]))[:, :3, 3]
+    array([[0.5, 0. , 0. ],
+           [2. , 0. , 0. ]])
+    """
     M = np.zeros(v.shape + (4, 4))
     M[..., 3, 3] = 1.0
     if prismatic:
@@ -156,6 +181,16 @@ def fk_chain_numpy(chain: Chain, q: np.ndarray, all_frames: bool = False) -> np.
     """Plain-NumPy FK: (..., 4, 4), or (..., m + 1, 4, 4) with ``all_frames``.
 
     q has shape (..., n) and is already validated. Loops over joints only.
+
+    Examples
+    --------
+    >>> from kinchain import Link
+    >>> chain = chain_from_dh([Link(a=1.0), Link(a=1.0)], "standard")
+    >>> fk_chain_numpy(chain, np.array([[0.0, 0.0], [np.pi / 2, 0.0]]))[:, :3, 3].round(12)
+    array([[2., 0., 0.],
+           [0., 2., 0.]])
+    >>> fk_chain_numpy(chain, np.zeros(2), all_frames=True).shape     # base + one frame per motion
+    (3, 4, 4)
     """
     v = chain.joint_values(q)
     T = np.broadcast_to(chain.base, q.shape[:-1] + (4, 4))

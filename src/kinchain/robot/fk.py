@@ -43,19 +43,41 @@ _state: dict = {"K": None, "spent": 0.0}
 
 
 def use_numba() -> bool:
-    """Load (compile or read from the disk cache) the Numba kernels now; False if Numba is missing."""
+    """Load (compile or read from the disk cache) the Numba kernels now; False if Numba is missing.
+
+    Examples
+    --------
+    >>> isinstance(use_numba(), bool)                                  # True where the `fast` extra is installed
+    True
+    """
     if _state["K"] is None:
         _state["K"] = _kernels.load() or False
     return bool(_state["K"])
 
 
 def kernels():
-    """The loaded kernel module (`robot._kernels`), or None when not loaded / Numba missing."""
+    """The loaded kernel module (`robot._kernels`), or None when not loaded / Numba missing.
+
+    Examples
+    --------
+    >>> K = kernels()
+    >>> K is None or hasattr(K, "fk_batch")
+    True
+    """
     return _state["K"] or None
 
 
 def pack(chain: Chain, qlim: np.ndarray | None = None) -> np.ndarray:
-    """The chain (and optional (n, 2) joint limits) packed for the kernels; cached per chain without limits."""
+    """The chain (and optional (n, 2) joint limits) packed for the kernels; cached per chain without limits.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> chain = models.planar(2).chain
+    >>> P = pack(chain)
+    >>> P.dtype, P is pack(chain)                                      # cached per chain
+    (dtype('float64'), True)
+    """
     if qlim is not None:
         return _kernels.chain_arrays(chain, qlim)
     P = chain._cache.get("packed")
@@ -171,6 +193,14 @@ def evaluate(P: np.ndarray, chain: Chain, q: np.ndarray, all_frames: bool = Fals
 
     ``P = pack(chain, qlim)``. Returns ``(T, status)`` with T (..., 4, 4), or
     (..., m + 1, 4, 4) with ``all_frames``.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> arm = models.planar(2)
+    >>> T, status = evaluate(pack(arm.chain, arm.qlim), arm.chain, np.array([0.0, np.pi / 2]))
+    >>> T[:3, 3].round(12), status
+    (array([1., 1., 0.]), 0)
     """
     lead = q.shape[:-1]
     size = math.prod(lead)
@@ -210,5 +240,15 @@ def fk(chain: Chain, q: np.ndarray, *, backend: str = "auto") -> np.ndarray:
 
 
 def fk_all(chain: Chain, q: np.ndarray, *, backend: str = "auto") -> np.ndarray:
-    """Base and every link frame (..., m + 1, 4, 4) for validated float64 q (..., n)."""
+    """Base and every link frame (..., m + 1, 4, 4) for validated float64 q (..., n).
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> arm = models.planar(2)
+    >>> fk_all(arm.chain, np.array([0.0, np.pi / 2]))[:, :3, 3].round(12)
+    array([[0., 0., 0.],
+           [1., 0., 0.],
+           [1., 1., 0.]])
+    """
     return evaluate(pack(chain), chain, q, True, backend)[0]

@@ -270,6 +270,15 @@ def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=
     revolute entries in degrees (tolerances stay in rad).
     ``mask_frame="tool"``: error, Jacobian and `mask` in the tool frame, so
     ``mask=[1, 1, 1, 1, 1, 0]`` asks for the position and the tool z axis only.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> puma = models.puma560()
+    >>> T = puma.fk(puma.random_q(100, rng=0))
+    >>> res = ik(puma, T, rng=0)                                       # what puma.ik(T) calls
+    >>> bool(res.success.all()), bool(np.allclose(puma.fk(res.q), T, atol=1e-8))
+    (True, True)
     """
     if degrees is not False:
         return _to_degrees(robot, degrees, ik(
@@ -353,6 +362,15 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
     switch or a too coarse path), 3 "limit" (a joint within `LIMIT_TOL` = 1e-6 of its
     limit: the path is being bent by it), 2 "singular" (inverse condition of J below `singular_tol`, or, for
     6 joints, det J changed sign since the previous pose: a singularity was crossed).
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> puma = models.puma560()
+    >>> q_path = np.linspace([0.1, -0.6, 0.2, 0.3, 0.5, 0.1], [0.3, -0.4, 0.4, 0.2, 0.7, 0.3], 8)
+    >>> res = ik_path(puma, puma.fk(q_path), q_path[0])
+    >>> bool(res.success.all()), bool(np.allclose(res.q, q_path, atol=1e-6))
+    (True, True)
     """
     q0 = robot._q(q0, degrees)
     if q0.shape != (robot.n,):

@@ -32,7 +32,15 @@ BATCH_PARALLEL = 64  # batches at least this large use the parallel kernel
 
 
 def packed(chain: Chain):
-    """(kernels, P): the numba kernel namespace (None without numba) and the packed chain."""
+    """(kernels, P): the numba kernel namespace (None without numba) and the packed chain.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> K, P = packed(models.planar(2).chain)
+    >>> (K is None) == (P is None)                                     # both None without Numba
+    True
+    """
     K = _K[0]
     if K is None:
         from . import _ik_kernels
@@ -46,7 +54,17 @@ def packed(chain: Chain):
 
 
 def jacobian(chain: Chain, q: np.ndarray, frame: str = "base", *, backend: str | None = None) -> np.ndarray:
-    """Geometric Jacobian (..., 6, n) for validated q (..., n); `frame` is "base" or "tool"."""
+    """Geometric Jacobian (..., 6, n) for validated q (..., n); `frame` is "base" or "tool".
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> J = jacobian(models.planar(2).chain, np.array([0.0, np.pi / 2]))
+    >>> J[[0, 1, 5]].round(12)                                          # vx, vy, wz rows of the planar 2R
+    array([[-1., -1.],
+           [ 1.,  0.],
+           [ 1.,  1.]])
+    """
     tool = frame == "tool"
     K, P = packed(chain) if backend != "numpy" else (None, None)
     if K is None:
@@ -64,7 +82,16 @@ def jacobian(chain: Chain, q: np.ndarray, frame: str = "base", *, backend: str |
 
 
 def fk_jacobian_numpy(chain: Chain, q: np.ndarray):
-    """NumPy reference: (T_base_tool (..., 4, 4), J_base (..., 6, n)); loops over joints only."""
+    """NumPy reference: (T_base_tool (..., 4, 4), J_base (..., 6, n)); loops over joints only.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> chain = models.planar(2).chain
+    >>> T, J = fk_jacobian_numpy(chain, np.array([0.0, np.pi / 2]))
+    >>> T[:3, 3].round(12), bool(np.allclose(J, jacobian(chain, np.array([0.0, np.pi / 2]))))
+    (array([1., 1., 0.]), True)
+    """
     v = chain.joint_values(q)
     T = np.broadcast_to(chain.base, q.shape[:-1] + (4, 4))
     m = chain.n_motions
@@ -100,7 +127,15 @@ def _rows(J: np.ndarray, mask) -> np.ndarray:
 
 
 def singular_values(J: np.ndarray, mask=None) -> np.ndarray:
-    """Singular values (..., min(k, n)) of the task rows of J (k rows selected by `mask`)."""
+    """Singular values (..., min(k, n)) of the task rows of J (k rows selected by `mask`).
+
+    Examples
+    --------
+    >>> J = np.zeros((6, 2))
+    >>> J[0, 0], J[1, 1] = 3.0, 2.0
+    >>> singular_values(J)
+    array([3., 2.])
+    """
     return np.linalg.svd(_rows(J, mask), compute_uv=False)
 
 
@@ -109,18 +144,42 @@ def manipulability(J: np.ndarray, mask=None) -> np.ndarray:
 
     Equals ``sqrt(det(J J^T))`` when the task rows k <= n (6-joint or redundant arms) and
     ``sqrt(det(J^T J))`` when k > n (e.g. the 4-joint lecture arm with all 6 rows).
+
+    Examples
+    --------
+    >>> J = np.zeros((6, 2))
+    >>> J[0, 0], J[1, 1] = 3.0, 2.0
+    >>> float(manipulability(J))                                        # product of the singular values
+    6.0
     """
     return np.prod(singular_values(J, mask), axis=-1)
 
 
 def condition(J: np.ndarray, mask=None) -> np.ndarray:
-    """Ratio of largest to smallest singular value (inf at a singularity)."""
+    """Ratio of largest to smallest singular value (inf at a singularity).
+
+    Examples
+    --------
+    >>> J = np.zeros((6, 2))
+    >>> J[0, 0], J[1, 1] = 3.0, 2.0
+    >>> float(condition(J))
+    1.5
+    """
     s = singular_values(J, mask)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(s[..., -1] > 0, s[..., 0] / np.where(s[..., -1] > 0, s[..., -1], 1.0), np.inf)
 
 
 def is_singular(J: np.ndarray, tol: float, mask=None) -> np.ndarray:
-    """True where the smallest singular value is <= tol times the largest (inverse condition)."""
+    """True where the smallest singular value is <= tol times the largest (inverse condition).
+
+    Examples
+    --------
+    >>> J = np.zeros((2, 6, 2))
+    >>> J[:, 0, 0] = 1.0
+    >>> J[1, 1, 1] = 1.0                                                # first: rank 1, second: rank 2
+    >>> is_singular(J, 1e-6)
+    array([ True, False])
+    """
     s = singular_values(J, mask)
     return s[..., -1] <= tol * s[..., 0]

@@ -92,7 +92,18 @@ class SerialRobot:
     @classmethod
     def from_chain(cls, chain: Chain, *, qlim: ArrayLike | None = None, joint_names: Sequence[str] | None = None,
                    name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None) -> "SerialRobot":
-        """Build a robot directly from a compiled `Chain` (URDF import, conversions)."""
+        """Build a robot directly from a compiled `Chain` (URDF import, conversions).
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> puma = models.puma560()
+        >>> copy = SerialRobot.from_chain(puma.chain, qlim=puma.qlim, name="puma copy")
+        >>> bool(np.allclose(copy.fk([0.1, 0.2, 0.3, 0.4, 0.5, 0.6]), puma.fk([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])))
+        True
+        >>> copy.links is None                                    # built from a chain, not from DH rows
+        True
+        """
         if not isinstance(chain, Chain):
             raise TypeError(f"`chain` must be a kinchain.robot.chain.Chain; got {type(chain).__name__}.")
         n = chain.n
@@ -223,7 +234,18 @@ class SerialRobot:
 
     # -- pictures ---------------------------------------------------------------
     def plot(self, q: ArrayLike, **kwargs):
-        """Draw the robot at `q` with matplotlib; returns the Axes (`kinchain.plot.robot`)."""
+        """Draw the robot at `q` with matplotlib; returns the Axes (`kinchain.plot.robot`).
+
+        Examples
+        --------
+        >>> import matplotlib
+        >>> matplotlib.use("Agg")
+        >>> import matplotlib.pyplot as plt
+        >>> ax = SerialRobot([Link(a=1.0), Link(a=1.0)]).plot([0.3, 0.6])
+        >>> ax.name
+        '3d'
+        >>> plt.close("all")
+        """
         from .. import plot as _plot
 
         return _plot.robot(self, q, **kwargs)
@@ -419,11 +441,25 @@ class SerialRobot:
         fewer. `mask` (6 bools / weights, nonzero = kept) selects task rows, e.g.
         ``[1, 1, 1, 0, 0, 0]`` for the translational measure (units of length^k: the
         rows mix length and angle otherwise). Shape (...).
+
+        Examples
+        --------
+        >>> arm = SerialRobot([Link(a=1.0), Link(a=1.0)])            # planar 2R: a1 a2 |sin q2| in the plane
+        >>> arm.manipulability([[0.3, np.pi / 2], [0.3, np.pi / 6]], mask=[1, 1, 0, 0, 0, 0]).round(12)
+        array([1. , 0.5])
         """
         return _jacobian.manipulability(self.jacobian(q, degrees=degrees), _task_rows(mask))
 
     def condition(self, q: ArrayLike, *, degrees: bool = False, mask: ArrayLike | None = None) -> np.ndarray:
-        """Condition number of J (largest / smallest singular value; inf when singular), (...)."""
+        """Condition number of J (largest / smallest singular value; inf when singular), (...).
+
+        Examples
+        --------
+        >>> arm = SerialRobot([Link(a=1.0), Link(a=1.0)])
+        >>> golden = (1 + np.sqrt(5)) / 2                          # J = [[-1, -1], [1, 0]] at q = (0, 90 deg)
+        >>> bool(np.isclose(arm.condition([0.0, np.pi / 2], mask=[1, 1, 0, 0, 0, 0]), golden**2))
+        True
+        """
         return _jacobian.condition(self.jacobian(q, degrees=degrees), _task_rows(mask))
 
     def is_singular(self, q: ArrayLike, *, tol: float = 1e-6, degrees: bool = False,
@@ -433,6 +469,12 @@ class SerialRobot:
         Robots with fewer than 6 joints use the singular values of their n columns, so the
         4-joint lecture arm is singular only where its own columns are dependent; `mask`
         restricts to task rows as in `manipulability`.
+
+        Examples
+        --------
+        >>> arm = SerialRobot([Link(a=1.0), Link(a=1.0)])
+        >>> arm.is_singular([[0.3, 0.0], [0.3, 1.0]], mask=[1, 1, 0, 0, 0, 0])   # stretched out / bent
+        array([ True, False])
         """
         tol = check_positive(tol, "tol")
         return _jacobian.is_singular(self.jacobian(q, degrees=degrees), tol, _task_rows(mask))
@@ -481,6 +523,15 @@ class SerialRobot:
         that failed: "not_converged", "jump" (a joint moved more than ``max_step``, default
         0.5 rad), "limit", "singular" (``singular_tol=1e-3`` on the inverse condition, or
         det J changing sign). Other options as for `ik`.
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> puma = models.puma560()
+        >>> q_path = np.linspace([0.1, -0.6, 0.2, 0.3, 0.5, 0.1], [0.3, -0.4, 0.4, 0.2, 0.7, 0.3], 8)
+        >>> res = puma.ik_path(puma.fk(q_path), q_path[0])
+        >>> bool(res.success.all()), bool(np.allclose(res.q, q_path, atol=1e-6))   # stays on q0's branch
+        (True, True)
         """
         return _ik.ik_path(self, T_path, q0, **options)
 
@@ -489,6 +540,16 @@ class SerialRobot:
 
         `path` is a `kinchain.traj.CartesianTrajectory`; the result reports where the
         robot could not stay on q0's branch or within its limits.
+
+        Examples
+        --------
+        >>> from kinchain import models, traj
+        >>> puma = models.puma560()
+        >>> q0 = np.array([0.1, -0.6, 0.2, 0.3, 0.5, 0.1])
+        >>> path = traj.cartesian(puma.fk(q0), puma.fk(q0 + 0.05), 10)    # a straight line in space
+        >>> res = puma.follow(path, q0)
+        >>> res.ok, res.traj.q.shape
+        (True, (10, 6))
         """
         from .. import traj as _traj
 
@@ -562,19 +623,46 @@ class SerialRobot:
         """Write the DH table to a .yaml/.json file (`kinchain.io.save_robot`); returns the path.
 
         ``kinchain.load_robot(robot.save(path))`` rebuilds an identical robot.
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> from kinchain import load_robot, models
+        >>> arm = models.lecture_arm()
+        >>> path = arm.save(pathlib.Path(tempfile.mkdtemp()) / "arm.yaml")
+        >>> bool(np.allclose(load_robot(path).fk([0.1, 0.2, 0.3, 0.4]), arm.fk([0.1, 0.2, 0.3, 0.4])))
+        True
         """
         from ..io import save_robot
 
         return save_robot(self, path, angles=angles)
 
     def fk_symbolic(self, *, simplify: bool = True):
-        """T_base_tool as a sympy Matrix in q1..qn (`kinchain.symbolic.fk_symbolic`)."""
+        """T_base_tool as a sympy Matrix in q1..qn (`kinchain.symbolic.fk_symbolic`).
+
+        Examples
+        --------
+        >>> SerialRobot([Link(a=1.0), Link(a=1.0)]).fk_symbolic()[0, 3]
+        cos(q1) + cos(q1 + q2)
+        """
         from .symbolic import fk_symbolic
 
         return fk_symbolic(self, simplify=simplify)
 
     def to_urdf(self, path) -> None:
-        """Write the chain as a URDF file, lengths in m (`kinchain.urdf.to_urdf`)."""
+        """Write the chain as a URDF file, lengths in m (`kinchain.urdf.to_urdf`).
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> from kinchain import load_robot, models
+        >>> puma = models.puma560()
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "puma.urdf"
+        >>> puma.to_urdf(path)
+        >>> q = puma.random_q(5, rng=0)
+        >>> bool(np.allclose(load_robot(path).fk(q), puma.fk(q)))
+        True
+        """
         from ..urdf import to_urdf
 
         to_urdf(self, path)
@@ -585,6 +673,16 @@ class SerialRobot:
         """A DH-table robot (plus base/tool) with `robot`'s FK (`kinchain.urdf.chain_to_dh`).
 
         Raises ValueError naming the joints when a joint is coupled (mimic).
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> ur5 = models.ur5()
+        >>> from_chain = SerialRobot.from_chain(ur5.chain)                 # no DH table, e.g. from a URDF
+        >>> dh = SerialRobot.from_chain_dh(from_chain, "modified")
+        >>> q = ur5.random_q(5, rng=0)
+        >>> dh.convention, bool(np.allclose(dh.fk(q), ur5.fk(q)))
+        ('modified', True)
         """
         from ..urdf import chain_to_dh
 

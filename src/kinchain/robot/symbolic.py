@@ -120,7 +120,13 @@ def euler_matrix(seq: str, angles=None, *, homogeneous: bool = False):
 
 
 def joint_symbols(n: int):
-    """The real symbols q1..qn that `fk_symbolic` uses (a tuple)."""
+    """The real symbols q1..qn that `fk_symbolic` uses (a tuple).
+
+    Examples
+    --------
+    >>> joint_symbols(3)
+    (q1, q2, q3)
+    """
     import sympy
 
     return tuple(sympy.symbols(f"q1:{n + 1}", real=True))
@@ -132,6 +138,11 @@ def exact(x: float, *, angle: bool = False):
     Angles that are (to 1e-15) a rational multiple of pi with denominator
     up to 360 become that multiple; other numbers become the rational their
     shortest decimal representation spells (0.4318 -> 2159/5000).
+
+    Examples
+    --------
+    >>> exact(0.4318), exact(math.pi / 2, angle=True), exact(-90 * math.pi / 180, angle=True)
+    (2159/5000, pi/2, -pi/2)
     """
     import sympy
 

@@ -22,11 +22,10 @@ import kinchain
 ALLOW = {
     # argparse plumbing behind `kinchain COMMAND`; documented by --help, tested in tests/test_cli_*.py
     ("kinchain.cli.", "register"),
-    # TEMPORARY (issue 11, item 8): the file readers/writers are being moved into a kinchain/io/ package in
-    # parallel; their Examples come with the move. Delete these lines once that has landed.
-    ("kinchain.io", "load_robot"), ("kinchain.io", "save_robot"), ("kinchain.io", "robot_from_dict"),
-    ("kinchain.io", "robot_to_dict"), ("kinchain.io", "robot_from_rows"),
-    ("kinchain.urdf", "from_urdf_string"), ("kinchain.urdf", "to_urdf"), ("kinchain.urdf", "chain_to_dh"),
+    # TEMPORARY (issue 11, items 2 and 8): these three are being rewritten and moved (URDF in the wild, the
+    # kinchain/io/ package, DH extraction beside the chain) in parallel; their Examples come with that
+    # work. Delete these lines once it has landed.
+    ("kinchain.io", "load_robot"), ("kinchain.urdf", "from_urdf_string"), ("kinchain.urdf", "chain_to_dh"),
 }
 _EXAMPLES = re.compile(r"^\s*Examples\s*\n\s*-{3,}\s*\n(?:.*\n)*?\s*>>> ", re.MULTILINE)
 

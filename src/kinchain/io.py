@@ -142,6 +142,15 @@ def robot_from_dict(data: Any, *, source: str = "robot", default_name: str = "")
     Returns
     -------
     SerialRobot
+
+    Examples
+    --------
+    >>> data = {"name": "two_link", "unit": "m", "angles": "deg",
+    ...         "links": [{"a": 1, "alpha": 0, "d": 0, "theta": 0, "joint": "revolute", "qlim": [-90, 90]},
+    ...                   {"a": 1, "alpha": 0, "d": 0, "theta": 0, "joint": "revolute"}]}
+    >>> arm = robot_from_dict(data)
+    >>> arm.name, arm.qlim[0].round(4), arm.fk([0.0, np.pi / 2])[:3, 3].round(12)
+    ('two_link', array([-1.5708,  1.5708]), array([1., 1., 0.]))
     """
     if not isinstance(data, Mapping):
         raise RobotFileError(f"{_pre(source)}must hold a mapping with keys {', '.join(ROBOT_KEYS)}; "
@@ -171,6 +180,14 @@ def robot_from_rows(rows: Sequence, *, convention: str = "standard", angles: str
     Angles (alpha, theta, a revolute joint's offset, revolute limits and
     revolute config entries) are in `angles` ("deg" or "rad"); lengths in `unit`. Errors name
     `source` and the row, e.g. ``rows[1]: `a` must be a number; got 'x'.``
+
+    Examples
+    --------
+    >>> rows = [{"a": 0.5, "alpha": 90, "d": 0.2, "theta": 0, "joint": "revolute"},
+    ...         {"a": 0, "alpha": 0, "d": 0, "theta": 0, "joint": "prismatic", "qlim": [0, 0.3]}]
+    >>> arm = robot_from_rows(rows, angles="deg", name="rp")
+    >>> arm.n, arm.revolute.tolist(), arm.qlim[1].tolist()            # the prismatic limit stays in m
+    (2, [True, False], [0.0, 0.3])
     """
     _choice(convention, "convention", ("standard", "modified"), source)
     _choice(angles, "angles", ("deg", "rad"), source)
@@ -297,6 +314,16 @@ def save_robot(robot: SerialRobot, path, *, angles: str | None = None) -> pathli
     -------
     pathlib.Path
         `path`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from kinchain import models
+    >>> arm = models.lecture_arm()
+    >>> path = save_robot(arm, pathlib.Path(tempfile.mkdtemp()) / "arm.json")
+    >>> again = load_robot(path)
+    >>> again.name, bool(np.allclose(again.fk([0.1, 0.2, 0.3, 0.4]), arm.fk([0.1, 0.2, 0.3, 0.4])))
+    ('lecture_arm', True)
     """
     path = pathlib.Path(path)
     ext = path.suffix.lower()
@@ -312,6 +339,15 @@ def robot_to_dict(robot: SerialRobot, *, angles: str | None = None) -> dict:
     """The file mapping of a DH-built robot (the inverse of `robot_from_dict`).
 
     See `save_robot` for `angles`.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> d = robot_to_dict(models.lecture_arm())
+    >>> d["unit"], d["angles"], d["links"][0]["a"], d["links"][0]["alpha"]
+    ('mm', 'deg', 20, -90)
+    >>> robot_from_dict(d).name
+    'lecture_arm'
     """
     if not isinstance(robot, SerialRobot):
         raise TypeError(f"`robot` must be a kinchain.SerialRobot; got {type(robot).__name__}.")

@@ -382,6 +382,17 @@ def to_urdf(robot: SerialRobot, path) -> None:
     row with the row's fixed transforms as its origin; a non-identity base adds
     a root link ``world``, a non-identity tool a leaf link ``tool0``. Coupled
     joints become ``<mimic>`` joints. See `to_urdf_string` and docs/urdf.md.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from kinchain import models
+    >>> arm = models.lecture_arm()                                    # mm: the URDF is in m
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "arm.urdf"
+    >>> to_urdf(arm, path)
+    >>> again = load_urdf(path)
+    >>> again.unit, bool(np.allclose(again.fk([0.1, 0.2, 0.3, 0.4])[:3, 3] * 1000, arm.fk([0.1, 0.2, 0.3, 0.4])[:3, 3]))
+    ('m', True)
     """
     text = to_urdf_string(robot)
     with open(os.fspath(path), "w", encoding="utf-8") as fh:

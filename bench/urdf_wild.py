@@ -34,7 +34,8 @@ CASES = [  # (file, base, tip given) ; the default tip is tried too
     ("panda.urdf", None, "panda_rightfinger"), ("ur5_robot.urdf", "base", "tool0"), ("ur5_robot.urdf", None, "ee_link"),
     ("ur10_robot.urdf", "base", "tool0"), ("double_pendulum.urdf", None, None), ("kuka_iiwa.urdf", None, None),
     ("xacro/arm_expanded.urdf", None, None), ("xacro/arm_description/urdf/arm.urdf.xacro", None, None),
-    ("wild/clean.urdf", None, None), ("wild/fixed_mimic.urdf", None, "tool0"), ("wild/mimic_missing.urdf", None, "tool0"),
+    ("wild/clean.urdf", None, None), ("wild/fixed_mimic.urdf", None, "tool0"),
+    ("wild/mimic_missing.urdf", None, "tool0"),
     ("wild/gazebo_prefix.urdf", None, None), ("wild/swapped_limits.urdf", None, "tool0"),
     ("wild/xacro_leftover.urdf", None, None), ("wild/namespace_whitespace.urdf", None, None),
     ("wild/industrial.urdf", None, None),
@@ -187,7 +188,9 @@ def main():
             pin_err = "-"
         else:
             try:
-                pin_err = f"{max(float(np.max(np.abs(_pin_fk(text, b, t, dict(zip(robot.joint_names, row)), mimic) - Ti))) for row, Ti in zip(q, T)):.1e}"
+                err = max(float(np.max(np.abs(_pin_fk(text, b, t, dict(zip(robot.joint_names, row)), mimic) - Ti)))
+                          for row, Ti in zip(q, T))
+                pin_err = f"{err:.1e}"
             except Exception as exc:  # noqa: BLE001 - Pinocchio refusing a file is a result
                 pin_err = f"pin refuses: {str(exc).splitlines()[0][:50]}"
         rows.append([label, chain, "yes" if default is not None else "no (several leaves)", "yes", note,

@@ -20,7 +20,7 @@ from kinchain.io.urdf import URDFError, URDFNotSupportedError, URDFWarning, from
 
 WILD = {  # file -> (tip to pass or None for the default, text the one warning must contain or None)
     "clean.urdf": (None, None),
-    "fixed_mimic.urdf": ("tool0", "joint 'finger_left_joint': only revolute, continuous and prismatic joints can mimic"),
+    "fixed_mimic.urdf": ("tool0", "joint 'finger_left_joint': only revolute, continuous and prismatic joints"),
     "mimic_missing.urdf": ("tool0", "joint 'finger_a_joint': mimic joint 'gripper_joint' is not"),
     "gazebo_prefix.urdf": (None, None),
     "swapped_limits.urdf": ("tool0", "joint 'pan_joint': limit lower 1 > upper -1, read as unlimited"),

@@ -356,7 +356,8 @@ def _select_path(tree, base, tip, src):
         if link in cycle:
             raise URDFError(f"{src}: joints form a cycle through link(s) {', '.join(map(repr, cycle))}.")
     if cycle:
-        tree.notes["links " + ", ".join(map(repr, cycle))] = f"links {', '.join(map(repr, cycle))} form a cycle, ignored"
+        names = ", ".join(map(repr, cycle))
+        tree.notes["links " + names] = f"links {names} form a cycle, ignored"
     if base is None:
         if len(roots) > 1:
             raise URDFError(f"{src}: several root links ({', '.join(roots)}); pass `base`.")
@@ -447,6 +448,17 @@ def to_urdf(robot: SerialRobot, path) -> None:
     row with the row's fixed transforms as its origin; a non-identity base adds
     a root link ``world``, a non-identity tool a leaf link ``tool0``. Coupled
     joints become ``<mimic>`` joints. See `to_urdf_string` and docs/urdf.md.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from kinchain import models
+    >>> arm = models.lecture_arm()                                    # mm: the URDF is in m
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "arm.urdf"
+    >>> to_urdf(arm, path)
+    >>> again = load_urdf(path)
+    >>> again.unit, bool(np.allclose(again.fk([0.1, 0.2, 0.3, 0.4])[:3, 3] * 1000, arm.fk([0.1, 0.2, 0.3, 0.4])[:3, 3]))
+    ('m', True)
     """
     text = to_urdf_string(robot)
     with open(os.fspath(path), "w", encoding="utf-8") as fh:
@@ -484,7 +496,7 @@ def to_urdf_string(robot: SerialRobot) -> str:
         else:
             el = _fixed(root, jname, parent, child, origin, scale, jtype=jtype)
             ET.SubElement(el, "axis", xyz=_fmt(axis))
-            lim_attrs = {"effort": "0", "velocity": "0"}
+            lim_attrs: dict = {"effort": "0", "velocity": "0"}
             if jtype != "continuous":
                 s = scale if jtype == "prismatic" else 1.0
                 lim_attrs.update(lower=_fmt([lim[0] * s]), upper=_fmt([lim[1] * s]))
@@ -583,6 +595,14 @@ def chain_to_dh(robot_or_chain, convention: str = "standard", *, tol: float = 1e
 
     `robot_or_chain` is a SerialRobot or a Chain; names, limits, unit and configs carry over
     (``SerialRobot.from_chain_dh``). ValueError names the joints when a joint is coupled (mimic).
+
+    Examples
+    --------
+    >>> from kinchain import Link
+    >>> arm = SerialRobot([Link(a=1.0, alpha=np.pi / 2), Link(a=0.5, d=0.2)])
+    >>> dh = chain_to_dh(from_urdf_string(to_urdf_string(arm)))
+    >>> bool(np.allclose(dh.fk([0.3, -0.7]), arm.fk([0.3, -0.7]), atol=1e-12)), dh.convention
+    (True, 'standard')
     """
     if isinstance(robot_or_chain, Chain):
         robot_or_chain = SerialRobot.from_chain(robot_or_chain)

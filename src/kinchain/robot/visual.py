@@ -116,7 +116,15 @@ class Visual:
 
 
 def check_visuals(visuals: Sequence[Visual], n_frames: int) -> tuple[Visual, ...]:
-    """`visuals` as a tuple with ``frame`` in ``0 .. n_frames - 1`` (``-1`` -> last); TypeError/ValueError."""
+    """`visuals` as a tuple with ``frame`` in ``0 .. n_frames - 1`` (``-1`` -> last); TypeError/ValueError.
+
+    Examples
+    --------
+    >>> v = Visual(link="tip", frame=-1, T_frame_visual=np.eye(4), origin=np.eye(4), geometry="sphere",
+    ...            size=(0.1,), mesh=None, mesh_found=False, rgba=None)
+    >>> [w.frame for w in check_visuals([v], n_frames=3)]
+    [2]
+    """
     if isinstance(visuals, (str, bytes)):
         raise TypeError("`visuals` must be a sequence of kinchain.Visual; got a string.")
     out = []

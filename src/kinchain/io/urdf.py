@@ -94,7 +94,7 @@ def load_urdf(path, base: str | None = None, tip: str | None = None, *, package_
         Built with `SerialRobot.from_chain`: joint names, limits (continuous
         joints unlimited) and mimic couplings from the file, unit "m",
         ``configs["home"]`` = zero clipped into the limits, ``visuals`` (see
-        docs/urdf.md#visuals).
+        docs/urdf.md#visual-geometry).
 
     Raises
     ------
@@ -110,7 +110,7 @@ def load_urdf(path, base: str | None = None, tip: str | None = None, *, package_
     -----
     URDFWarning
         At most one per load, naming the elements outside the chain that were
-        ignored (see docs/urdf.md#wild), a swapped limit on the chain, or mesh
+        ignored (see docs/urdf.md#urdf-files-as-found-in-the-wild), a swapped limit on the chain, or mesh
         files that were not found.
 
     Examples

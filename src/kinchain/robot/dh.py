@@ -5,7 +5,7 @@ frames on their common normals (Spong's rules for "standard", Craig's for
 "modified"); the base and tool transforms take what the table cannot hold.
 With base and tool free, every chain whose joints are each driven by one
 variable with multiplier +-1 has an exact DH description; coupled (mimic)
-joints do not. See docs/urdf.md#dh. It works on a `Chain` and returns plain
+joints do not. See docs/urdf.md#finding-dh-parameters. It works on a `Chain` and returns plain
 `Link` rows, so it sits below `SerialRobot`, whose `from_chain_dh` builds the
 robot from them (``kinchain.io.urdf.chain_to_dh`` is the same for a robot or chain).
 """

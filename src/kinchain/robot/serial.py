@@ -231,7 +231,7 @@ class SerialRobot:
     def visuals(self) -> tuple[Visual, ...]:
         """Visual geometry for viewers (`kinchain.Visual`): one per URDF ``<visual>``; ``()`` for DH robots.
 
-        World pose at q: ``robot.fk_all(q)[..., v.frame, :, :] @ v.T_frame_visual`` (docs/urdf.md#visuals).
+        World pose at q: ``robot.fk_all(q)[..., v.frame, :, :] @ v.T_frame_visual`` (docs/urdf.md#visual-geometry).
         """
         return self._visuals
 

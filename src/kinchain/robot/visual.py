@@ -3,7 +3,7 @@
 A URDF robot lists one `Visual` per ``<visual>`` element of the links on its
 chain (``robot.visuals``); DH robots have none. The geometry's pose in the
 robot's base frame at q is ``robot.fk_all(q)[..., v.frame, :, :] @ v.T_frame_visual``.
-Mesh files are never read here: a `Visual` only names them. See docs/urdf.md#visuals.
+Mesh files are never read here: a `Visual` only names them. See docs/urdf.md#visual-geometry.
 """
 
 from __future__ import annotations

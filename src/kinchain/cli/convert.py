@@ -1,4 +1,4 @@
-"""``kinchain convert IN OUT``: between DH table files (.yaml/.json) and URDF (.urdf).
+"""``kinchain convert IN OUT``: between DH table files (.yaml/.json) and URDF (.urdf; .xacro as input).
 
 Reading a URDF picks the chain with ``--base``/``--tip``; writing a DH table
 from a URDF finds the DH parameters (``--convention``) with
@@ -20,10 +20,12 @@ _TABLES = (".yaml", ".yml", ".json")
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "convert", help="convert between DH table files (.yaml/.json) and URDF (.urdf)",
-        description="Read IN (a .yaml/.json DH table, a .urdf file or a model name) and write OUT "
+        description="Read IN (a .yaml/.json DH table, a .urdf or .xacro file, or a model name) and write OUT "
                     "(.yaml/.json/.urdf). URDF -> DH finds a DH table plus base and tool transforms "
                     "with the same forward kinematics.")
-    p.add_argument("input", metavar="IN", help="a .yaml/.json/.urdf file or a model name (see `kinchain robots`)")
+    p.add_argument("input", metavar="IN",
+                   help="a .yaml/.json/.urdf/.xacro file or a model name (see `kinchain robots`); xacro's "
+                        "$(find pkg) and package:// resolve through ROS_PACKAGE_PATH")
     p.add_argument("output", metavar="OUT", help="the .yaml/.yml/.json/.urdf file to write")
     p.add_argument("--base", metavar="LINK", help="URDF input: link to use as the base (default: the root)")
     p.add_argument("--tip", metavar="LINK", help="URDF input: link to use as the tool (default: the only leaf)")

@@ -1,0 +1,78 @@
+"""``kinchain view``: the arm as one self-contained HTML page (sliders, live T6, playback).
+
+``kinchain view ROBOT [Q...] [--deg] [--traj FILE.csv] [-o page.html] [--open]``;
+the CSV is what ``kinchain traj`` writes (columns t, q1..qn, qd.., qdd..;
+with ``--deg`` its revolute columns are read as degrees, like Q).
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+import types
+
+import numpy as np
+
+from ._common import add_robot_argument, parse_joint_values, resolve_robot
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("view", help="the arm in the browser: one offline HTML page",
+                              description="Write one self-contained HTML page showing ROBOT with a slider "
+                              "per joint, the live T6, the DH table and, with --traj, trajectory playback. "
+                              "It opens from file:// with no server and no network.")
+    add_robot_argument(p)
+    p.add_argument("q", nargs="*", metavar="Q", help="start joint values (rad, or deg with --deg) or one "
+                   "configuration name (default: the trajectory's first row, else home)")
+    p.add_argument("--deg", action="store_true", help="revolute joint values (Q and the CSV) are in degrees")
+    p.add_argument("--traj", metavar="FILE.csv", default=None,
+                   help="joint trajectory to play, as `kinchain traj ... -o FILE.csv` writes it")
+    p.add_argument("-o", "--output", default=None, help="page to write (default: ROBOT.html here; "
+                   "a temporary file with --open)")
+    p.add_argument("--open", action="store_true", help="open the page in the default web browser")
+    p.set_defaults(func=_run)
+
+
+def read_traj_csv(path: str, robot, degrees: bool):
+    """Times t (N,) and joint rows q (N, n) (rad) from a `kinchain traj` CSV (header t, q1..qn, ...)."""
+    if not os.path.exists(path):
+        raise ValueError(f"--traj file {path!r} does not exist.")
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    n = robot.n
+    want = ["t"] + [f"q{i + 1}" for i in range(n)]
+    if header[:n + 1] != want or (len(header) > n + 1 and header[n + 1] != "qd1"):
+        raise ValueError(f"--traj {path!r} must be a `kinchain traj` CSV for {n} joints "
+                         f"(header {','.join(want)},qd1..); got {','.join(header[:n + 2])!r}.")
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise ValueError(f"--traj {path!r}: not a table of numbers ({exc}).") from None
+    if data.shape[0] == 0 or data.shape[1] != len(header):
+        raise ValueError(f"--traj {path!r} must hold at least one row of {len(header)} numbers.")
+    q = data[:, 1:n + 1]
+    if degrees:
+        q = np.where(np.asarray(robot.revolute, dtype=bool), np.deg2rad(q), q)
+    return types.SimpleNamespace(t=data[:, 0], q=q)   # what view.html reads of a Trajectory
+
+
+def _run(args) -> int:
+    from kinchain import view
+    robot = resolve_robot(args.robot)
+    q = parse_joint_values(robot, args.q, degrees=args.deg) if args.q else None
+    trajectory = read_traj_csv(args.traj, robot, args.deg) if args.traj else None
+    if args.output is not None:
+        out = pathlib.Path(args.output)
+    elif args.open:
+        out = pathlib.Path(tempfile.mkdtemp(prefix="kinchain-view-")) / "view.html"
+    else:
+        out = pathlib.Path(f"{robot.name or 'robot'}.html")
+    view.save(robot, out, q, trajectory=trajectory)
+    print(f"wrote {out}")
+    if args.open:
+        import webbrowser
+        webbrowser.open(out.resolve().as_uri())
+    return 0

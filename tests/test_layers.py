@@ -38,6 +38,7 @@ LAYERS = {
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
     "kinchain.plot": 10,
+    "kinchain.view": 10,
     "kinchain.cli": 11,
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
@@ -50,7 +51,7 @@ ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.traj"),
     ("kinchain.io", "kinchain.urdf"),  # load_robot dispatches .urdf files at call time
 }
-HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL")
+HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "meshcat", "playwright", "IPython")
 
 
 def _module_name(path: pathlib.Path) -> str:

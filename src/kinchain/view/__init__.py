@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike
 
 from ._page import page_data, render
 
-__all__ = ["html", "save", "show", "Page"]
+__all__ = ["Page", "html", "save", "show"]
 
 
 def _joint_rows(robot, values, name: str, degrees: bool, tail_only: bool) -> np.ndarray:

@@ -31,7 +31,7 @@ def renderer_files() -> tuple[pathlib.Path, pathlib.Path]:
     if spec is None or not spec.submodule_search_locations:
         raise ModuleNotFoundError("kinchain.view needs the meshcat viewer bundle, which is not installed: "
                                   "pip install 'kinchain[view]'.", name="meshcat")
-    dist = pathlib.Path(list(spec.submodule_search_locations)[0]) / "viewer" / "dist"
+    dist = pathlib.Path(next(iter(spec.submodule_search_locations))) / "viewer" / "dist"
     bundle, licence = dist / "main.min.js", dist / "main.min.js.LICENSE.txt"
     if not bundle.is_file():
         raise ModuleNotFoundError(f"the meshcat package has no viewer bundle at {bundle}; reinstall it: "

@@ -1,12 +1,16 @@
 """Regenerate every committed picture under docs/img/ (run from anywhere).
 
-    python docs/make_pictures.py
+    python docs/make_pictures.py          # everything
+    python docs/make_pictures.py view     # only the browser view's screenshots
 
 - ``docs/img/lecture_arm.png``: the README picture, the lecture's toy arm at
   (0, -90 deg, 0, 0), made by the ``kinchain plot`` command itself.
 - ``docs/img/gallery_<model>.png``: one picture per robot of ``kinchain.models``
   at a named configuration (see GALLERY_CONFIG), shown in docs/gallery.md.
 - ``docs/img/lecture_arm_move.gif``: a short ``kinchain animate`` move.
+- ``docs/img/view_*.png``: the browser view (``kinchain.view``) screenshotted by
+  headless Chromium through playwright (``view`` and ``test`` extras, Debian's
+  ``chromium``; skipped with a note when either is missing), see docs/view.md.
 
 Pictures are drawn headless (Agg) and stored as palette PNGs to stay small.
 """
@@ -87,11 +91,72 @@ def gallery_picture(name: str) -> pathlib.Path:
     return out
 
 
+VIEW_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
+             "--disable-component-update", "--no-first-run", "--disable-sync"]
+
+
+def view_pictures() -> list[pathlib.Path]:
+    """Screenshots of kinchain.view pages: the lecture arm, a Puma trajectory, the Panda URDF's visuals."""
+    import shutil
+    import tempfile
+
+    import numpy as np
+
+    from kinchain import models, traj, view
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        chromium = None
+    if chromium is None:
+        print("view pictures skipped: needs playwright and Debian's chromium (.ci/browser-setup)")
+        return []
+    arm, puma = models.lecture_arm(), models.puma560()
+    shots = [("view_lecture_arm.png", arm, {"q": arm.configs["shown"]}, None),
+             ("view_trajectory.png", puma, {"trajectory": traj.quintic(puma.configs["ready"],
+                                                                       np.array([1.2, -0.4, 0.3, 0.8, 1.0, 0.5]), 60)},
+              "document.getElementById('kc-scrub').value = 40; "
+              "document.getElementById('kc-scrub').dispatchEvent(new Event('input'))")]
+    panda_urdf = pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" / "panda.urdf"
+    try:
+        from kinchain import load_robot
+        panda = load_robot(panda_urdf, tip="panda_hand_tcp")
+        if getattr(panda, "visuals", ()):
+            shots.append(("view_panda.png", panda, {"q": panda.configs.get("home", np.zeros(panda.n))}, None))
+        else:
+            print("view_panda.png skipped: robot.visuals is not available in this build")
+    except Exception as exc:  # the picture is optional; say why it is missing
+        print(f"view_panda.png skipped: {exc}")
+    written = []
+    with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
+        browser = pw.chromium.launch(executable_path=chromium, args=VIEW_ARGS)
+        for name, robot, kwargs, script in shots:
+            page_file = view.save(robot, pathlib.Path(tmp) / "page.html", kwargs.pop("q", None), **kwargs)
+            page = browser.new_page(viewport={"width": 1100, "height": 620})
+            page.route("**/*", lambda r: r.continue_() if r.request.url.startswith("file:") else r.abort())
+            page.goto(page_file.resolve().as_uri())
+            page.wait_for_function("window.kinchain && window.kinchain.ready === true", timeout=30000)
+            if script:
+                page.evaluate(script)
+            page.wait_for_timeout(300)
+            out = IMG / name
+            page.screenshot(path=str(out))
+            page.close()
+            _shrink(out)
+            written.append(out)
+        browser.close()
+    return written
+
+
 def main() -> int:
     from kinchain import models
     IMG.mkdir(exist_ok=True)
-    written = [lecture_picture(), lecture_move()]
-    written += [gallery_picture(name) for name in models.names()]
+    if sys.argv[1:] == ["view"]:          # only the browser screenshots
+        written = view_pictures()
+    else:
+        written = [lecture_picture(), lecture_move()]
+        written += [gallery_picture(name) for name in models.names()]
+        written += view_pictures()
     for path in written:
         print(f"{path.relative_to(IMG.parent.parent)}  {path.stat().st_size // 1024} KB")
     return 0

@@ -266,7 +266,7 @@
   function readout() {
     const T = fk.frames[m];
     $("kc-pose").textContent = formatMatrix(T);
-    const rpy = toRpy(T).map(a => (a * DEG).toFixed(2));
+    const rpy = toRpy(T).map(a => (Math.abs(a * DEG) < 0.005 ? 0 : a * DEG).toFixed(2));
     $("kc-xyzrpy").textContent = "xyz [" + D.unit + "]: " + [T[3], T[7], T[11]].map(fmt4).join("  ") +
       "\nrpy [deg]: " + rpy.join("  ");
     for (let i = 0; i < n; i++) {
@@ -457,6 +457,7 @@
   api.toolPose = () => fk.frames[m].slice();
   api.fkAll = qq => fkAll(qq || q).frames.map(T => T.slice());
   api.formatMatrix = formatMatrix;
+  api.viewer = viewer;               // the meshcat Viewer, for embedding (its scene is z-up; ours is under /kinchain)
   api.visualPoses = () => visuals.map(v => { const e = v.holder.matrix.elements; return [0, 1, 2, 3].flatMap(i => [e[i], e[4 + i], e[8 + i], e[12 + i]]); });
   api.visualVertexCounts = () => visuals.map(v => v.holder.children[0].geometry.attributes.position.count);
 
@@ -467,7 +468,7 @@
     const c = [0, 1, 2].map(k => (lo3[k] + hi3[k]) / 2 / L);
     const r = Math.max(Math.hypot(hi3[0] - lo3[0], hi3[1] - lo3[1], hi3[2] - lo3[2]) / 2 / L, 0.3);
     viewer.camera.fov = 40;
-    const el = 25 / DEG, az = -60 / DEG, dist = 1.7 * r / Math.sin(viewer.camera.fov / 2 / DEG);
+    const el = 25 / DEG, az = -60 / DEG, dist = 1.4 * r / Math.sin(viewer.camera.fov / 2 / DEG);
     const eye = [c[0] + dist * Math.cos(el) * Math.cos(az), c[1] + dist * Math.cos(el) * Math.sin(az), c[2] + dist * Math.sin(el)];
     // the camera lives in three.js' y-up frame: (x, y, z) z-up -> (x, z, -y)
     viewer.camera.position.set(eye[0], eye[2], -eye[1]);

@@ -96,7 +96,11 @@ VIEW_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disabl
 
 
 def view_pictures() -> list[pathlib.Path]:
-    """Screenshots of kinchain.view pages: the lecture arm, a Puma trajectory, the Panda URDF's visuals."""
+    """Screenshots of kinchain.view pages: the lecture arm, a Puma trajectory, a URDF's visual geometry.
+
+    The visuals picture uses tests/data/urdf/view_primitives.urdf (boxes, cylinders, spheres: the
+    Panda's meshes are not shipped) and needs ``robot.visuals``; without it the picture is skipped.
+    """
     import shutil
     import tempfile
 
@@ -117,16 +121,12 @@ def view_pictures() -> list[pathlib.Path]:
                                                                        np.array([1.2, -0.4, 0.3, 0.8, 1.0, 0.5]), 60)},
               "document.getElementById('kc-scrub').value = 40; "
               "document.getElementById('kc-scrub').dispatchEvent(new Event('input'))")]
-    panda_urdf = pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" / "panda.urdf"
-    try:
-        from kinchain import load_robot
-        panda = load_robot(panda_urdf, tip="panda_hand_tcp")
-        if getattr(panda, "visuals", ()):
-            shots.append(("view_panda.png", panda, {"q": panda.configs.get("home", np.zeros(panda.n))}, None))
-        else:
-            print("view_panda.png skipped: robot.visuals is not available in this build")
-    except Exception as exc:  # the picture is optional; say why it is missing
-        print(f"view_panda.png skipped: {exc}")
+    from kinchain import load_robot
+    prims = load_robot(pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" / "view_primitives.urdf")
+    if getattr(prims, "visuals", ()):
+        shots.append(("view_visuals.png", prims, {"q": np.array([0.6, 0.5, -1.1])}, None))
+    else:
+        print("view_visuals.png skipped: robot.visuals is not available in this build")
     written = []
     with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
         browser = pw.chromium.launch(executable_path=chromium, args=VIEW_ARGS)

@@ -27,7 +27,7 @@ if CHROMIUM is None:
 ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
         "--disable-component-update", "--no-first-run", "--disable-sync", "--disable-gpu-sandbox"]
 URDFS = ["double_pendulum.urdf", "kuka_iiwa.urdf", "panda.urdf:panda_hand_tcp", "panda.urdf:panda_rightfinger",
-         "ur10_robot.urdf:tool0", "ur5_robot.urdf:tool0"]
+         "ur10_robot.urdf:tool0", "ur5_robot.urdf:tool0", "view_primitives.urdf"]
 
 
 @pytest.fixture(scope="module")
@@ -261,17 +261,32 @@ def test_visuals_posed_by_fk_all(opened, tmp_path, rng):
     assert p.page.locator("#kc-stick").is_checked() is False               # visuals replace the stick figure
 
 
-@pytest.mark.skipif(not hasattr(models.panda(), "visuals"), reason="needs robot.visuals from the URDF branch")
-def test_panda_urdf_visuals_drawn(opened, urdf_dir):
+NEEDS_VISUALS = pytest.mark.skipif(not hasattr(models.panda(), "visuals"),
+                                   reason="needs robot.visuals from the URDF branch")
+
+
+@NEEDS_VISUALS
+def test_urdf_primitive_visuals_drawn(opened, urdf_dir, rng):
+    from kinchain import load_robot
+    robot = load_robot(urdf_dir / "view_primitives.urdf")
+    assert [v.geometry for v in robot.visuals].count("mesh") == 0 and len(robot.visuals) == 7
+    q = robot.random_q(1, rng=rng)[0]
+    p = opened(robot, q)
+    assert p.js("window.kinchain.visualCount") == 7
+    T_all = robot.fk_all(q)
+    want = np.stack([T_all[v.frame] @ v.T_frame_visual for v in robot.visuals])
+    _assert_pose(p.js("window.kinchain.visualPoses()"), want, 1.0)
+    assert p.page.locator("#kc-stick").is_checked() is False
+
+
+@NEEDS_VISUALS
+def test_panda_urdf_without_meshes_keeps_the_stick_figure(opened, urdf_dir):
+    """The Panda's visuals are meshes that are not shipped: nothing to inline, the stick figure stays."""
     from kinchain import load_robot
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         robot = load_robot(urdf_dir / "panda.urdf", tip="panda_hand_tcp")
-    q = robot.configs.get("home", np.zeros(robot.n))
-    p = opened(robot, q)
     drawn = [v for v in robot.visuals if v.geometry != "mesh" or v.mesh_found]
+    p = opened(robot)
     assert p.js("window.kinchain.visualCount") == len(drawn)
-    if drawn:
-        T_all = robot.fk_all(q)
-        want = np.stack([T_all[v.frame] @ v.T_frame_visual for v in drawn])
-        _assert_pose(p.js("window.kinchain.visualPoses()"), want, 1.0)
+    assert p.page.locator("#kc-stick").is_checked() is (len(drawn) < len(robot.visuals))

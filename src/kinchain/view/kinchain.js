@@ -140,13 +140,14 @@
   const linkTriads = [];
   for (let i = 1; i < m; i++) { const t = triad(0.08 * L); t.visible = false; root.add(t); linkTriads.push(t); }
 
-  // floor grid in the base frame's z = 0 plane, about twice the reach, with round spacing
-  (function grid() {
+  // floor grid in the base frame's z = 0 plane (lower if the arm starts below it), about twice the reach
+  const floor = (function grid() {
     const step = Math.pow(10, Math.floor(Math.log10(L / 4)));
     const cells = Math.max(4, 2 * Math.ceil(L / step));
     const g = new THREE.GridHelper(cells * step, cells, 0x888888, 0xcccccc);
     g.rotation.x = Math.PI / 2;
     root.add(g);
+    return g;
   })();
 
   // visual geometry of URDF robots (robot.visuals): primitives and inlined meshes
@@ -463,8 +464,10 @@
 
   // camera: look at the arm (frame origins at the start, the trajectory's path) from azimuth -60, elevation 30 deg
   (function frameCamera() {
-    const pts = fk.frames.map(origin).concat(fk.joints.map(origin), pathPoints);
+    const pts = fk.frames.map(origin).concat(fk.joints.map(origin), pathPoints,
+      visuals.map(v => origin(mul(fk.frames[v.data.frame], v.data.T))));
     const lo3 = [0, 1, 2].map(k => Math.min(...pts.map(p => p[k]))), hi3 = [0, 1, 2].map(k => Math.max(...pts.map(p => p[k])));
+    floor.position.z = Math.min(0, lo3[2]);
     const c = [0, 1, 2].map(k => (lo3[k] + hi3[k]) / 2 / L);
     const r = Math.max(Math.hypot(hi3[0] - lo3[0], hi3[1] - lo3[1], hi3[2] - lo3[2]) / 2 / L, 0.3);
     viewer.camera.fov = 40;

@@ -563,6 +563,12 @@ def _t6_text(T: np.ndarray) -> str:
 def teach(robot, q0: ArrayLike | None = None, *, degrees: bool = False) -> Teach:
     """Interactive teach panel: one slider per joint and a live readout of T6.
 
+    For interactive work the browser view is the tool of choice: ``kinchain
+    view ROBOT`` or `kinchain.view.show` (docs/view.md) redraws in about a
+    millisecond per slider move, runs in any browser or notebook without a
+    Python process behind it, and also shows the DH table, playback and IK.
+    This matplotlib panel remains for desktop windows and ``%matplotlib widget``.
+
     Works with any interactive backend and in notebooks with the widget
     backend (``%matplotlib widget``, ipympl); under Agg it still builds, and
     sliders can be moved programmatically (``panel.sliders[0].set_val(0.5)``).

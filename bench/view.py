@@ -27,7 +27,7 @@ import time
 import warnings
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from _util import machine_note, print_table  # noqa: E402
+from _util import machine_note, print_table
 
 ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
         "--disable-component-update", "--no-first-run", "--disable-sync"]
@@ -102,7 +102,8 @@ def main() -> int:
                          statistics.median(page_ready), statistics.median(handler), statistics.median(finished),
                          statistics.median(frame)])
         browser.close()
-    print_table(f"kinchain view in headless Chromium ({machine_note()}, load {open('/proc/loadavg').read().split()[0]})",
+    load = pathlib.Path("/proc/loadavg").read_text().split()[0] if os.path.exists("/proc/loadavg") else "?"
+    print_table(f"kinchain view in headless Chromium ({machine_note()}, load {load})",
                 ["robot", "page size", "ready, wall [s]", "ready, page time [s]",
                  "slider handler [ms]", "handler + gl.finish [ms]", "to 2nd animation frame [ms]"], rows)
     print("\ntargets: ready < 1.5 s, slider move (FK + redraw) < 20 ms; medians over "

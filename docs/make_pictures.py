@@ -119,8 +119,8 @@ def view_pictures() -> list[pathlib.Path]:
     shots = [("view_lecture_arm.png", arm, {"q": arm.configs["shown"]}, None),
              ("view_trajectory.png", puma, {"trajectory": traj.quintic(puma.configs["ready"],
                                                                        np.array([1.2, -0.4, 0.3, 0.8, 1.0, 0.5]), 60)},
-              "document.getElementById('kc-scrub').value = 40; "
-              "document.getElementById('kc-scrub').dispatchEvent(new Event('input'))")]
+              ("document.getElementById('kc-scrub').value = 40; "
+               "document.getElementById('kc-scrub').dispatchEvent(new Event('input'))"))]
     from kinchain import load_robot
     prims = load_robot(pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" / "view_primitives.urdf")
     if getattr(prims, "visuals", ()):

@@ -290,3 +290,27 @@ def test_panda_urdf_without_meshes_keeps_the_stick_figure(opened, urdf_dir):
     p = opened(robot)
     assert p.js("window.kinchain.visualCount") == len(drawn)
     assert p.page.locator("#kc-stick").is_checked() is (len(drawn) < len(robot.visuals))
+
+
+def test_drag_tool_handle_follows_with_position_ik(opened, lecture_arm):
+    """Dragging the tool's ball with the mouse moves the arm; each step's result is re-checked by robot.fk."""
+    p = opened(lecture_arm, [20.0, -45.0, 60.0, 10.0], degrees=True)      # mid-workspace, elbow bent
+    q_start = np.array(p.js("window.kinchain.getQ()"))
+    x, y = p.js("window.kinchain.toolScreen()")
+    p.page.mouse.move(x, y)
+    p.page.mouse.down()
+    p.page.mouse.move(x + 12, y + 10, steps=3)
+    p.page.mouse.up()
+    res = p.js("window.kinchain.lastIK")
+    assert res is not None and res["positionOnly"] is True
+    q = np.array(p.js("window.kinchain.getQ()"))
+    assert np.abs(q - q_start).max() > 1e-3, "the arm did not follow the drag"
+    np.testing.assert_allclose(q, res["q"], atol=0)
+    target = np.array(res["target"]).reshape(4, 4)[:3, 3]
+    err = np.linalg.norm(lecture_arm.fk(q)[:3, 3] - target)
+    assert err == pytest.approx(res["positionError"], rel=1e-6, abs=1e-12)
+    assert res["success"] == bool(err <= 1e-9 * lecture_arm.chain.length_scale and lecture_arm.within_limits(q))
+    assert res["success"], "a small drag inside the workspace must be solved"
+    # the camera did not orbit: the tool is now drawn where the mouse left it
+    x2, y2 = p.js("window.kinchain.toolScreen()")
+    assert abs(x2 - (x + 12)) < 2 and abs(y2 - (y + 10)) < 2

@@ -207,6 +207,9 @@
   const targetMarker = new THREE.Group();
   { const s = new THREE.Mesh(new THREE.SphereGeometry(0.025 * L, 20, 10), MAT.target); targetMarker.add(s); targetMarker.add(triad(0.08 * L)); }
   targetMarker.visible = false; root.add(targetMarker);
+  // the tool's drag handle (a translucent ball at the tool origin; see "drag the tool's handle" below)
+  const handle = new THREE.Mesh(new THREE.SphereGeometry(0.05 * L, 20, 10), material(0x00a0e0, { transparent: true, opacity: 0.3 }));
+  root.add(handle);
 
   const stickBox = document.getElementById("kc-stick");
   const framesBox = document.getElementById("kc-frames");
@@ -223,6 +226,7 @@
         C.prismatic[i] ? 0.05 * L : 0.035 * L);
     }
     setMatrix(baseTriad, F[0]); setMatrix(toolTriad, F[m]);
+    handle.position.set(F[m][3], F[m][7], F[m][11]);
     linkTriads.forEach((t, k) => { setMatrix(t, F[k + 1]); t.visible = framesBox.checked; });
     for (const v of visuals) setMatrix(v.holder, mul(F[v.data.frame], v.data.T));
     stick.visible = stickBox.checked;
@@ -376,43 +380,52 @@
   const lo = D.qlim.map((l, i) => l[0] === null ? (D.revolute[i] ? -Infinity : D.range[i][0]) : l[0]);
   const hi = D.qlim.map((l, i) => l[1] === null ? (D.revolute[i] ? Infinity : D.range[i][1]) : l[1]);
   const clip = x => x.map((v, i) => Math.min(hi[i], Math.max(lo[i], v)));
-  function dls(G, q0, maxIter) {
+  // rows: the task rows solved for (0..5 = full pose; 0..2 = position only, the orientation is free)
+  function dls(G, q0, maxIter, rows) {
     const W = 1 / D.lengthScale;         // position errors weighed in units of the arm's length scale
+    const weigh = e => rows.map(r => r < 3 ? e[r] * W : e[r]);
+    const done = err => err.pos <= D.ik.tolPos * D.lengthScale && (rows.length < 6 || err.rot <= D.ik.tolRot);
     let x = clip(q0.slice()), f = fkAll(x), err = poseError(f.frames[m], G), it = 0;
     let lambda = 1e-2;
-    const tolPos = D.ik.tolPos * D.lengthScale, tolRot = D.ik.tolRot;
-    for (; it < maxIter && !(err.pos <= tolPos && err.rot <= tolRot); it++) {
-      const J = jacobian(f).map((row, r) => row.map(v => r < 3 ? v * W : v));
-      const e = err.e.map((v, r) => r < 3 ? v * W : v);
+    for (; it < maxIter && !done(err); it++) {
+      const Jf = jacobian(f);
+      const J = rows.map(r => Jf[r].map(v => r < 3 ? v * W : v));
+      const e = weigh(err.e);
       const E = e.reduce((s, v) => s + v * v, 0);
-      const A = [0, 1, 2, 3, 4, 5].map(r => [0, 1, 2, 3, 4, 5].map(c => J[r].reduce((s, v, j) => s + v * J[c][j], 0) + (r === c ? lambda * lambda + 1e-12 : 0)));
+      const k = rows.length;
+      const A = J.map((row, a) => J.map((col, b) => row.reduce((s, v, j) => s + v * col[j], 0) + (a === b ? lambda * lambda + 1e-12 : 0)));
       const y = solve6(A, e);
-      const dq = new Array(n).fill(0).map((_, j) => J.reduce((s, row, r) => s + row[j] * y[r], 0));
+      const dq = new Array(n).fill(0).map((_, j) => { let s = 0; for (let r = 0; r < k; r++) s += J[r][j] * y[r]; return s; });
       const xn = clip(x.map((v, j) => v + dq[j]));
       const fn = fkAll(xn), en = poseError(fn.frames[m], G);
-      const En = en.e.map((v, r) => r < 3 ? v * W : v).reduce((s, v) => s + v * v, 0);
+      const En = weigh(en.e).reduce((s, v) => s + v * v, 0);
       if (En < E) { x = xn; f = fn; err = en; lambda = Math.max(lambda / 3, 1e-9); } else { lambda = Math.min(lambda * 4, 1e3); }
     }
-    return { q: x, iterations: it, err: err };
+    return { q: x, iterations: it, err: err, done: done(err) };
   }
+  // target: 16 numbers (row-major T_base_tool) or [x, y, z, roll, pitch, yaw] (rad);
+  // options: maxIter (200), restarts (20, random starts within the slider ranges), seed, positionOnly (false), q0
   api.solveIK = function (target, options) {
-    const opts = Object.assign({ maxIter: 200, restarts: 20, seed: 1 }, options || {});
+    const opts = Object.assign({ maxIter: 200, restarts: 20, seed: 1, positionOnly: false, q0: q }, options || {});
     const G = target.length === 16 ? target.slice() : fromRpy(target.slice(0, 3), target.slice(3, 6));
+    const rows = opts.positionOnly ? [0, 1, 2] : [0, 1, 2, 3, 4, 5];
+    const cost = res => res.err.pos / D.lengthScale + (opts.positionOnly ? 0 : res.err.rot);
     let rnd = opts.seed >>> 0 || 1;
     const rand = () => { rnd ^= rnd << 13; rnd >>>= 0; rnd ^= rnd >>> 17; rnd ^= rnd << 5; rnd >>>= 0; return rnd / 4294967296; };
     let best = null, total = 0;
     for (let r = 0; r <= opts.restarts; r++) {
-      const start = r === 0 ? q : D.range.map(([a, b]) => a + (b - a) * rand());
-      const res = dls(G, start, opts.maxIter);
+      const start = r === 0 ? opts.q0 : D.range.map(([a, b]) => a + (b - a) * rand());
+      const res = dls(G, start, opts.maxIter, rows);
       total += res.iterations;
-      if (!best || res.err.pos / D.lengthScale + res.err.rot < best.err.pos / D.lengthScale + best.err.rot) best = res;
-      if (best.err.pos <= D.ik.tolPos * D.lengthScale && best.err.rot <= D.ik.tolRot) break;
+      if (!best || cost(res) < cost(best)) best = res;
+      if (best.done) break;
     }
     // the honest check: a fresh FK of the returned q, within the limits, against the tolerances
     const check = poseError(fkAll(best.q).frames[m], G);
     const within = best.q.every((v, i) => v >= lo[i] && v <= hi[i]);
-    const success = within && check.pos <= D.ik.tolPos * D.lengthScale && check.rot <= D.ik.tolRot;
-    return { q: best.q, success: success, iterations: total, positionError: check.pos, rotationError: check.rot };
+    const success = within && check.pos <= D.ik.tolPos * D.lengthScale && (opts.positionOnly || check.rot <= D.ik.tolRot);
+    return { q: best.q, success: success, iterations: total, positionError: check.pos, rotationError: check.rot,
+             positionOnly: opts.positionOnly };
   };
   const ikFields = ["x", "y", "z", "roll", "pitch", "yaw"].map((name, k) => {
     const lab = document.createElement("label");
@@ -426,18 +439,63 @@
     [T[3], T[7], T[11]].forEach((v, k) => { ikFields[k].value = String(+v.toFixed(6)); });
     rpy.forEach((v, k) => { ikFields[3 + k].value = String(+(v * DEG).toFixed(4)); });
   }
-  api.goTo = function (xyz, rpyDeg) {
-    const G = fromRpy(xyz, rpyDeg.map(a => a / DEG));
-    setMatrix(targetMarker, G); targetMarker.visible = true;
-    const res = api.solveIK(G);
+  function showStatus(res) {
     const st = $("kc-ik-status");
     st.className = res.success ? "kc-ok" : "kc-fail";
     st.textContent = (res.success ? "solved" : "not solved (closest configuration shown)") +
-      ": position error " + res.positionError.toExponential(2) + " " + D.unit + ", rotation error " +
-      res.rotationError.toExponential(2) + " rad, " + res.iterations + " iterations";
+      (res.positionOnly ? " (position only)" : "") + ": position error " + res.positionError.toExponential(2) + " " +
+      D.unit + (res.positionOnly ? "" : ", rotation error " + res.rotationError.toExponential(2) + " rad") +
+      ", " + res.iterations + " iterations";
+  }
+  function goToPose(G, options) {
+    setMatrix(targetMarker, G); targetMarker.visible = true;
+    const res = api.solveIK(G, options);
+    res.target = G.slice();
+    showStatus(res);
     api.setQ(res.q);
     api.lastIK = res;
     return res;
+  }
+  api.goTo = (xyz, rpyDeg) => goToPose(fromRpy(xyz, rpyDeg.map(a => a / DEG)));
+
+  // drag the tool's handle (the translucent ball): the arm follows through position-only IK from where it is
+  const canvas = viewer.renderer.domElement;
+  const ray = new THREE.Raycaster();
+  let dragging = null;
+  const ndc = ev => { const r = canvas.getBoundingClientRect(); return new THREE.Vector2((ev.clientX - r.left) / r.width * 2 - 1, -(ev.clientY - r.top) / r.height * 2 + 1); };
+  canvas.addEventListener("pointerdown", ev => {
+    root.updateMatrixWorld(true);
+    ray.setFromCamera(ndc(ev), viewer.camera);
+    const hit = ray.intersectObject(handle, false);
+    if (!hit.length) return;
+    ev.stopPropagation(); ev.preventDefault();
+    viewer.controls.enabled = false;           // no orbiting while the tool is dragged
+    // drag in the plane through the tool origin facing the camera, keeping where on the ball it was grabbed
+    const normal = new THREE.Vector3(); viewer.camera.getWorldDirection(normal);
+    const centre = handle.getWorldPosition(new THREE.Vector3());
+    const plane = new THREE.Plane().setFromNormalAndCoplanarPoint(normal, centre);
+    const grab = new THREE.Vector3();
+    if (!ray.ray.intersectPlane(plane, grab)) return;
+    dragging = { plane: plane, offset: grab.sub(centre), T: fk.frames[m].slice() };
+    canvas.setPointerCapture(ev.pointerId);
+  });
+  canvas.addEventListener("pointermove", ev => {
+    if (!dragging) return;
+    ray.setFromCamera(ndc(ev), viewer.camera);
+    const p = new THREE.Vector3();
+    if (!ray.ray.intersectPlane(dragging.plane, p)) return;
+    root.worldToLocal(p.sub(dragging.offset));
+    const G = dragging.T.slice(); G[3] = p.x; G[7] = p.y; G[11] = p.z;
+    goToPose(G, { positionOnly: true, restarts: 0, maxIter: 60 });
+  });
+  const endDrag = () => { if (dragging) { dragging = null; viewer.controls.enabled = true; } };
+  canvas.addEventListener("pointerup", endDrag);
+  canvas.addEventListener("pointercancel", endDrag);
+  api.toolScreen = function () {                // client (CSS pixel) coordinates of the tool's origin
+    root.updateMatrixWorld(true);
+    const o = origin(fk.frames[m]), v = new THREE.Vector3(o[0], o[1], o[2]).applyMatrix4(root.matrixWorld).project(viewer.camera);
+    const r = canvas.getBoundingClientRect();
+    return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
   };
   $("kc-ik-here").addEventListener("click", fillTarget);
   $("kc-ik-solve").addEventListener("click", () => {

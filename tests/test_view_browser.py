@@ -314,3 +314,29 @@ def test_drag_tool_handle_follows_with_position_ik(opened, lecture_arm):
     # the camera did not orbit: the tool is now drawn where the mouse left it
     x2, y2 = p.js("window.kinchain.toolScreen()")
     assert abs(x2 - (x + 12)) < 2 and abs(y2 - (y + 10)) < 2
+
+
+def test_page_solutions_are_ik_all_branches(opened, puma, rng):
+    """The page's distinct IK solutions of one target: each re-checked by fk, each one of robot.ik_all's."""
+    for q_goal in puma.random_q(50, rng=rng):                            # a target with >= 4 branches within limits
+        T_goal = puma.fk(q_goal)
+        closed = puma.ik_all(T_goal)
+        if closed.within_limits.sum() >= 4:
+            break
+    ref = closed.q[closed.within_limits]
+    p = opened(puma)
+    sols = p.js("T => window.kinchain.solveAll(T)", T_goal.reshape(-1).tolist())
+    assert 2 <= len(sols) <= len(ref)
+    for s in sols:
+        q = np.array(s["q"])
+        err_p, err_r = se3.distance(puma.fk(q), T_goal)
+        assert err_p <= 1e-9 * puma.chain.length_scale and err_r <= 1e-9 and bool(puma.within_limits(q))
+        gap = np.abs(np.angle(np.exp(1j * (ref - q)))).max(axis=-1)       # joint differences modulo 2 pi
+        assert gap.min() < 1e-6, "a page solution that is not one of ik_all's"
+    # the panel lists them; choosing one puts the arm there
+    rpy = so3.to_rpy(T_goal[:3, :3], degrees=True)
+    p.js("([xyz, rpy]) => window.kinchain.goTo(xyz, rpy)", [T_goal[:3, 3].tolist(), rpy.tolist()])
+    options = p.page.locator("#kc-ik-branch option")
+    assert options.count() == len(p.js("window.kinchain.solutions")) >= 2
+    p.page.locator("#kc-ik-branch").select_option("1")
+    np.testing.assert_array_equal(p.js("window.kinchain.getQ()"), p.js("window.kinchain.solutions[1].q"))

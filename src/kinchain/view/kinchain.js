@@ -456,7 +456,46 @@
     api.lastIK = res;
     return res;
   }
-  api.goTo = (xyz, rpyDeg) => goToPose(fromRpy(xyz, rpyDeg.map(a => a / DEG)));
+  api.goTo = (xyz, rpyDeg) => {
+    const G = fromRpy(xyz, rpyDeg.map(a => a / DEG));
+    const res = goToPose(G);
+    listSolutions(G);
+    return res;
+  };
+
+  // several solutions of one target: DLS from random starts, each kept only if a fresh FK meets the
+  // tolerances within the limits; duplicates (revolute differences wrapped to (-pi, pi]) dropped.
+  // For closed-form arms these are branches of robot.ik_all found numerically, not its closed form.
+  api.solveAll = function (target, options) {
+    const opts = Object.assign({ restarts: 100, maxIter: 150, seed: 7 }, options || {});
+    const G = target.length === 16 ? target.slice() : fromRpy(target.slice(0, 3), target.slice(3, 6));
+    let rnd = opts.seed >>> 0 || 1;
+    const rand = () => { rnd ^= rnd << 13; rnd >>>= 0; rnd ^= rnd >>> 17; rnd ^= rnd << 5; rnd >>>= 0; return rnd / 4294967296; };
+    const found = [];
+    const wrap = a => a - 2 * Math.PI * Math.round(a / (2 * Math.PI));
+    const same = (a, b) => a.every((v, i) => Math.abs(D.revolute[i] ? wrap(v - b[i]) : v - b[i]) < 1e-6);
+    for (let r = 0; r <= opts.restarts; r++) {
+      const start = r === 0 ? q : D.range.map(([a, b]) => a + (b - a) * rand());
+      const res = dls(G, start, opts.maxIter, [0, 1, 2, 3, 4, 5]);
+      const check = poseError(fkAll(res.q).frames[m], G);
+      const ok = res.q.every((v, i) => v >= lo[i] && v <= hi[i]) && check.pos <= D.ik.tolPos * D.lengthScale && check.rot <= D.ik.tolRot;
+      if (ok && !found.some(f => same(f.q, res.q))) found.push({ q: res.q, positionError: check.pos, rotationError: check.rot });
+    }
+    return found;
+  };
+  function listSolutions(G) {
+    const sel = $("kc-ik-branch"), sols = api.solveAll(G);
+    api.solutions = sols;
+    sel.innerHTML = "";
+    sols.forEach((s, k) => {
+      const o = document.createElement("option"); o.value = String(k);
+      o.textContent = (k + 1) + ": (" + s.q.map((v, i) => D.revolute[i] ? (v * DEG).toFixed(1) + "\u00b0" : v.toFixed(3)).join(", ") + ")";
+      sel.append(o);
+    });
+    $("kc-ik-branches").hidden = sols.length < 2;
+    $("kc-ik-count").textContent = sols.length + " solutions found";
+  }
+  $("kc-ik-branch").addEventListener("change", () => { const s = api.solutions[parseInt($("kc-ik-branch").value, 10)]; if (s) api.setQ(s.q); });
 
   // drag the tool's handle (the translucent ball): the arm follows through position-only IK from where it is
   const canvas = viewer.renderer.domElement;

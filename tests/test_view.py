@@ -32,6 +32,16 @@ def test_page_is_self_contained_and_small(lecture_arm):
     assert page.count("</script>") == 3                        # renderer, data, kinchain.js
 
 
+def test_names_cannot_break_out_of_the_page():
+    from kinchain import Link, SerialRobot
+    evil = "</script><!--<script>alert(1)</script>"
+    robot = SerialRobot([Link(a=1.0, name=evil)], name=evil, configs={evil: [0.0]})
+    page = view.html(robot)
+    assert "alert(1)</script>" not in page and page.count("</script>") == 3
+    d = _data(page)
+    assert d["name"] == evil and d["jointNames"] == [evil] and list(d["configs"]) == [evil]
+
+
 def test_chain_serialized_exactly(lecture_arm):
     """Floats survive as 17 significant digits: the page's chain is bit-equal to robot.chain."""
     for robot in (lecture_arm, models.panda(), models.stanford()):
@@ -153,6 +163,15 @@ def test_cli_plays_a_traj_csv(tmp_path, capsys, lecture_arm):
     want = traj.quintic(np.zeros(4), np.deg2rad([0, -45, 30, 90]), 9)
     np.testing.assert_allclose(d["trajectory"]["q"], want.q, atol=1e-12)
     np.testing.assert_allclose(d["trajectory"]["t"], want.t, atol=1e-15)
+
+
+def test_cli_open_uses_the_browser(tmp_path, capsys, monkeypatch):
+    import webbrowser
+    opened = []
+    monkeypatch.setattr(webbrowser, "open", lambda url: opened.append(url) or True)
+    out = tmp_path / "p.html"
+    assert main(["view", "planar2", "-o", str(out), "--open"]) == 0
+    assert opened == [out.resolve().as_uri()] and out.exists()
 
 
 @pytest.mark.parametrize("argv, match", [

@@ -243,22 +243,28 @@ def test_visuals_posed_by_fk_all(opened, tmp_path, rng):
 
     arm = models.ur5()
     stl = _tetra_stl(tmp_path / "tetra.stl")
+    obj = tmp_path / "tri.obj"
+    obj.write_text("v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n")
     T1 = se3.from_rt(so3.from_rpy([0.1, 0.2, 0.3]), [0.0, 0.05, 0.1])
     vis = (_stand_in_visual(frame=0, geometry="cylinder", size=(0.06, 0.1), rgba=(0.2, 0.2, 0.8, 1.0)),
            _stand_in_visual(frame=2, geometry="box", size=(0.4, 0.08, 0.08), T_frame_visual=T1),
            _stand_in_visual(frame=4, geometry="sphere", size=(0.05,), rgba=(1, 0, 0, 0.5)),
-           _stand_in_visual(frame=-1, geometry="mesh", size=(2.0, 2.0, 2.0), mesh=str(stl), mesh_found=True))
+           _stand_in_visual(frame=-1, geometry="mesh", size=(2.0, 2.0, 2.0), mesh=str(stl), mesh_found=True),
+           _stand_in_visual(frame=1, geometry="mesh", size=(1.0, 1.0, 1.0), mesh=str(obj), mesh_found=True),
+           _stand_in_visual(frame=3, geometry="mesh", size=(1.0, 1.0, 1.0), mesh="package://missing/x.stl"))
     with_visuals = type("WithVisuals", (SerialRobot,), {"visuals": property(lambda self: vis)})
     robot = with_visuals.from_chain(arm.chain, qlim=arm.qlim, name="ur5_visuals")
     q = robot.random_q(1, rng=rng)[0]
     p = opened(robot, q)
-    assert p.js("window.kinchain.visualCount") == 4
-    assert p.js("window.kinchain.visualVertexCounts()")[3] == 12          # 4 triangles of the STL
+    assert p.js("window.kinchain.visualCount") == 5                        # the missing mesh is left out
+    assert p.js("window.kinchain.visualVertexCounts()")[3:] == [12, 3]     # STL: 4 triangles, OBJ: 1
     T_all = robot.fk_all(q)
-    frames = [0, 2, 4, robot.chain.n_motions]
+    frames = [0, 2, 4, robot.chain.n_motions, 1]
     want = np.stack([T_all[f] @ v.T_frame_visual for f, v in zip(frames, vis)])
     _assert_pose(p.js("window.kinchain.visualPoses()"), want, 1.0)
-    assert p.page.locator("#kc-stick").is_checked() is False               # visuals replace the stick figure
+    assert p.page.locator("#kc-stick").is_checked() is True                # a visual is missing: stick figure stays
+    p.page.locator("#kc-stick").uncheck()
+    assert p.js("window.kinchain.viewer.scene_tree.find(['kinchain']).object.children[0].visible") is False
 
 
 NEEDS_VISUALS = pytest.mark.skipif(not hasattr(models.panda(), "visuals"),
@@ -340,3 +346,15 @@ def test_page_solutions_are_ik_all_branches(opened, puma, rng):
     assert options.count() == len(p.js("window.kinchain.solutions")) >= 2
     p.page.locator("#kc-ik-branch").select_option("1")
     np.testing.assert_array_equal(p.js("window.kinchain.getQ()"), p.js("window.kinchain.solutions[1].q"))
+
+
+def test_all_visuals_drawn_hides_the_stick_figure(opened):
+    from kinchain import SerialRobot
+
+    arm = models.planar(2)
+    vis = (_stand_in_visual(frame=1, geometry="box", size=(1.0, 0.1, 0.1), T_frame_visual=se3.transl([-0.5, 0, 0])),)
+    robot = type("WithVisuals", (SerialRobot,), {"visuals": property(lambda self: vis)}).from_chain(arm.chain)
+    p = opened(robot, [0.3, 0.2])
+    assert p.js("window.kinchain.visualCount") == 1
+    assert p.page.locator("#kc-stick").is_checked() is False
+    _assert_pose(p.js("window.kinchain.visualPoses()"), (robot.fk_all([0.3, 0.2])[1] @ vis[0].T_frame_visual)[None], 1.0)

@@ -153,7 +153,7 @@ def render(data: dict, title: str) -> str:
         "CSS": (HERE / "kinchain.css").read_text(encoding="utf-8"),
         "RENDERER": "/* meshcat viewer bundle (MIT), inlined from the installed meshcat package.\n"
                     + licence_text.replace("*/", "* /") + "*/\n" + _script_safe(bundle.read_text(encoding="utf-8")),
-        "DATA": _script_safe(blob),
+        "DATA": blob.replace("<", "\\u003c"),    # JSON has "<" only inside strings: no "</script", no "<!--"
         "JS": _script_safe((HERE / "kinchain.js").read_text(encoding="utf-8")),
     }
     template = (HERE / "page.html").read_text(encoding="utf-8")

@@ -19,8 +19,9 @@ from kinchain.cli import main
 
 
 def _data(page: str) -> dict:
-    blob = re.search(r'<script type="application/json" id="kc-data">(.*?)</script>', page, re.DOTALL).group(1)
-    return json.loads(blob)
+    found = re.search(r'<script type="application/json" id="kc-data">(.*?)</script>', page, re.DOTALL)
+    assert found is not None, "no data blob in the page"
+    return json.loads(found.group(1))
 
 
 def test_page_is_self_contained_and_small(lecture_arm):

@@ -138,12 +138,13 @@ def test_slider_moves_arm_pose_and_drawing(opened, lecture_arm):
     p = opened(lecture_arm, [0.0, -90.0, 0.0, 0.0], degrees=True)
     canvas = p.page.locator("#kc-scene canvas")
     before = _pixels(canvas.screenshot())
+    tool_before = p.js("window.kinchain.toolScreen()")
     slider = p.page.locator('input.kc-joint[data-joint="1"]')
     box = slider.bounding_box()
-    p.page.mouse.click(box["x"] + 0.8 * box["width"], box["y"] + box["height"] / 2)   # a real click on the track
+    p.page.mouse.click(box["x"] + 0.2 * box["width"], box["y"] + box["height"] / 2)   # a real click on the track
     value = float(slider.input_value())
     q = np.array(p.js("window.kinchain.getQ()"))
-    assert value > 30.0                                  # 80 % along [-180, 180] deg
+    assert -125.0 < value < -95.0                        # 20 % along [-180, 180] deg (the thumb was at -90)
     np.testing.assert_allclose(q, [0.0, np.deg2rad(value), 0.0, 0.0], atol=1e-12)
     assert p.page.locator("#kc-pose").inner_text() == format_matrix(lecture_arm.fk(q))
     p.page.wait_for_timeout(100)
@@ -151,6 +152,11 @@ def test_slider_moves_arm_pose_and_drawing(opened, lecture_arm):
     changed = np.any(np.abs(after.astype(int) - before.astype(int)) > 30, axis=-1)
     assert changed.mean() > 0.002, "the drawing did not change"
     assert changed.mean() < 0.5, "more than the arm changed (the camera must stay)"
+    origin = canvas.bounding_box()
+    for x, y in (tool_before, p.js("window.kinchain.toolScreen()")):        # where the tool was and is now
+        r, c = int(y - origin["y"]), int(x - origin["x"])
+        assert 0 <= r < changed.shape[0] and 0 <= c < changed.shape[1], "the tool left the picture"
+        assert changed[max(r - 6, 0):r + 7, max(c - 6, 0):c + 7].any(), "the drawing did not change at the tool"
     assert np.isfinite(p.js("window.kinchain.lastUpdateMs")), "the slider handler records its time (bench/view.py)"
 
 

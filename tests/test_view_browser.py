@@ -363,4 +363,5 @@ def test_all_visuals_drawn_hides_the_stick_figure(opened):
     p = opened(robot, [0.3, 0.2])
     assert p.js("window.kinchain.visualCount") == 1
     assert p.page.locator("#kc-stick").is_checked() is False
-    _assert_pose(p.js("window.kinchain.visualPoses()"), (robot.fk_all([0.3, 0.2])[1] @ vis[0].T_frame_visual)[None], 1.0)
+    want = robot.fk_all([0.3, 0.2])[1] @ vis[0].T_frame_visual
+    _assert_pose(p.js("window.kinchain.visualPoses()"), want[None], 1.0)

@@ -8,7 +8,7 @@ robot's data are inlined. It shows the arm (solid links, joint axes,
 red/green/blue triads at base and tool, a floor grid, z up), URDF visual
 geometry from ``robot.visuals`` where there is some, one slider per joint,
 the live T6 as ``kinchain fk`` prints it, position and roll-pitch-yaw
-(docs/conventions.md#roll-pitch-yaw), the DH table of DH robots, buttons
+(docs/conventions.md#rpy), the DH table of DH robots, buttons
 for ``robot.configs``, trajectory playback with the tool's path, and a
 target pose solved by IK in the page. See docs/view.md.
 
@@ -66,7 +66,8 @@ def _trajectory(robot, trajectory, degrees: bool) -> dict | None:
         qs = _joint_rows(robot, trajectory.q, "trajectory.q", degrees, True)
         t = np.array(trajectory.t, dtype=np.float64).reshape(-1)
         if t.shape[0] != qs.shape[0] or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
-            raise ValueError(f"`trajectory.t` must hold {qs.shape[0]} finite, non-decreasing times; got shape {t.shape}.")
+            raise ValueError(f"`trajectory.t` must hold {qs.shape[0]} finite, non-decreasing times; "
+                             f"got shape {t.shape}.")
     else:
         qs = _joint_rows(robot, trajectory, "trajectory", degrees, True)
         t = np.arange(qs.shape[0]) / 30.0                             # plain rows: 30 frames per second
@@ -159,7 +160,17 @@ class Page:
                 'sandbox="allow-scripts allow-downloads"></iframe>')
 
     def save(self, path) -> pathlib.Path:
-        """Write the page to `path`."""
+        """Write the page to `path`; returns the path.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> from kinchain import models, view
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     out = view.show(models.planar(2)).save(pathlib.Path(tmp) / "arm.html")
+        ...     out.read_text().startswith("<!DOCTYPE html>")
+        True
+        """
         path = pathlib.Path(os.fspath(path))
         path.write_text(self.html, encoding="utf-8")
         return path

@@ -39,6 +39,7 @@ LAYERS = {
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
     "kinchain.plot": 10,
+    "kinchain.view": 10,
     "kinchain.cli": 11,
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
@@ -50,7 +51,7 @@ ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.plot"),
     ("kinchain.robot.serial", "kinchain.traj"),
 }
-HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro")
+HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro", "meshcat", "playwright", "IPython")
 
 
 def _module_name(path: pathlib.Path) -> str:

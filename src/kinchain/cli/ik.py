@@ -51,6 +51,14 @@ def _angles_out(robot, q, degrees):
     return np.where(robot.revolute, np.rad2deg(q), q) if degrees else q
 
 
+SMALL = 16  # at most this many poses: solved on NumPy, so the command never imports Numba (~0.5 s)
+
+
+def _backend(count: int):
+    """NumPy for a few poses (no Numba import, no compile wait), the default (compiled) for pose files."""
+    return "numpy" if count <= SMALL and "numba" not in sys.modules else None
+
+
 def _options(robot, args):
     opts = {"rng": args.seed}
     if args.position_only:
@@ -79,7 +87,7 @@ def _ik(args) -> int:
         return _all(robot, T, args)
     opts = _options(robot, args)
     q0 = opts.pop("q0", None)
-    res = robot.ik(T, q0, **opts)
+    res = robot.ik(T, q0, backend=_backend(1), **opts)
     q = _angles_out(robot, res.q, args.deg)
     if args.json:
         print_json({"robot": robot.name, "unit": robot.unit, "degrees": args.deg, "q": q,
@@ -142,7 +150,7 @@ def _pose_file(robot, args) -> int:
     T = se3.from_rt(so3.from_rpy(poses[:, 3:], degrees=args.deg), poses[:, :3])
     opts = _options(robot, args)
     q0 = opts.pop("q0", None)
-    res = robot.ik(T, q0, **opts)
+    res = robot.ik(T, q0, backend=_backend(len(T)), **opts)
     q = _angles_out(robot, res.q, args.deg)
     if args.json:
         print_json({"robot": robot.name, "unit": robot.unit, "degrees": args.deg, "q": q, "success": res.success,

@@ -277,3 +277,45 @@ def test_lecture_arm_position_plus_one_tool_rotation(lecture_arm):
     assert np.all(np.linalg.norm(Tq[:, :3, 3] - T[res.success, :3, 3], axis=-1) < 1e-9)
     with pytest.raises(ValueError, match=r"`mask_frame` must be 'base' or 'tool'; got 'world'"):
         lecture_arm.ik(T[0], mask_frame="world")
+
+
+def test_active_set_lets_first_attempts_slide_along_limits(panda):
+    # Without the active set (plain clipping) 61% of these first attempts from mid-limits
+    # succeeded; NumPy and the kernel must take the same steps (same iteration counts).
+    rng = np.random.default_rng(2026)
+    T = panda.fk(panda.random_q(300, rng=rng))
+    a = panda.ik(T, restarts=0, backend="numba")
+    b = panda.ik(T, restarts=0, backend="numpy")
+    check_honest(panda, a, T)
+    check_honest(panda, b, T)
+    assert np.array_equal(a.iterations, b.iterations)
+    assert np.array_equal(a.success, b.success)
+    assert a.success.mean() >= 0.75
+
+
+def test_single_target_lean_path_matches_the_general_path(puma):
+    q_true = np.array([0.3, -0.6, 0.4, 0.2, 0.5, -0.1])
+    T = puma.fk(q_true)
+    q0 = q_true + 0.2
+    lean = puma.ik(T, q0, rng=3)                        # float64 (4, 4) target and (n,) start
+    general = puma.ik(T.tolist(), q0.tolist(), rng=3)   # lists take the validating path
+    assert np.array_equal(lean.q, general.q) and lean.iterations == general.iterations
+    check_honest(puma, lean, T[None])
+    assert lean.q.shape == (6,) and np.ndim(lean.success) == 0
+    with pytest.raises(ValueError, match=r"`q` must be finite; got 1 NaN or inf value"):
+        puma.ik(T, np.r_[np.nan, q0[1:]])
+    with pytest.raises(ValueError, match=r"`q` must be finite; got 1 NaN or inf value"):
+        puma.ik(T, np.r_[np.inf, q0[1:]])
+    with pytest.raises(ValueError, match=r"`q` must have shape \(\.\.\., 6\); got \(5,\)"):
+        puma.ik(T, q0[:5])
+
+
+def test_cli_single_pose_never_imports_numba():
+    import subprocess
+    import sys
+
+    code = ("import sys; from kinchain.cli import main; "
+            "rc = main(['ik', 'panda', '--xyz', '0.4', '0.1', '0.5', '--rpy', '180', '0', '0', '--deg']); "
+            "print(rc, 'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "0 False"

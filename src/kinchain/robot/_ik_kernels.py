@@ -349,18 +349,19 @@ def splitmix(state):
     return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-def normal_equations(J, Wl, e, lam, A, g):
-    """A = J^T W J + lam I, g = J^T W e."""
+def normal_equations(J, Wl, e, lam, A, g, fr):
+    """A = F J^T W J F + lam I, g = F J^T W e with F = diag(fr) (fr[a] = 0 holds joint a still)."""
     n = J.shape[1]
     for a in range(n):
         s = 0.0
         for k in range(6):
             s += J[k, a] * Wl[k] * e[k]
-        g[a] = s
+        g[a] = s * fr[a]
         for b in range(a + 1):
             s = 0.0
             for k in range(6):
                 s += J[k, a] * Wl[k] * J[k, b]
+            s *= fr[a] * fr[b]
             A[a, b] = s
             A[b, a] = s
         A[a, a] += lam
@@ -402,7 +403,7 @@ def lm_attempt(P, Tt, q, lo, hi, W, Wl, tolp, tolr, max_iter, wn, win, fac, tool
     """
     n = q.shape[0]
     m = int(P[0])
-    qn, dq, g = buf[0:n], buf[n:2 * n], buf[2 * n:3 * n]
+    qn, dq, g, fr = buf[0:n], buf[n:2 * n], buf[2 * n:3 * n], buf[3 * n:4 * n]
     A = np.empty((n, n))
     cn, en = np.empty(12), np.empty(6)
     Zn, On, Jn = np.empty(3 * m), np.empty(3 * m), np.empty((6, n))
@@ -422,10 +423,24 @@ def lm_attempt(P, Tt, q, lo, hi, W, Wl, tolp, tolr, max_iter, wn, win, fac, tool
         if ep < tolp and er < tolr:
             return it, E, True
         it += 1
-        normal_equations(J, Wl, e, mu * (E + wn), A, g)
+        for a in range(n):
+            fr[a] = 1.0
+        normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
         if not cholesky_solve(A, g, dq):
             mu *= 10.0
             continue
+        # active set: a joint at a limit that the step pushes further out is held, and the
+        # step recomputed for the others (instead of only clipping it, which stalls the attempt)
+        held = False
+        for a in range(n):
+            if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
+                fr[a] = 0.0
+                held = True
+        if held:
+            normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
+            if not cholesky_solve(A, g, dq):
+                mu *= 10.0
+                continue
         for a in range(n):
             x = q[a] + dq[a]
             qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
@@ -473,7 +488,7 @@ def solve_one(P, S, Tt, q0, seed, out):
     win, fac, tool = int(S[o + 7]), S[o + 8], S[o + 9] != 0.0
     q, qbest = np.empty(n), np.empty(n)
     c, Z, O, J, e = np.empty(12), np.empty(3 * m), np.empty(3 * m), np.empty((6, n)), np.empty(6)
-    buf = np.empty(3 * n)
+    buf = np.empty(4 * n)
     state = np.empty(1, dtype=np.uint64)
     state[0] = seed
     for a in range(n):

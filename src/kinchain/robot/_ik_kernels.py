@@ -5,7 +5,7 @@ until `kernels()` imports numba and replaces each, in this module's namespace,
 by its ``numba.njit(cache=True)`` dispatcher (the same pattern as
 ``robot/_kernels.py``); it returns this module, or None when numba is missing
 (callers then use the NumPy paths in ``jacobian.py`` / ``ik.py``). Editing this
-file invalidates the on-disk cache: the next run recompiles (about a minute).
+file invalidates the on-disk cache: the next run recompiles (a few seconds).
 
 Packed chain ``P`` (one flat float64 array, so a call unboxes one argument):
 
@@ -20,11 +20,12 @@ coupling       at ``27 + 29 m``: (m, n) row-major
 
 Kernels: ``fk_jac(P, q, c, Z, O, J, want_j)`` (tool pose ``c`` 3x4 plus the
 geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
-``jac_batch(P, Q, tool, out)``, ``fk_ref(P, q, T)`` (plain 4x4 products, no
+``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, T)`` (plain 4x4 products, no
 shortcuts: the verifier), ``solve_one(P, S, T, q0, seed, out)`` (one LM solve
-with restarts, then `verify`), ``ik_batch(P, S, T, Q0, seed, Out)`` /
-``ik_batch_par`` (``prange`` over targets) / ``ik_path`` (sequential, warm
-started); these three return the index of the first non-rigid target or -1.
+with restarts, then `verify`), ``ik_batch(P, S, T, Q0, seed, k0, Out)`` (run on
+row blocks in threads by ``ik.py``, ``k0`` = the block's first index, so the
+seeds do not depend on the split) / ``ik_path`` (sequential, warm
+started); these two return the index of the first non-rigid target or -1.
 ``S`` packs the solver settings (see `solve_one`), built by ``ik.settings``.
 """
 
@@ -76,17 +77,16 @@ def kernels():
     if "k" not in _STATE:
         from ._jit import jit_into
 
-        ok = jit_into(globals(), inline=_INLINE, plain=_PLAIN, parallel=_PARALLEL)
+        ok = jit_into(globals(), plain=_HELPERS + _PLAIN)
         _STATE["k"] = sys.modules[__name__] if ok else None
     return _STATE["k"]
 
 
-prange = range  # numba.prange once compiled
-_INLINE = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
+# no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
+_HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
            'normal_equations')
-_PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'mat4', 'matmul4', 'fk_ref', 'pose_error',
-          'cholesky_solve', 'lm_attempt', 'solve_one', 'verify', 'first_bad_target', 'ik_batch', 'ik_path')
-_PARALLEL = ('jac_batch', 'ik_batch_par')
+_PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'mat4', 'matmul4', 'copy44', 'fk_ref', 'pose_error',
+          'cholesky_solve', 'lm_attempt', 'solve_one', 'verify', 'first_bad_target', 'ik_batch', 'ik_path', 'jac_batch')
 
 
 def compose(c, A, o):
@@ -179,7 +179,9 @@ def jac_columns(P, c, Z, O, J):
     px, py, pz = c[3], c[7], c[11]
     coupled = P[2] != 0.0
     if coupled:
-        J[:, :] = 0.0
+        for k in range(6):
+            for j in range(n):
+                J[k, j] = 0.0
     oc = HEAD + REC * m
     for i in range(m):
         zx, zy, zz = Z[3 * i], Z[3 * i + 1], Z[3 * i + 2]
@@ -228,7 +230,7 @@ def jac_one(P, q, tool):
 
 def jac_batch(P, Q, tool, out):
     m = int(P[0])
-    for k in prange(Q.shape[0]):
+    for k in range(Q.shape[0]):
         c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
         fk_jac(P, Q[k], c, Z, O, out[k], True)
         if tool:
@@ -263,7 +265,9 @@ def fk_ref(P, q, T):
         mat4(A, P, o)
         matmul4(T, A, tmp)
         ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
-        Mt[:, :] = 0.0
+        for r in range(4):
+            for k in range(4):
+                Mt[r, k] = 0.0
         Mt[3, 3] = 1.0
         if int(P[o + 28]) & 1:
             Mt[0, 0] = Mt[1, 1] = Mt[2, 2] = 1.0
@@ -276,10 +280,16 @@ def fk_ref(P, q, T):
         matmul4(tmp, Mt, T)
         mat4(A, P, o + 12)
         matmul4(T, A, tmp)
-        T[:, :] = tmp
+        copy44(tmp, T)
     mat4(A, P, 15)
     matmul4(T, A, tmp)
-    T[:, :] = tmp
+    copy44(tmp, T)
+
+
+def copy44(src, dst):
+    for r in range(4):
+        for k in range(4):
+            dst[r, k] = src[r, k]
 
 
 def pose_error(Tt, c, e):
@@ -315,9 +325,8 @@ def pose_error(Tt, c, e):
     for j in range(3):
         if j != i:
             u[j] = (R[3 * i + j] + R[3 * j + i]) / (2.0 * u[i] * (1.0 - cth))
-    if u[0] * lx + u[1] * ly + u[2] * lz < 0.0:
-        u = -u
-    e[3], e[4], e[5] = theta * u[0], theta * u[1], theta * u[2]
+    sign = -1.0 if u[0] * lx + u[1] * ly + u[2] * lz < 0.0 else 1.0
+    e[3], e[4], e[5] = sign * theta * u[0], sign * theta * u[1], sign * theta * u[2]
     return theta
 
 
@@ -453,10 +462,16 @@ def lm_attempt(P, Tt, q, lo, hi, W, Wl, tolp, tolr, max_iter, wn, win, fac, tool
         for k in range(6):
             En += 0.5 * Wl[k] * en[k] * en[k]
         if En < E:
-            q[:] = qn
-            c[:] = cn
-            e[:] = en
-            J[:, :] = Jn
+            # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
+            # error-message (string) compilation per kernel
+            for a in range(n):
+                q[a] = qn[a]
+            for k in range(12):
+                c[k] = cn[k]
+            for k in range(6):
+                e[k] = en[k]
+                for a in range(n):
+                    J[k, a] = Jn[k, a]
             E = En
             mu = max(mu * 0.3, MU0)
         else:
@@ -504,7 +519,8 @@ def solve_one(P, S, Tt, q0, seed, out):
         total += it
         if ok or E < Ebest:
             Ebest = E
-            qbest[:] = q
+            for a in range(n):
+                qbest[a] = q[a]
         if ok:
             break
     for a in range(n):
@@ -558,25 +574,15 @@ def first_bad_target(Tt):
     return -1
 
 
-def ik_batch(P, S, Tt, Q0, base, Out):
+def ik_batch(P, S, Tt, Q0, base, k0, Out):
+    """Targets Tt (N, 4, 4), starts Q0 (1 or N, n); target k gets the seed of global index k0 + k."""
     bad = first_bad_target(Tt)
     if bad >= 0:
         return bad
     one = Q0.shape[0] == 1
     for k in range(Tt.shape[0]):
         solve_one(P, S, Tt[k], Q0[0] if one else Q0[k],
-                  np.uint64(base) + np.uint64(k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
-    return -1
-
-
-def ik_batch_par(P, S, Tt, Q0, base, Out):
-    bad = first_bad_target(Tt)
-    if bad >= 0:
-        return bad
-    one = Q0.shape[0] == 1
-    for k in prange(Tt.shape[0]):
-        solve_one(P, S, Tt[k], Q0[0] if one else Q0[k],
-                  np.uint64(base) + np.uint64(k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
+                  np.uint64(base) + np.uint64(k0 + k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
     return -1
 
 
@@ -590,5 +596,6 @@ def ik_path(P, S, Tt, q0, base, Out):
     for k in range(Tt.shape[0]):
         solve_one(P, S, Tt[k], q, np.uint64(base) + np.uint64(k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
         if Out[k, n + 2] > 0.5:
-            q[:] = Out[k, :n]
+            for a in range(n):
+                q[a] = Out[k, a]
     return -1

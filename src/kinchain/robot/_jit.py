@@ -1,35 +1,70 @@
-"""The compile-on-demand step shared by the Numba kernel modules.
+"""The compile-on-demand step shared by the Numba kernel modules, and the thread split of batches.
 
 Each kernel module (``_kernels``, ``_ik_kernels``, ``_analytic_kernels``) is
 plain Python at import; its loader calls :func:`jit_into` with its own
 ``globals()`` and the names to compile, which replaces each function in that
-module's namespace by a ``numba.njit(cache=True)`` dispatcher. Kernels then
-call each other by global name as compiled code, and the machine code is
-cached on disk next to the module (keyed by that module's source).
+module's namespace by a ``numba.njit(cache=True, nogil=True)`` dispatcher.
+Kernels then call each other by global name as compiled code, and the
+machine code is cached on disk next to the module (keyed by that module's
+source).
 
-Serial and ``parallel=True`` twins of a batch loop are separate functions on
-purpose: Numba's on-disk cache keys entries by function and signature, not
-by compile flags, so one function compiled both ways would share one entry.
+Batches run on all cores without ``parallel=True``: the serial kernels
+release the GIL (``nogil``), and :func:`run_split` calls one on contiguous
+row blocks from a small thread pool. That keeps one compiled variant per
+kernel (a ``parallel=True`` twin cost about as much compile time again as the
+serial kernel, and Numba's disk cache cannot hold both flavours of one
+function). ``NUMBA_NUM_THREADS`` (if set) caps the threads, as it would for
+Numba's own pool.
 """
 
 from __future__ import annotations
 
-__all__ = ["jit_into"]
+import os
+
+__all__ = ["jit_into", "run_split", "threads"]
+
+_POOL: list = [None]
 
 
-def jit_into(g: dict, *, inline=(), plain=(), parallel=(), **options) -> bool:
+def jit_into(g: dict, *, inline=(), plain=(), **options) -> bool:
     """Compile the named functions of module globals `g` in place; False without Numba.
 
-    `inline` names are compiled with ``inline="always"``, `parallel` ones with
-    ``parallel=True`` (and ``prange`` in `g` becomes ``numba.prange``);
-    `options` go to every ``numba.njit`` call (e.g. ``error_model="numpy"``).
+    `inline` names are compiled with ``inline="always"`` (Numba IR inlining: only for
+    tiny helpers, it costs compile time in every caller); `options` go to every
+    ``numba.njit`` call (e.g. ``error_model="numpy"``). Every kernel is ``nogil``.
     """
     try:
         import numba
     except ImportError:
         return False
-    g["prange"] = numba.prange
-    for names, flags in ((inline, {"inline": "always"}), (plain, {}), (parallel, {"parallel": True})):
+    for names, flags in ((inline, {"inline": "always"}), (plain, {})):
         for name in names:
-            g[name] = numba.njit(cache=True, **flags, **options)(g[name])
+            g[name] = numba.njit(cache=True, nogil=True, **flags, **options)(g[name])
     return True
+
+
+def threads() -> int:
+    """Threads a batch is split over: ``NUMBA_NUM_THREADS`` if set, else the CPU count."""
+    env = os.environ.get("NUMBA_NUM_THREADS", "")
+    return max(1, int(env) if env.isdigit() else (os.cpu_count() or 1))
+
+
+def run_split(call, rows: int, min_rows: int, blocks_per_thread: int = 1) -> list:
+    """``[call(a, b), ...]`` over contiguous blocks of ``range(rows)``, in order, on the thread pool.
+
+    One block (a direct call, no thread) when there is one thread or fewer than
+    ``2 * min_rows`` rows; otherwise ``threads() * blocks_per_thread`` blocks (more
+    blocks than threads balance work that varies per row, such as IK restarts).
+    """
+    t = threads()
+    if t == 1 or rows < 2 * min_rows:
+        return [call(0, rows)]
+    k = max(2, min(t * blocks_per_thread, rows // min_rows))
+    edges = [rows * i // k for i in range(k + 1)]
+    pool = _POOL[0]
+    if pool is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = _POOL[0] = ThreadPoolExecutor(max_workers=t, thread_name_prefix="kinchain")
+    futures = [pool.submit(call, edges[i], edges[i + 1]) for i in range(k)]
+    return [f.result() for f in futures]

@@ -2,8 +2,7 @@
 
 Nothing here imports Numba at module import. The functions below are plain
 Python; `load()` imports Numba and replaces each of them, in this module's
-namespace, by its ``numba.njit(cache=True)`` dispatcher (``parallel=True`` for
-the ``*_par`` kernels), so a kernel calling a primitive by its global name
+namespace, by its ``numba.njit(cache=True, nogil=True)`` dispatcher, so a kernel calling a primitive by its global name
 calls the compiled primitive. Compilation happens on first call and is cached
 on disk (``__pycache__``), so later processes only load machine code.
 
@@ -45,8 +44,8 @@ outside the limits block).
 Kernels (compiled calls): ``walk(P, q, out)`` (the chain product for one q;
 ``out`` (1, 4, 4) gets the tool pose, (m + 1, 4, 4) every frame),
 ``fk_one(P, q, out)`` (out (4, 4)), ``fk_all_one(P, q, out)``,
-``fk_batch(P, Q, out)`` (Q (N, n), out (N, F, 4, 4)) and ``fk_batch_par`` (the
-same on all cores); each returns the status bits over all rows.
+``fk_batch(P, Q, out)`` (Q (N, n), out (N, F, 4, 4); ``robot/fk.py`` runs it on
+row blocks in threads, ``_jit.run_split``); each returns the status bits over all rows.
 """
 
 from __future__ import annotations
@@ -60,7 +59,6 @@ __all__ = ["HEADER", "REC", "chain_arrays", "load", "loaded"]
 HEADER = 29  # header length of a packed chain
 REC = 29  # length of one motion record
 
-prange = range  # replaced by numba.prange in load()
 
 
 def _flat12(T) -> np.ndarray:
@@ -232,19 +230,7 @@ def fk_batch(P, Q, out):
     """Rows Q (N, n) into out (N, F, 4, 4) (F = 1: tool pose, F = m + 1: every frame)."""
     nan = 0
     lim = 0
-    for k in prange(Q.shape[0]):
-        walk(P, Q[k], out[k])
-        s = check_q(P, Q[k])
-        nan += s & 1
-        lim += s >> 1
-    return (1 if nan else 0) | (2 if lim else 0)
-
-
-def fk_batch_par(P, Q, out):
-    """`fk_batch` over both cores (numba.prange)."""
-    nan = 0
-    lim = 0
-    for k in prange(Q.shape[0]):
+    for k in range(Q.shape[0]):
         walk(P, Q[k], out[k])
         s = check_q(P, Q[k])
         nan += s & 1
@@ -255,7 +241,6 @@ def fk_batch_par(P, Q, out):
 _INLINE = ("load12", "compose", "dh_right", "rotz_right", "shift_right", "axis_rotation", "joint_value",
            "write44", "check_q", "fixed_right", "motion_right")
 _CALLED = ("walk", "fk_one", "fk_all_one", "fk_batch")
-_PARALLEL = ("fk_batch_par",)
 _state = {"loaded": None}
 
 
@@ -269,7 +254,7 @@ def load():
         return _state["loaded"] or None
     from ._jit import jit_into
 
-    if not jit_into(globals(), inline=_INLINE, plain=_CALLED, parallel=_PARALLEL):
+    if not jit_into(globals(), inline=_INLINE, plain=_CALLED):
         _state["loaded"] = False
         return None
     import sys

@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from . import _kernels
+from ._jit import run_split
 from ._kernels import HEADER, REC
 from .chain import Chain, fk_chain_numpy
 
@@ -190,8 +191,9 @@ def evaluate(P: np.ndarray, chain: Chain, q: np.ndarray, all_frames: bool = Fals
     if not Q.flags.writeable:  # one compiled signature: C-contiguous, writeable float64
         Q = Q.copy()
     out = np.empty((size, F, 4, 4))
-    kern = K.fk_batch_par if size >= PARALLEL_MIN_BATCH else K.fk_batch
-    status = kern(P, Q, out)
+    status = 0
+    for bits in run_split(lambda a, b: K.fk_batch(P, Q[a:b], out[a:b]), size, PARALLEL_MIN_BATCH // 2):
+        status |= bits
     return out.reshape(lead + ((F, 4, 4) if all_frames else (4, 4))), status
 
 

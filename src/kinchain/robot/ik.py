@@ -48,12 +48,14 @@ from .._checks import as_batch, as_float_array, check_choice, check_positive
 from . import fk as _fk
 from . import _ik_kernels as _kern
 from . import jacobian as _jac
+from ._jit import run_split
 
 __all__ = ["IKResult", "ik", "ik_path", "STATUS"]
 
 STATUS = ("ok", "not_converged", "singular", "limit", "jump")
 PROGRESS_AUTO = 10_000  # batches this large get a progress bar when stderr is a terminal
 CHUNK = 1024
+THREAD_MIN = 8  # batches of at least twice this many targets are split over threads
 LIMIT_TOL = 1e-6  # ik_path: a joint this close to a limit (rad or length unit) counts as "at the limit"
 STALL = (5, 0.5)  # (window, factor) tuned on the TRAC-IK protocol arms (bench/ik_trac.py); an attempt is abandoned when E did not halve over its last 5 iterations
 
@@ -303,7 +305,7 @@ def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=
         K, P = _jac.packed(robot.chain)
         if K is not None:
             Out = np.empty((1, robot.n + 5))
-            if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), Out) >= 0:
+            if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out) >= 0:
                 _raise_bad_target(Tf, 0, batch)
             return IKResult(Out, robot.n, batch)
     return _solve(robot, s, Tf, batch, Q0, rng, progress, backend)
@@ -328,7 +330,7 @@ def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_l
         Q0 = _start(robot, q0, s, ())
     Tf = np.ascontiguousarray(T).reshape(1, 4, 4)
     Out = np.empty((1, n + 5))
-    if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), Out) >= 0:
+    if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out) >= 0:
         _raise_bad_target(Tf, 0, ())
     return IKResult(Out, n, ())
 
@@ -351,10 +353,13 @@ def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
         b = min(N, a + step)
         Qa = Q0 if Q0.shape[0] == 1 else Q0[a:b]
         if K is not None:
-            kern = K.ik_batch_par if b - a >= 8 else K.ik_batch
-            bad = kern(P, s["S"], Tf[a:b], Qa, (base + a) & (2 ** 63 - 1), Out[a:b])
-            if bad >= 0:
-                _raise_bad_target(Tf, a + bad, batch)
+            _check_targets_kernel(K, Tf[a:b], batch, a)
+            S = s["S"]
+
+            def block(i, j, a=a, Qa=Qa, S=S):
+                return K.ik_batch(P, S, Tf[a + i:a + j], Qa if Qa.shape[0] == 1 else Qa[i:j], base, a + i,
+                                  Out[a + i:a + j])
+            run_split(block, b - a, THREAD_MIN, blocks_per_thread=4)
         else:
             _check_targets(Tf[a:b], batch, a)
             _solve_numpy(robot, Tf[a:b], np.broadcast_to(Qa, (b - a, n)), s, base + a, Out[a:b])
@@ -363,6 +368,12 @@ def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
     if bar is not None:
         bar.close()
     return _result(Out, batch, n)
+
+
+def _check_targets_kernel(K, Tf, batch, offset):
+    bad = K.first_bad_target(Tf)
+    if bad >= 0:
+        _raise_bad_target(Tf, offset + bad, batch)
 
 
 def _closest_analytic(robot, sol, q0):

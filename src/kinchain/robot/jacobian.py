@@ -21,6 +21,7 @@ import weakref
 
 import numpy as np
 
+from ._jit import run_split
 from .chain import Chain, joint_motion
 
 __all__ = ["jacobian", "fk_jacobian_numpy", "singular_values", "manipulability", "condition",
@@ -28,7 +29,7 @@ __all__ = ["jacobian", "fk_jacobian_numpy", "singular_values", "manipulability",
 
 _PACKED: "weakref.WeakKeyDictionary[Chain, np.ndarray]" = weakref.WeakKeyDictionary()
 _K = [None]  # the compiled kernel module, False without numba
-BATCH_PARALLEL = 64  # batches at least this large use the parallel kernel
+BATCH_PARALLEL = 64  # batches at least this large are split over threads (nogil kernel)
 
 
 def packed(chain: Chain):
@@ -56,7 +57,7 @@ def jacobian(chain: Chain, q: np.ndarray, frame: str = "base", *, backend: str |
     flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
     out = np.empty((flat.shape[0], 6, chain.n))
     if flat.shape[0] >= BATCH_PARALLEL:
-        K.jac_batch(P, flat, tool, out)
+        run_split(lambda a, b: K.jac_batch(P, flat[a:b], tool, out[a:b]), flat.shape[0], BATCH_PARALLEL // 2)
     else:
         for k in range(flat.shape[0]):  # tiny batches: the serial kernel has no thread start-up
             out[k] = K.jac_one(P, flat[k], tool)

@@ -376,28 +376,40 @@ def from_quat(quat: ArrayLike, *, scalar_first: bool = True) -> np.ndarray:
     """
     quat = as_batch(quat, "quat", (4,))
     _check_bool(scalar_first, "scalar_first")
-    qt = np.ascontiguousarray(quat.reshape(-1, 4).T)
-    w, x, y, z = qt if scalar_first else qt[[3, 0, 1, 2]]
-    s = np.einsum("ij,ij->j", qt, qt)
+    q = quat.reshape(-1, 4)
+    s = np.einsum("ij,ij->i", q, q)
     if np.any(s == 0):
         raise ValueError("`quat` must be non-zero; got a quaternion of norm 0.")
     s[~np.isfinite(s)] = np.nan   # NaN or inf anywhere: an all-NaN matrix
     np.divide(2.0, s, out=s)
-    xs, ys, zs = x * s, y * s, z * s
-    Rt = np.empty((9, s.size))
-    for plus, minus, u1, u2, v1, v2 in ((7, 5, y, zs, w, xs), (2, 6, x, zs, w, ys),
-                                        (3, 1, x, ys, w, zs)):
-        v = np.multiply(v1, v2, out=s)       # s is free now: scratch
-        u = np.multiply(u1, u2, out=Rt[minus])
-        np.add(u, v, out=Rt[plus])
-        np.subtract(u, v, out=u)
-    xs *= x
-    ys *= y
-    zs *= z
-    for row, u, v in ((0, ys, zs), (4, xs, zs), (8, xs, ys)):
-        np.add(u, v, out=Rt[row])
-        np.subtract(1.0, Rt[row], out=Rt[row])
-    return _matrices(Rt, quat.shape[:-1])
+    R = np.empty((q.shape[0], 9))
+    iw, ix, iy, iz = (0, 1, 2, 3) if scalar_first else (3, 0, 1, 2)
+    tmp = np.empty((5, min(_QUAT_BLOCK, q.shape[0])))
+    # blocks that stay in cache: every product is written straight into its column of R
+    # (no transposed copies of the whole batch, which made this memory-bound)
+    for a in range(0, q.shape[0], _QUAT_BLOCK):
+        b = min(q.shape[0], a + _QUAT_BLOCK)
+        blk, out, sb = q[a:b], R[a:b], s[a:b]
+        w, x, y, z = blk[:, iw], blk[:, ix], blk[:, iy], blk[:, iz]
+        xs, ys, zs, u, v = (t[:b - a] for t in tmp)
+        np.multiply(x, sb, out=xs)
+        np.multiply(y, sb, out=ys)
+        np.multiply(z, sb, out=zs)
+        for plus, minus, u1, u2, v1, v2 in ((7, 5, y, zs, w, xs), (2, 6, x, zs, w, ys), (3, 1, x, ys, w, zs)):
+            np.multiply(v1, v2, out=v)
+            np.multiply(u1, u2, out=u)
+            np.add(u, v, out=out[:, plus])
+            np.subtract(u, v, out=out[:, minus])
+        xs *= x
+        ys *= y
+        zs *= z
+        for row, p1, p2 in ((0, ys, zs), (4, xs, zs), (8, xs, ys)):
+            np.add(p1, p2, out=u)
+            np.subtract(1.0, u, out=out[:, row])
+    return R.reshape(quat.shape[:-1] + (3, 3))
+
+
+_QUAT_BLOCK = 4096  # quaternions per block of from_quat (fits L2 with its scratch rows)
 
 
 def _check_bool(value, name: str) -> None:

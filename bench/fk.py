@@ -152,7 +152,7 @@ def no_numba_single(robot, q) -> float:
 
 def bench_all(robot, Q, repeats):
     rows = []
-    for N in (len(Q), 10_000, 1_000):
+    for N in (len(Q), 20_000, 10_000, 1_000):
         t_fk = median_time(lambda: robot.fk(Q[:N]), repeat=repeats)
         t_all = median_time(lambda: robot.fk_all(Q[:N]), repeat=repeats)
         rows.append([f"{N:,}", t_fk * 1e3, t_all * 1e3, t_all / t_fk])
@@ -196,6 +196,7 @@ def main(argv=None):
         (f"fk_all <= 1.5x fk ({fk_all[0][0]} configurations; output {fk_all[0][0]} x 7 x 128 B)", fk_all[0][3],
          "<= 1.5"),
         (f"fk_all <= 1.5x fk ({fk_all[1][0]} configurations)", fk_all[1][3], "<= 1.5"),
+        (f"fk_all <= 1.5x fk ({fk_all[2][0]} configurations)", fk_all[2][3], "<= 1.5"),
         ("CLI process < 0.5 s", cli, "< 0.5"),
     ]
     print_table("Targets (issue 4, item 9)", ["target", "measured ratio / value", "wanted"], targets)

@@ -4,7 +4,8 @@ Every solver gets the same targets (FK of seeded random in-limit q) and the same
 kinchain's `fk` of the returned q must be within 1e-6 m and 1e-6 rad of the target and q
 within the joint limits. Rows: kinchain single target (a loop calling `robot.ik` on one T),
 kinchain batched (10,000 targets in one call, both cores), roboticstoolbox-python's C++
-`ETS.ik_LM` (tol 1e-14, its random restarts, joint_limits=True) and Python `ikine_LM`,
+`ETS.ik_LM` (tol 1e-14, its random restarts, joint_limits=True; once with its own random start
+and once with the same start as kinchain, the middle of the limits) and Python `ikine_LM`,
 `ikine_a` (Puma only, one solution), ikpy (chain from kinchain's URDF export) and a
 Pinocchio Newton CLIK loop (URDF model, no limits). rtb robots are built from the same DH
 tables. Run: ``.venv/bin/python bench/ik.py [--quick]``.
@@ -24,6 +25,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _util import machine_note, median_time, print_table  # noqa: E402
 
 from kinchain import models  # noqa: E402
+from kinchain.robot.ik import default_q0  # noqa: E402
 
 TOL = 1e-6
 
@@ -139,6 +141,13 @@ def bench_robot(name, n_single, n_slow, n_batch):
     rows.append(stats("rtb ETS.ik_LM C++ (tol 1e-14, restarts)", t, ok,
                       f"kinchain median {np.median(t) / kc_med:.1f}x faster, p95 {np.percentile(t, 95) / kc_p95:.1f}x; "
                       f"batched {np.mean(t) / per:.0f}x faster/target"))
+    # the same start for both (mid-limits), as the latency target is stated: median ratio
+    q0 = default_q0(robot)
+    t_kc, q = timed_loop(lambda Tk: robot.ik(Tk, q0).q, Ts)
+    rows.append(stats("kinchain ik, q0 = mid-limits (single target, loop)", t_kc, strict(robot, q, Ts)))
+    t_rtb, q = timed_loop(lambda Tk: ets.ik_LM(Tk, q0=q0, tol=1e-14, slimit=100, joint_limits=True).q, Ts)
+    rows.append(stats("rtb ETS.ik_LM C++, q0 = mid-limits (tol 1e-14, restarts)", t_rtb, strict(robot, q, Ts),
+                      f"kinchain/rtb median {np.median(t_kc) / np.median(t_rtb):.2f} (target <= 0.25)"))
     claims = []
 
     def default_tol(Tk):

@@ -37,6 +37,7 @@ with ``success=False``; they never raise.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import sys
@@ -166,9 +167,12 @@ def _check_targets(Tf, batch, offset=0) -> None:
         _raise_bad_target(Tf, offset + int(np.argmin(good)), batch)
 
 
+_FRESH = itertools.count(int.from_bytes(os.urandom(8), "little") >> 2)  # rng=None: OS entropy once per process
+
+
 def _seed_base(rng) -> int:
     if rng is None:
-        return int.from_bytes(os.urandom(8), "little") >> 1
+        return (next(_FRESH) * 0xD1B54A32D192ED03 % 2 ** 64) >> 1  # a new, scrambled seed per call
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
         return ((int(rng) + 0x2545F4914F6CDD1D) * 0x9E3779B97F4A7C15 % 2 ** 64) >> 1
     if isinstance(rng, np.random.Generator):
@@ -325,7 +329,8 @@ def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_l
     if q0 is None:
         Q0 = s["q0"]
     elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (n,) and math.isfinite(q0 @ q0):
-        Q0 = q0.reshape(1, n).copy()
+        # a view when it is the kernel's one signature (C-contiguous, writeable; never written)
+        Q0 = q0.reshape(1, n) if q0.flags.c_contiguous and q0.flags.writeable else q0.reshape(1, n).copy()
     else:
         Q0 = _start(robot, q0, s, ())
     Tf = np.ascontiguousarray(T).reshape(1, 4, 4)

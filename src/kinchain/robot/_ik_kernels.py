@@ -20,8 +20,8 @@ coupling       at ``27 + 29 m``: (m, n) row-major
 
 Kernels: ``fk_jac(P, q, c, Z, O, J, want_j)`` (tool pose ``c`` 3x4 plus the
 geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
-``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, T)`` (plain 4x4 products, no
-shortcuts: the verifier), ``solve_one(P, S, T, q0, seed, out)`` (one LM solve
+``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, c)`` (every
+product done, no shortcuts: the verifier), ``solve_one(P, S, T, q0, seed, out)`` (one LM solve
 with restarts, then `verify`), ``ik_batch(P, S, T, Q0, seed, k0, Out)`` (run on
 row blocks in threads by ``ik.py``, ``k0`` = the block's first index, so the
 seeds do not depend on the split) / ``ik_path`` (sequential, warm
@@ -85,8 +85,8 @@ def kernels():
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
 _HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
            'normal_equations')
-_PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'mat4', 'matmul4', 'copy44', 'fk_ref', 'pose_error',
-          'cholesky_solve', 'lm_attempt', 'solve_one', 'verify', 'first_bad_target', 'ik_batch', 'ik_path', 'jac_batch')
+_PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'fk_ref', 'pose_error',
+          'cholesky_solve', 'task_setup', 'solve_one', 'verify', 'first_bad_target', 'ik_batch', 'ik_path', 'jac_batch')
 
 
 def compose(c, A, o):
@@ -237,59 +237,31 @@ def jac_batch(P, Q, tool, out):
             to_tool(c, out[k])
 
 
-def mat4(T, A, o):
-    for r in range(3):
-        for k in range(4):
-            T[r, k] = A[o + 4 * r + k]
-    T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
+def fk_ref(P, q, c):
+    """Verifier: c (3x4 row-major) <- base @ prod(pre @ M(v) @ post) @ tool, every product done.
 
-
-def matmul4(A, B, out):
-    for r in range(4):
-        for k in range(4):
-            acc = 0.0
-            for s in range(4):
-                acc += A[r, s] * B[s, k]
-            out[r, k] = acc
-
-
-def fk_ref(P, q, T):
-    """Verifier: base @ prod(pre @ M(v) @ post) @ tool with full 4x4 products, no shortcuts."""
+    No shortcut flags (identity pre/post, +z axes) and Rodrigues for every revolute motion,
+    so it shares none of `fk_jac`'s fast paths; `compose` is the plain 3x4 product.
+    """
     m = int(P[0])
-    v = np.empty(m)
-    joint_values(P, q, v)
-    A, Mt, tmp = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
-    mat4(T, P, 3)
+    M = np.empty(12)
+    for k in range(12):
+        c[k] = P[3 + k]
     for i in range(m):
         o = HEAD + REC * i
-        mat4(A, P, o)
-        matmul4(T, A, tmp)
+        compose(c, P, o)
         ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
-        for r in range(4):
-            for k in range(4):
-                Mt[r, k] = 0.0
-        Mt[3, 3] = 1.0
+        v = joint_value(P, q, i)
         if int(P[o + 28]) & 1:
-            Mt[0, 0] = Mt[1, 1] = Mt[2, 2] = 1.0
-            Mt[0, 3], Mt[1, 3], Mt[2, 3] = v[i] * ax, v[i] * ay, v[i] * az
+            M[0], M[1], M[2], M[3] = 1.0, 0.0, 0.0, v * ax
+            M[4], M[5], M[6], M[7] = 0.0, 1.0, 0.0, v * ay
+            M[8], M[9], M[10], M[11] = 0.0, 0.0, 1.0, v * az
         else:
-            Rm = rodrigues(ax, ay, az, v[i])
-            for r in range(3):
-                for k in range(3):
-                    Mt[r, k] = Rm[3 * r + k]
-        matmul4(tmp, Mt, T)
-        mat4(A, P, o + 12)
-        matmul4(T, A, tmp)
-        copy44(tmp, T)
-    mat4(A, P, 15)
-    matmul4(T, A, tmp)
-    copy44(tmp, T)
-
-
-def copy44(src, dst):
-    for r in range(4):
-        for k in range(4):
-            dst[r, k] = src[r, k]
+            M[0], M[1], M[2], M[4], M[5], M[6], M[8], M[9], M[10] = rodrigues(ax, ay, az, v)
+            M[3], M[7], M[11] = 0.0, 0.0, 0.0
+        compose(c, M, 0)
+        compose(c, P, o + 12)
+    compose(c, P, 15)
 
 
 def pose_error(Tt, c, e):
@@ -405,17 +377,8 @@ def cholesky_solve(A, g, x):
     return True
 
 
-def lm_attempt(P, Tt, q, lo, hi, W, Wl, tolp, tolr, max_iter, wn, win, fac, tool, c, Z, O, J, e, buf):
-    """LM from q (modified in place). Returns (iterations, E, converged).
-
-    With ``tool`` the task (error, Jacobian rows, mask) is expressed in the tool frame.
-    """
-    n = q.shape[0]
-    m = int(P[0])
-    qn, dq, g, fr = buf[0:n], buf[n:2 * n], buf[2 * n:3 * n], buf[3 * n:4 * n]
-    A = np.empty((n, n))
-    cn, en = np.empty(12), np.empty(6)
-    Zn, On, Jn = np.empty(3 * m), np.empty(3 * m), np.empty((6, n))
+def task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e):
+    """Pose, Jacobian and error at q (in the tool frame with ``tool``); returns E = e^T W e / 2."""
     fk_jac(P, q, c, Z, O, J, True)
     pose_error(Tt, c, e)
     if tool:
@@ -424,66 +387,7 @@ def lm_attempt(P, Tt, q, lo, hi, W, Wl, tolp, tolr, max_iter, wn, win, fac, tool
     E = 0.0
     for k in range(6):
         E += 0.5 * Wl[k] * e[k] * e[k]
-    mu = MU0
-    E_ref = E
-    it = 0
-    while it < max_iter:
-        ep, er = task_errors(e, W)
-        if ep < tolp and er < tolr:
-            return it, E, True
-        it += 1
-        for a in range(n):
-            fr[a] = 1.0
-        normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
-        if not cholesky_solve(A, g, dq):
-            mu *= 10.0
-            continue
-        # active set: a joint at a limit that the step pushes further out is held, and the
-        # step recomputed for the others (instead of only clipping it, which stalls the attempt)
-        held = False
-        for a in range(n):
-            if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
-                fr[a] = 0.0
-                held = True
-        if held:
-            normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
-            if not cholesky_solve(A, g, dq):
-                mu *= 10.0
-                continue
-        for a in range(n):
-            x = q[a] + dq[a]
-            qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
-        fk_jac(P, qn, cn, Zn, On, Jn, True)
-        pose_error(Tt, cn, en)
-        if tool:
-            to_tool(cn, Jn)
-            to_tool_error(cn, en)
-        En = 0.0
-        for k in range(6):
-            En += 0.5 * Wl[k] * en[k] * en[k]
-        if En < E:
-            # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
-            # error-message (string) compilation per kernel
-            for a in range(n):
-                q[a] = qn[a]
-            for k in range(12):
-                c[k] = cn[k]
-            for k in range(6):
-                e[k] = en[k]
-                for a in range(n):
-                    J[k, a] = Jn[k, a]
-            E = En
-            mu = max(mu * 0.3, MU0)
-        else:
-            mu *= 10.0
-            if mu > 1e10:
-                break
-        if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
-            if E > fac * E_ref:
-                break
-            E_ref = E
-    ep, er = task_errors(e, W)
-    return it, E, (ep < tolp and er < tolr)
+    return E
 
 
 def solve_one(P, S, Tt, q0, seed, out):
@@ -492,6 +396,9 @@ def solve_one(P, S, Tt, q0, seed, out):
     S = [lo, hi, slo, shi, wrap (n each), W (6), Wl (6), tolp, tolr, vtolp, vtolr, max_iter,
     restarts, wn, stall window, stall factor, task in the tool frame (0/1)];
     out <- [q (n), iterations, restarts_used, success, pos_error, rot_error].
+    The LM attempts run inline here (one function, not a per-attempt kernel: every level of
+    compiled calls re-optimizes its callees when Numba links them, which cost compile time).
+    With ``tool`` the task (error, Jacobian rows, mask) is expressed in the tool frame.
     """
     n = q0.shape[0]
     m = int(P[0])
@@ -501,9 +408,14 @@ def solve_one(P, S, Tt, q0, seed, out):
     tolp, tolr, vtolp, vtolr = S[o], S[o + 1], S[o + 2], S[o + 3]
     max_iter, restarts, wn = int(S[o + 4]), int(S[o + 5]), S[o + 6]
     win, fac, tool = int(S[o + 7]), S[o + 8], S[o + 9] != 0.0
-    q, qbest = np.empty(n), np.empty(n)
-    c, Z, O, J, e = np.empty(12), np.empty(3 * m), np.empty(3 * m), np.empty((6, n)), np.empty(6)
-    buf = np.empty(4 * n)
+    # one buffer for every vector (slices are views, no allocation), three for the matrices
+    w = np.empty(8 * n + 2 * (12 + 6 + 6 * m))
+    q, qbest, qn, dq, g, fr = w[0:n], w[n:2 * n], w[2 * n:3 * n], w[3 * n:4 * n], w[4 * n:5 * n], w[5 * n:6 * n]
+    b = 8 * n
+    c, cn, e, en = w[b:b + 12], w[b + 12:b + 24], w[b + 24:b + 30], w[b + 30:b + 36]
+    b += 36
+    Z, O, Zn, On = w[b:b + 3 * m], w[b + 3 * m:b + 6 * m], w[b + 6 * m:b + 9 * m], w[b + 9 * m:b + 12 * m]
+    J, Jn, A = np.empty((6, n)), np.empty((6, n)), np.empty((n, n))
     state = np.empty(1, dtype=np.uint64)
     state[0] = seed
     for a in range(n):
@@ -514,8 +426,63 @@ def solve_one(P, S, Tt, q0, seed, out):
             used += 1
             for a in range(n):
                 q[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
-        it, E, ok = lm_attempt(P, Tt, q, lo, hi, W, Wl, tolp, tolr, max_iter, wn, win, fac, tool, c, Z, O, J, e,
-                                 buf)
+        E = task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e)
+        mu = MU0
+        E_ref = E
+        it = 0
+        ok = False
+        while it < max_iter:
+            ep, er = task_errors(e, W)
+            if ep < tolp and er < tolr:
+                ok = True
+                break
+            it += 1
+            for a in range(n):
+                fr[a] = 1.0
+            normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
+            if not cholesky_solve(A, g, dq):
+                mu *= 10.0
+                continue
+            # active set: a joint at a limit that the step pushes further out is held, and the
+            # step recomputed for the others (instead of only clipping it, which stalls the attempt)
+            held = False
+            for a in range(n):
+                if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
+                    fr[a] = 0.0
+                    held = True
+            if held:
+                normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
+                if not cholesky_solve(A, g, dq):
+                    mu *= 10.0
+                    continue
+            for a in range(n):
+                x = q[a] + dq[a]
+                qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
+            En = task_setup(P, Tt, qn, tool, Wl, cn, Zn, On, Jn, en)
+            if En < E:
+                # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
+                # error-message (string) compilation per kernel
+                for a in range(n):
+                    q[a] = qn[a]
+                for k in range(12):
+                    c[k] = cn[k]
+                for k in range(6):
+                    e[k] = en[k]
+                    for a in range(n):
+                        J[k, a] = Jn[k, a]
+                E = En
+                mu = max(mu * 0.3, MU0)
+            else:
+                mu *= 10.0
+                if mu > 1e10:
+                    break
+            if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
+                if E > fac * E_ref:
+                    break
+                E_ref = E
+        if not ok:
+            ep, er = task_errors(e, W)
+            ok = ep < tolp and er < tolr
         total += it
         if ok or E < Ebest:
             Ebest = E
@@ -534,12 +501,8 @@ def solve_one(P, S, Tt, q0, seed, out):
 
 def verify(P, Tt, q, lo, hi, W, vtolp, vtolr, tool, res):
     """res <- [success, position_error, rotation_error] from a fresh fk_ref of q."""
-    T = np.empty((4, 4))
-    fk_ref(P, q, T)
     cv, e = np.empty(12), np.empty(6)
-    for r in range(3):
-        for k in range(4):
-            cv[4 * r + k] = T[r, k]
+    fk_ref(P, q, cv)
     theta = pose_error(Tt, cv, e)
     perr = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     if tool:

@@ -28,7 +28,7 @@ uniformly random in-limit q drawn from the seeded `rng`; the work is bounded by
 
 Success is decided afterwards and independently of the solver's residual: the
 returned q (within limits, unlimited revolute joints wrapped to [-pi, pi)) is
-put through a fresh FK (plain 4x4 products: ``_ik_kernels.fk_ref`` or, without
+put through a fresh FK (every product done, no shortcuts: ``_ik_kernels.fk_ref`` or, without
 numba, `robot.fk.fk`), and ``success`` is True only if the position error is
 below `tol_pos` and the rotation error below `tol_rot` on the masked
 components and q is within limits. Unreachable targets return the best effort

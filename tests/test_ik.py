@@ -319,3 +319,36 @@ def test_cli_single_pose_never_imports_numba():
             "print(rc, 'numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "0 False"
+
+
+def test_compile_command_fills_the_cache_and_first_compiles_are_announced(monkeypatch, capsys):
+    pytest.importorskip("numba")
+    from kinchain.cli import main
+    from kinchain.robot import _ik_kernels, _jit
+
+    assert main(["compile", "-q"]) == 0
+    assert capsys.readouterr().out == ""
+    K = _ik_kernels.kernels()
+    assert _jit.is_cached(K.ik_batch) and _jit.is_cached(K.ik_path)
+    # the notice: once per group, only when the cache is cold
+    monkeypatch.setattr(_jit, "_ANNOUNCED", set())
+    monkeypatch.setattr(_jit, "is_cached", lambda d: False)
+    _jit.announce_compile("IK", K.ik_batch, "about 5 s")
+    _jit.announce_compile("IK", K.ik_batch, "about 5 s")
+    err = capsys.readouterr().err
+    assert err.count("kinchain: compiling the Numba IK kernels once") == 1 and "kinchain compile" in err
+    monkeypatch.setattr(_jit, "is_cached", lambda d: True)
+    _jit.announce_compile("FK", K.ik_batch, "about 2 s")
+    assert capsys.readouterr().err == ""
+
+
+def test_batches_split_over_threads_give_the_same_answers(puma, monkeypatch):
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(21)
+    T = puma.fk(puma.random_q(40, rng=rng))
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")
+    one = puma.ik(T, rng=5)
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "3")
+    three = puma.ik(T, rng=5)
+    assert np.array_equal(one.q, three.q) and np.array_equal(one.iterations, three.iterations)
+    check_honest(puma, three, T)

@@ -79,6 +79,10 @@ def kernels():
 
         ok = jit_into(globals(), plain=_HELPERS + _PLAIN)
         _STATE["k"] = sys.modules[__name__] if ok else None
+        if ok:
+            from ._jit import announce_compile
+
+            announce_compile("IK", globals()["ik_batch"], "about 5 s")
     return _STATE["k"]
 
 

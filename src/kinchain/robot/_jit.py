@@ -37,7 +37,8 @@ def jit_into(g: dict, *, inline=(), plain=(), **options) -> bool:
         import numba
     except ImportError:
         return False
-    for names, flags in ((inline, {"inline": "always"}), (plain, {})):
+    variants: tuple[tuple[tuple, dict], ...] = ((tuple(inline), {"inline": "always"}), (tuple(plain), {}))
+    for names, flags in variants:
         for name in names:
             g[name] = numba.njit(cache=True, nogil=True, **flags, **options)(g[name])
     return True
@@ -68,3 +69,30 @@ def run_split(call, rows: int, min_rows: int, blocks_per_thread: int = 1) -> lis
         pool = _POOL[0] = ThreadPoolExecutor(max_workers=t, thread_name_prefix="kinchain")
     futures = [pool.submit(call, edges[i], edges[i + 1]) for i in range(k)]
     return [f.result() for f in futures]
+
+
+_ANNOUNCED: set = set()
+
+
+def is_cached(dispatcher) -> bool:
+    """True when Numba's disk cache holds compiled code for `dispatcher` (its index matches the source).
+
+    Uses Numba's cache object (private API, checked defensively): any surprise counts as cached,
+    so the worst case is a missing notice, never an error.
+    """
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - a notice only
+        return True
+
+
+def announce_compile(group: str, dispatcher, seconds: str) -> None:
+    """One stderr line, once per process and group, before a first (uncached) compile of `group`."""
+    if group in _ANNOUNCED:
+        return
+    _ANNOUNCED.add(group)
+    if not is_cached(dispatcher):
+        import sys
+
+        print(f"kinchain: compiling the Numba {group} kernels once ({seconds}; cached on disk for later "
+              "runs; `kinchain compile` does this ahead of time)", file=sys.stderr, flush=True)

@@ -258,6 +258,10 @@ def load():
         _state["loaded"] = False
         return None
     import sys
+
+    from ._jit import announce_compile
+
+    announce_compile("FK", globals()["fk_batch"], "about 2 s")
     _state["loaded"] = sys.modules[__name__]
     return _state["loaded"]
 

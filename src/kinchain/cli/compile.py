@@ -1,0 +1,70 @@
+"""``kinchain compile``: compile every Numba kernel now and store it in Numba's disk cache.
+
+With the ``fast`` extra, the first batch FK, Jacobian or IK call of a fresh
+installation compiles its kernels (a few seconds, announced on stderr); this
+command does all of them ahead of time, e.g. right after ``pip install``, so
+no later process waits. Without Numba it says so and exits 1.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("compile", help="compile the Numba kernels once (cached for later runs)",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=_compile)
+
+
+def _steps():
+    """(name, callable) pairs that together hit every kernel signature the library uses."""
+    from kinchain import models
+
+    from kinchain.robot import fk as _fk
+
+    arm = models.puma560()
+    q = arm.random_q(64, rng=0)
+    T = _fk.fk(arm.chain, q, backend="numpy")  # targets without touching the kernels yet
+    return [
+        ("FK (fk, fk_all)", lambda: _fk_all(arm, q)),
+        ("Jacobian", lambda: (arm.jacobian(q[0]), arm.jacobian(q), arm.jacobian(q[0], frame="tool"))),
+        ("IK (ik, ik_path)", lambda: (arm.ik(T[0], backend="numba"), arm.ik(T, backend="numba"),
+                                      arm.ik_path(T[:3], q[0]))),
+        ("closed-form IK (ik_all)", lambda: arm.ik_all(T[:2])),
+    ]
+
+
+def _fk_all(arm, q):
+    from kinchain.robot import fk as _fk
+
+    _fk.fk(arm.chain, q, backend="numba")
+    _fk.fk_all(arm.chain, q, backend="numba")
+    _fk.fk(arm.chain, q[0], backend="numba")
+
+
+def _compile(args) -> int:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        print("kinchain compile: Numba is not installed, nothing to compile (pip install 'kinchain[fast]').",
+              file=sys.stderr)
+        return 1
+    from kinchain.robot import _jit
+
+    _jit._ANNOUNCED.update({"FK", "IK"})  # this command's own lines say it
+    t_all = time.perf_counter()
+    for name, step in _steps():
+        t0 = time.perf_counter()
+        if not args.quiet:
+            print(f"compiling {name} ...", end=" ", flush=True)
+        step()
+        if not args.quiet:
+            print(f"{time.perf_counter() - t0:.1f} s", flush=True)
+    if not args.quiet:
+        print(f"done in {time.perf_counter() - t_all:.1f} s; later processes load the kernels from the cache.")
+    return 0

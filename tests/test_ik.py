@@ -352,3 +352,20 @@ def test_batches_split_over_threads_give_the_same_answers(puma, monkeypatch):
     three = puma.ik(T, rng=5)
     assert np.array_equal(one.q, three.q) and np.array_equal(one.iterations, three.iterations)
     check_honest(puma, three, T)
+
+
+@pytest.mark.parametrize("fname, base, tip", [("xarm7.urdf", "link_base", "link7"),
+                                             ("kuka_iiwa.urdf", "lbr_iiwa_link_0", "lbr_iiwa_link_7")])
+def test_trac_ik_protocol_on_7r_urdf_arms(urdf_dir, fname, base, tip):
+    # bench/ik_trac.py's protocol on a sample: start at mid-limits, strict check by FK
+    from kinchain import load_robot
+
+    arm = load_robot(urdf_dir / fname, base=base, tip=tip)
+    assert arm.n == 7 and np.all(arm.revolute)
+    T = arm.fk(arm.random_q(60, rng=np.random.default_rng(4)))
+    mid = arm.qlim.mean(axis=1)
+    res = arm.ik(T, mid, rng=1)
+    check_honest(arm, res, T)
+    assert res.success.all()
+    dp, ang = pose_errors(arm, res.q, T)
+    assert np.all(dp < 1e-9) and np.all(ang < 1e-9)

@@ -289,20 +289,20 @@ def pose_error(Tt, c, e):
         k = theta / s if s > 1e-300 else 0.5
         e[3], e[4], e[5] = k * lx, k * ly, k * lz
         return theta
-    R = np.array([r00, r01, r02, r10, r11, r12, r20, r21, r22])
+    # near pi: the axis from the largest diagonal entry of the symmetric part, sign from l
     cth = np.cos(theta)
-    i = 0
-    if R[4] > R[0]:
-        i = 1
-    if R[8] > R[4 * i]:
-        i = 2
-    u = np.zeros(3)
-    u[i] = np.sqrt(max(0.0, (R[4 * i] - cth) / (1.0 - cth)))
-    for j in range(3):
-        if j != i:
-            u[j] = (R[3 * i + j] + R[3 * j + i]) / (2.0 * u[i] * (1.0 - cth))
-    sign = -1.0 if u[0] * lx + u[1] * ly + u[2] * lz < 0.0 else 1.0
-    e[3], e[4], e[5] = sign * theta * u[0], sign * theta * u[1], sign * theta * u[2]
+    d = 1.0 - cth
+    if r00 >= r11 and r00 >= r22:
+        ux = np.sqrt(max(0.0, (r00 - cth) / d))
+        uy, uz = (r01 + r10) / (2.0 * ux * d), (r02 + r20) / (2.0 * ux * d)
+    elif r11 >= r22:
+        uy = np.sqrt(max(0.0, (r11 - cth) / d))
+        ux, uz = (r01 + r10) / (2.0 * uy * d), (r12 + r21) / (2.0 * uy * d)
+    else:
+        uz = np.sqrt(max(0.0, (r22 - cth) / d))
+        ux, uy = (r02 + r20) / (2.0 * uz * d), (r12 + r21) / (2.0 * uz * d)
+    sign = -theta if ux * lx + uy * ly + uz * lz < 0.0 else theta
+    e[3], e[4], e[5] = sign * ux, sign * uy, sign * uz
     return theta
 
 

@@ -40,6 +40,7 @@ __all__ = ["pack_chain", "kernels"]
 HEAD = 27
 MU0 = 0.1  # LM multiplier start and floor (lambda = mu (E + w_n)); 0.1 beat 1 and 0.01 on the zoo
 REC = 29
+SEEDS = 12  # random draws per restart, the one with the smallest task error starts the attempt
 _STATE = {}
 
 
@@ -428,8 +429,22 @@ def solve_one(P, S, Tt, q0, seed, out):
     for attempt in range(restarts + 1):
         if attempt > 0:
             used += 1
-            for a in range(n):
-                q[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
+            # restart: the best of SEEDS random in-limit draws by the (cheap, FK-only) task error
+            Eseed = np.inf
+            for _ in range(SEEDS):
+                for a in range(n):
+                    qn[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
+                fk_jac(P, qn, cn, Zn, On, Jn, False)
+                pose_error(Tt, cn, en)
+                if tool:
+                    to_tool_error(cn, en)
+                Ec = 0.0
+                for k in range(6):
+                    Ec += Wl[k] * en[k] * en[k]
+                if Ec < Eseed:
+                    Eseed = Ec
+                    for a in range(n):
+                        q[a] = qn[a]
         E = task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e)
         mu = MU0
         E_ref = E

@@ -23,7 +23,9 @@ equations and the step recomputed for the other joints: an active set), so the
 arm slides along the limit instead of stalling against it; on the Panda this
 halved the attempts that end in a restart. An attempt that stalls (E not halved in 5
 iterations, or ``mu`` exploding) is abandoned and the solver restarts from a
-uniformly random in-limit q drawn from the seeded `rng`; the work is bounded by
+random in-limit q drawn from the seeded `rng` (the best of 12 uniform draws by
+the task error, an FK each: it cut the 99th percentile of iterations on
+TRAC-IK's protocol by about a quarter); the work is bounded by
 ``(restarts + 1) * max_iter`` iterations per target.
 
 Success is decided afterwards and independently of the solver's residual: the

@@ -585,7 +585,13 @@ def _solve_numpy(robot, Tt, Q0, s, seed, Out):
         r = a[stalled & (used[a] < s["restarts"])]
         if r.size:
             used[r] += 1
-            q[r] = s["slo"] + (s["shi"] - s["slo"]) * gen.random((r.size, n))
+            # the best of SEEDS draws by the task error, as the kernel does
+            cand = s["slo"] + (s["shi"] - s["slo"]) * gen.random((r.size, _kern.SEEDS, n))
+            Tc = _fk.fk(chain, cand)
+            ec, _ = _log_error(Tt[r][:, None], Tc)
+            if s["tool"]:
+                ec = _rotate_blocks(Tc, ec[..., None])[..., 0]
+            q[r] = cand[np.arange(r.size), np.argmin(np.sum(Wl * ec * ec, -1), axis=-1)]
             J[r], e[r] = _task_fkj(chain, q[r], Tt[r], s["tool"])
             E[r] = 0.5 * np.sum(Wl * e[r] * e[r], -1)
             mu[r], E_ref[r], age[r] = _kern.MU0, E[r], 0

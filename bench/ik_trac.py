@@ -4,7 +4,8 @@ Protocol (TRAC-IK's README): random in-limit joint configurations, targets = the
 solve starts at the midpoint of the joint limits, success = error below 1e-5 on each
 position axis (m) and below 1e-5 rad in rotation (here: the angle of R(q)^T R_target, which is
 stricter than a per-component check), q within the limits, single targets solved in a loop,
-time per solve including failures, 5 ms budget (pytracik: its timeout; kinchain has no clock,
+time per solve including failures (wall clock per call; "mean CPU ms" is the process CPU time
+over the loop divided by the targets, less disturbed by a loaded machine), 5 ms budget (pytracik: its timeout; kinchain has no clock,
 its budget is iterations, and the worst time is printed so a reader sees whether it stayed
 inside 5 ms). Both solvers' answers are checked with the same kinchain FK, which is first
 checked against pytracik's KDL FK on every arm.
@@ -58,22 +59,22 @@ def success(robot, Q, T):
     return finite & (dp < TOL) & (ang < TOL) & robot.within_limits(Qs)
 
 
-def summary(name, t, ok, published=None):
+def summary(name, t, ok, cpu):
     t = np.asarray(t) * 1e3
-    row = [name, len(t), f"{100 * ok.mean():.2f}%", int((~ok).sum()), float(t.mean()), float(np.median(t)),
-           float(np.percentile(t, 99)), float(t.max())]
-    return row
+    return [name, len(t), f"{100 * ok.mean():.2f}%", int((~ok).sum()), float(t.mean()), cpu * 1e3 / len(t),
+            float(np.median(t)), float(np.percentile(t, 99)), float(t.max())]
 
 
 def run_kinchain(robot, T, mid):
     robot.ik(T[0], q0=mid)  # load the compiled kernels outside the timing
     times, Q = np.empty(len(T)), np.empty((len(T), robot.n))
     ik = robot.ik
+    c0 = time.process_time()
     for k, Tk in enumerate(T):
         t0 = time.perf_counter()
         Q[k] = ik(Tk, q0=mid, rng=k).q
         times[k] = time.perf_counter() - t0
-    return times, Q
+    return times, Q, time.process_time() - c0
 
 
 def tracik_solver(path, base, tip, robot):
@@ -95,6 +96,7 @@ def run_tracik(pytracik, solver, robot, T, mid):
 
     quat = Rotation.from_matrix(T[:, :3, :3]).as_quat()  # x y z w, converted outside the timing
     times, Q = np.empty(len(T)), np.full((len(T), robot.n), np.nan)
+    c0 = time.process_time()
     for k in range(len(T)):
         x, y, z = T[k, :3, 3]
         qx, qy, qz, qw = quat[k]
@@ -103,7 +105,7 @@ def run_tracik(pytracik, solver, robot, T, mid):
         times[k] = time.perf_counter() - t0
         if sol[0] >= 0:
             Q[k] = sol[1:]
-    return times, Q
+    return times, Q, time.process_time() - c0
 
 
 def main(argv=None):
@@ -117,7 +119,7 @@ def main(argv=None):
           f"load {open('/proc/loadavg').read().split()[:3]})")
     print("success: |dp_i| < 1e-5 m on each axis, rotation angle < 1e-5 rad, within limits; "
           "start at mid-limits; times per solve (ms) include failures")
-    header = ["solver", "targets", "success", "failures", "mean ms", "median ms", "p99 ms", "worst ms"]
+    header = ["solver", "targets", "success", "failures", "mean ms", "mean CPU ms", "median ms", "p99 ms", "worst ms"]
     rows = []
     for name in args.arms.split(","):
         fname, base, tip, published = ARMS[name]
@@ -125,21 +127,21 @@ def main(argv=None):
         robot = load_robot(path, base=base, tip=tip)
         mid = robot.qlim.mean(axis=1)
         T = robot.fk(robot.random_q(args.n, rng=np.random.default_rng(args.seed)))
-        t, Q = run_kinchain(robot, T, mid)
-        rows.append(summary(f"{name} kinchain ik", t, success(robot, Q, T)))
+        t, Q, cpu = run_kinchain(robot, T, mid)
+        rows.append(summary(f"{name} kinchain ik", t, success(robot, Q, T), cpu))
         if not args.no_tracik:
             try:
                 pytracik, solver = tracik_solver(path, base, tip, robot)
             except Exception as exc:  # bench-only library: say why it is missing
                 rows.append([f"{name} pytracik", 0, "", "", float("nan"), float("nan"), float("nan"), float("nan"),
-                             ])
+                             float("nan")])
                 print(f"pytracik failed on {name}: {exc!r}")
             else:
-                t, Q = run_tracik(pytracik, solver, robot, T, mid)
-                rows.append(summary(f"{name} pytracik 0.0.3 (Speed, 5 ms)", t, success(robot, Q, T)))
+                t, Q, cpu = run_tracik(pytracik, solver, robot, T, mid)
+                rows.append(summary(f"{name} pytracik 0.0.3 (Speed, 5 ms)", t, success(robot, Q, T), cpu))
         if published:
             rows.append([f"{name} TRAC-IK published (README, other hardware)", 10000, f"{published[0]}%", "",
-                         published[1], "", "", ""])
+                         published[1], "", "", "", ""])
         print(f"  {name} done", file=sys.stderr)
     print_table("TRAC-IK protocol", header, rows)
     print("\nTRAC-IK published, Jaco2 (not measured here): 99.92% at 0.35 ms")

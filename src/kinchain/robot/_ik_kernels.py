@@ -41,6 +41,9 @@ HEAD = 27
 MU0 = 0.1  # LM multiplier start and floor (lambda = mu (E + w_n)); 0.1 beat 1 and 0.01 on the zoo
 REC = 29
 SEEDS = 12  # random draws per restart, the one with the smallest task error starts the attempt
+NEAR_E, NEAR_FAC, NEAR_ITER = 1e-8, 0.9, 4  # an attempt this close (E) only stalls when E fell < 10% in a
+# window and may run NEAR_ITER * max_iter iterations: slow
+# (linear) convergence next to a singularity is kept going instead of restarted
 _STATE = {}
 
 
@@ -450,7 +453,7 @@ def solve_one(P, S, Tt, q0, seed, out):
         E_ref = E
         it = 0
         ok = False
-        while it < max_iter:
+        while it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter):
             ep, er = task_errors(e, W)
             if ep < tolp and er < tolr:
                 ok = True
@@ -496,7 +499,7 @@ def solve_one(P, S, Tt, q0, seed, out):
                 if mu > 1e10:
                     break
             if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
-                if E > fac * E_ref:
+                if E > (NEAR_FAC if E < NEAR_E else fac) * E_ref:
                     break
                 E_ref = E
         if not ok:

@@ -26,7 +26,11 @@ iterations, or ``mu`` exploding) is abandoned and the solver restarts from a
 random in-limit q drawn from the seeded `rng` (the best of 12 uniform draws by
 the task error, an FK each: it cut the 99th percentile of iterations on
 TRAC-IK's protocol by about a quarter); the work is bounded by
-``(restarts + 1) * max_iter`` iterations per target.
+``(restarts + 1) * max_iter`` iterations per target, except that an attempt
+already close to the target (E < 1e-8) is given up only when E fell less than
+10% over a window and may run to ``4 * max_iter`` (slow, linear convergence
+next to a singularity: on TRAC-IK's protocol this rescued the one Panda target
+in 10,000 that 250 restarts of 60 iterations missed).
 
 Success is decided afterwards and independently of the solver's residual: the
 returned q (within limits, unlimited revolute joints wrapped to [-pi, pi)) is
@@ -551,13 +555,14 @@ def _solve_numpy(robot, Tt, Q0, s, seed, Out):
     J, e = _task_fkj(chain, q, Tt, s["tool"])
     E = 0.5 * np.sum(Wl * e * e, -1)
     mu, E_ref, age = np.full(N, _kern.MU0), E.copy(), np.zeros(N, np.int64)
-    for _ in range((s["restarts"] + 1) * s["max_iter"]):
+    cap = _kern.NEAR_ITER * s["max_iter"]  # attempts close to the target may run longer, as in the kernel
+    for _ in range((s["restarts"] + 1) * cap):
         ep, er = _task(e, W)
         conv = (ep < 0.5 * s["tol_pos"]) & (er < 0.5 * s["tol_rot"])
         better = ~done & (conv | (E < best_E))
         best_q[better], best_E[better] = q[better], E[better]
         done |= conv
-        a = np.flatnonzero(~done & (age < s["max_iter"]))
+        a = np.flatnonzero(~done & (age < np.where(E < _kern.NEAR_E, cap, s["max_iter"])))
         if a.size == 0:
             break
         iters[a] += 1
@@ -580,7 +585,9 @@ def _solve_numpy(robot, Tt, Q0, s, seed, Out):
         mu[acc] = np.maximum(mu[acc] * 0.3, _kern.MU0)
         mu[a[~ok]] = np.minimum(mu[a[~ok]] * 10.0, 1e12)
         check = age[a] % STALL[0] == 0
-        stalled = (check & (E[a] > STALL[1] * E_ref[a])) | (mu[a] > 1e10) | (age[a] >= s["max_iter"])
+        near = E[a] < _kern.NEAR_E
+        stalled = ((check & (E[a] > np.where(near, _kern.NEAR_FAC, STALL[1]) * E_ref[a])) | (mu[a] > 1e10)
+                   | (age[a] >= np.where(near, cap, s["max_iter"])))
         E_ref[a[check]] = E[a[check]]
         r = a[stalled & (used[a] < s["restarts"])]
         if r.size:
@@ -595,7 +602,7 @@ def _solve_numpy(robot, Tt, Q0, s, seed, Out):
             J[r], e[r] = _task_fkj(chain, q[r], Tt[r], s["tool"])
             E[r] = 0.5 * np.sum(Wl * e[r] * e[r], -1)
             mu[r], E_ref[r], age[r] = _kern.MU0, E[r], 0
-        age[a[stalled & (used[a] >= s["restarts"])]] = s["max_iter"]
+        age[a[stalled & (used[a] >= s["restarts"])]] = cap
     ep, er = _task(e, W)
     fresh = ~done & (E < best_E)
     best_q[fresh] = q[fresh]

@@ -560,10 +560,17 @@ def first_bad_target(Tt):
 
 
 def ik_batch(P, S, Tt, Q0, base, k0, Out):
-    """Targets Tt (N, 4, 4), starts Q0 (1 or N, n); target k gets the seed of global index k0 + k."""
+    """Targets Tt (N, 4, 4), starts Q0 (1 or N, n); target k gets the seed of global index k0 + k.
+
+    Returns -1, the index of the first non-rigid target, or -2 - r for a non-finite row r of Q0.
+    """
     bad = first_bad_target(Tt)
     if bad >= 0:
         return bad
+    for k in range(Q0.shape[0]):
+        for a in range(Q0.shape[1]):
+            if not np.isfinite(Q0[k, a]):
+                return -2 - k
     one = Q0.shape[0] == 1
     for k in range(Tt.shape[0]):
         solve_one(P, S, Tt[k], Q0[0] if one else Q0[k],

@@ -173,6 +173,7 @@ def _check_targets(Tf, batch, offset=0) -> None:
         _raise_bad_target(Tf, offset + int(np.argmin(good)), batch)
 
 
+_F64 = np.dtype(np.float64)
 _FRESH = itertools.count(int.from_bytes(os.urandom(8), "little") >> 2)  # rng=None: OS entropy once per process
 
 
@@ -247,7 +248,7 @@ def _settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, d
     S.setflags(write=False)
     q0 = np.clip(default_q0(robot), lo, hi)[None]
     # (left writable like user starts: one compiled kernel variant instead of two; never written)
-    return dict(S=S, q0=q0, lo=lo, hi=hi, slo=slo, shi=shi, wrap=wrap, W=W, Wl=Wl, tool=tool, tol_pos=tol_pos,
+    return dict(S=S, q0=q0, n=n, lo=lo, hi=hi, slo=slo, shi=shi, wrap=wrap, W=W, Wl=Wl, tool=tool, tol_pos=tol_pos,
                 tol_rot=tol_rot, max_iter=max_iter, restarts=restarts, damping=damping)
 
 
@@ -289,7 +290,7 @@ def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=
     ``mask=[1, 1, 1, 1, 1, 0]`` asks for the position and the tool z axis only.
     """
     if (degrees is False and method == "numeric" and backend is None and progress is None
-            and type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64):
+            and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4)):
         res = _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame)
         if res is not None:
             return res
@@ -324,25 +325,29 @@ def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=
 def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame):
     """The latency path: one float64 (4, 4) target, compiled kernel; None when it does not apply.
 
-    Same checks as the general path, only cheaper: a float64 (n,) `q0` is tested for NaN/inf
-    by one dot product (inf or NaN there sends it to the full validation).
+    Same checks as the general path, only cheaper: a float64 (n,) `q0` is passed as it is and the
+    kernel reports a NaN/inf in it (then the full validation raises the usual error).
     """
     K, P = _jac.packed(robot.chain)
     if K is None:
         return None
     s = settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, damping, mask_frame)
-    n = robot.n
+    n = s["n"]
     if q0 is None:
         Q0 = s["q0"]
-    elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (n,) and math.isfinite(q0 @ q0):
-        # a view when it is the kernel's one signature (C-contiguous, writeable; never written)
-        Q0 = q0.reshape(1, n) if q0.flags.c_contiguous and q0.flags.writeable else q0.reshape(1, n).copy()
+    elif (type(q0) is np.ndarray and q0.dtype is _F64 and q0.shape == (n,) and q0.flags.c_contiguous
+          and q0.flags.writeable):  # the kernel's one signature as a view (never written)
+        Q0 = q0.reshape(1, n)
     else:
         Q0 = _start(robot, q0, s, ())
-    Tf = np.ascontiguousarray(T).reshape(1, 4, 4)
+    Tf = T.reshape(1, 4, 4) if T.flags.c_contiguous else np.ascontiguousarray(T).reshape(1, 4, 4)
     Out = np.empty((1, n + 5))
-    if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out) >= 0:
-        _raise_bad_target(Tf, 0, ())
+    bad = K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out)
+    if bad != -1:
+        if bad >= 0:
+            _raise_bad_target(Tf, 0, ())
+        robot._q(q0)  # raises the usual "must be finite" error
+        raise ValueError("`q0` must be finite.")
     return IKResult(Out, n, ())
 
 

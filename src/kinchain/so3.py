@@ -383,14 +383,16 @@ def from_quat(quat: ArrayLike, *, scalar_first: bool = True) -> np.ndarray:
     s[~np.isfinite(s)] = np.nan   # NaN or inf anywhere: an all-NaN matrix
     np.divide(2.0, s, out=s)
     R = np.empty((q.shape[0], 9))
-    iw, ix, iy, iz = (0, 1, 2, 3) if scalar_first else (3, 0, 1, 2)
-    tmp = np.empty((5, min(_QUAT_BLOCK, q.shape[0])))
-    # blocks that stay in cache: every product is written straight into its column of R
-    # (no transposed copies of the whole batch, which made this memory-bound)
+    order = (0, 1, 2, 3) if scalar_first else (3, 0, 1, 2)
+    B = min(_QUAT_BLOCK, q.shape[0])
+    QT, RT, tmp = np.empty((4, B)), np.empty((9, B)), np.empty((5, B))
+    # cache-sized blocks, transposed so that every product runs on contiguous rows (SIMD),
+    # written back into R with one transposing copy per block
     for a in range(0, q.shape[0], _QUAT_BLOCK):
         b = min(q.shape[0], a + _QUAT_BLOCK)
-        blk, out, sb = q[a:b], R[a:b], s[a:b]
-        w, x, y, z = blk[:, iw], blk[:, ix], blk[:, iy], blk[:, iz]
+        qt, Rt, sb = QT[:, :b - a], RT[:, :b - a], s[a:b]
+        np.copyto(qt, q[a:b].T)
+        w, x, y, z = (qt[i] for i in order)
         xs, ys, zs, u, v = (t[:b - a] for t in tmp)
         np.multiply(x, sb, out=xs)
         np.multiply(y, sb, out=ys)
@@ -398,14 +400,15 @@ def from_quat(quat: ArrayLike, *, scalar_first: bool = True) -> np.ndarray:
         for plus, minus, u1, u2, v1, v2 in ((7, 5, y, zs, w, xs), (2, 6, x, zs, w, ys), (3, 1, x, ys, w, zs)):
             np.multiply(v1, v2, out=v)
             np.multiply(u1, u2, out=u)
-            np.add(u, v, out=out[:, plus])
-            np.subtract(u, v, out=out[:, minus])
+            np.add(u, v, out=Rt[plus])
+            np.subtract(u, v, out=Rt[minus])
         xs *= x
         ys *= y
         zs *= z
         for row, p1, p2 in ((0, ys, zs), (4, xs, zs), (8, xs, ys)):
             np.add(p1, p2, out=u)
-            np.subtract(1.0, u, out=out[:, row])
+            np.subtract(1.0, u, out=Rt[row])
+        np.copyto(R[a:b], Rt.T)
     return R.reshape(quat.shape[:-1] + (3, 3))
 
 

@@ -86,7 +86,7 @@ def kernels():
         if ok:
             from ._jit import announce_compile
 
-            announce_compile("IK", globals()["ik_batch"], "about 5 s")
+            announce_compile("IK", globals()["ik_batch"], "5-10 s")
     return _STATE["k"]
 
 

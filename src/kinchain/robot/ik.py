@@ -44,7 +44,6 @@ with ``success=False``; they never raise.
 from __future__ import annotations
 
 import itertools
-import math
 import os
 import sys
 import weakref

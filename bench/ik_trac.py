@@ -5,7 +5,8 @@ solve starts at the midpoint of the joint limits, success = error below 1e-5 on 
 position axis (m) and below 1e-5 rad in rotation (here: the angle of R(q)^T R_target, which is
 stricter than a per-component check), q within the limits, single targets solved in a loop,
 time per solve including failures (wall clock per call; "mean CPU ms" is the process CPU time
-over the loop divided by the targets, less disturbed by a loaded machine), 5 ms budget (pytracik: its timeout; kinchain has no clock,
+over the loop divided by the targets, less disturbed by a loaded machine), 5 ms budget (pytracik: its timeout;
+kinchain has no clock,
 its budget is iterations, and the worst time is printed so a reader sees whether it stayed
 inside 5 ms). Both solvers' answers are checked with the same kinchain FK, which is first
 checked against pytracik's KDL FK on every arm.

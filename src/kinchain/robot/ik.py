@@ -63,7 +63,9 @@ PROGRESS_AUTO = 10_000  # batches this large get a progress bar when stderr is a
 CHUNK = 1024
 THREAD_MIN = 8  # batches of at least twice this many targets are split over threads
 LIMIT_TOL = 1e-6  # ik_path: a joint this close to a limit (rad or length unit) counts as "at the limit"
-STALL = (5, 0.5)  # (window, factor) tuned on the TRAC-IK protocol arms (bench/ik_trac.py); an attempt is abandoned when E did not halve over its last 5 iterations
+# (window, factor) tuned on the TRAC-IK protocol arms (bench/ik_trac.py): an attempt is abandoned
+# when E did not halve over its last 5 iterations
+STALL = (5, 0.5)
 
 
 class IKResult:

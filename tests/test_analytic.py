@@ -347,10 +347,10 @@ def test_ik_solutions_is_exported():
 
 
 @pytest.mark.parametrize("robot, match", [
-    (models.panda, r"it has 7 joints.*use robot\.ik"),
+    (lambda: SerialRobot([Link(a=0.3, alpha=0.7, d=0.1)] * 7), r"7-joint chain with any one joint fixed.*robot\.ik"),
     (models.lecture_arm, r"it has 4 joints.*use robot\.ik"),
     (lambda: SerialRobot([Link(a=1.0, alpha=0.5), Link(a=1.0)]), r"axes are not all parallel.*robot\.ik"),
-    (lambda: SerialRobot([Link(a=0.3, alpha=0.7)] * 6), r"neither a spherical wrist.*robot\.ik"),
+    (lambda: SerialRobot([Link(a=0.3, alpha=0.7)] * 6), r"no spherical wrist.*no spherical shoulder.*robot\.ik"),
     (lambda: SerialRobot([Link(joint="prismatic", alpha=1.0), Link(alpha=1.0), Link(a=1.0, alpha=0.5),
                           Link(alpha=1.0), Link(alpha=-1.0), Link()]), r"prismatic joint 1 or 2.*robot\.ik"),
     (lambda: SerialRobot([Link(a=0.3), Link(a=0.4, alpha=1.0), Link(joint="prismatic", alpha=0.5),

@@ -208,8 +208,12 @@ def _finish(G, T, V, sing, tol, Q, F, B, t, k):
 
 def _target(G, T):
     """P = T @ inv(M) as 12 numbers, and status bits (1 not rigid / not finite)."""
+    return _target_m(G[40:52], T)
+
+
+def _target_m(Mi, T):
+    """P = T @ Mi (Mi: the top 3x4 rows of inv(M)) and the status bits of `_target`."""
     P = np.empty(12)
-    Mi = G[40:52]
     for i in range(3):
         for j in range(4):
             P[4 * i + j] = T[i, 0] * Mi[j] + T[i, 1] * Mi[4 + j] + T[i, 2] * Mi[8 + j] + (T[i, 3] if j == 3 else 0.0)
@@ -232,20 +236,27 @@ def _pieper(G, T, tol, Q, F, B, t):
     P, status = _target(G, T)
     if status:
         return status
-    w1, w2, w3 = _v(G, 4), _v(G, 7), _v(G, 10)
-    w4, w5, w6 = _v(G, 13), _v(G, 16), _v(G, 19)
-    r3 = _v(G, 28)
-    c, s = _v(G, 64), _v(G, 67)
-    d = G[70:76]
-    x6 = _v(G, 94)
+    V8, S8 = np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    _pieper_core(_v(G, 4), _v(G, 7), _v(G, 10), _v(G, 13), _v(G, 16), _v(G, 19), _v(G, 28), _v(G, 64),
+                 _v(G, 67), _v(G, 94), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, S8)
+    for k in range(8):
+        status |= _finish(G, T, V8[k], S8[k], tol, Q, F, B, t, k)
+    return status
+
+
+def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, S8):
+    """The 8 candidates (V8, S8 singular flags) of a spherical-wrist arm with axes 1, 2 meeting at s.
+
+    P = e_1 ... e_6 (12 numbers); c the wrist centre, x6 a unit normal of w6; slots[e * 2 + g]
+    the label slot of (elbow root e, shoulder root g); d the joint values meaning q = 0;
+    scale the length scale."""
     pw = _pt(P, c)
     D2 = _dot(_sub(pw, s), _sub(pw, s))
     a, b = _mv(P, w6), _mv(P, x6)
-    prism = G[1] == 1.0
     if prism:
         bb = _dot(w3, _sub(c, s))
         disc = bb * bb - _dot(_sub(c, s), _sub(c, s)) + D2
-        tolp = 1e-12 * G[2] * G[2]
+        tolp = 1e-12 * scale * scale
         root = math.sqrt(max(disc, 0.0)) if disc >= -tolp else math.nan
         v3s = (-bb + root, -bb - root)
         f3 = abs(disc) <= tolp
@@ -253,7 +264,6 @@ def _pieper(G, T, tol, Q, F, B, t):
         h = _dot(w3, _sub(c, s))
         v3a, v3b, f3 = _pk3(w3, _sub(c, r3), _sub(s, r3), D2 - h * h, False)
         v3s = (v3a, v3b)
-    V = np.empty(6)
     for e in range(2):
         v3 = v3s[e]
         Y = _add(c, _mul(w3, v3)) if prism else _add(r3, _rot(w3, v3, _sub(c, r3)))
@@ -268,10 +278,9 @@ def _pieper(G, T, tol, Q, F, B, t):
                 th4, th5, f45 = _pk2(w4, w5, w6, aw, d[3], d[4], 1.0 if f == 0 else -1.0)
                 y = _rot(w5, -th5, _rot(w4, -th4, bw))
                 th6, f6 = _pk1(w6, x6, y, d[5])
-                V[0], V[1], V[2], V[3], V[4], V[5] = th1, th2, v3, th4, th5, th6
-                k = int(G[101 + 2 * e + g]) * 2 + f
-                status |= _finish(G, T, V, f3 or f12 or f45 or f6, tol, Q, F, B, t, k)
-    return status
+                k = int(slots[2 * e + g]) * 2 + f
+                V8[k, 0], V8[k, 1], V8[k, 2], V8[k, 3], V8[k, 4], V8[k, 5] = th1, th2, v3, th4, th5, th6
+                S8[k] = f3 or f12 or f45 or f6
 
 
 def _ur(G, T, tol, Q, F, B, t):
@@ -315,6 +324,134 @@ def _ur(G, T, tol, Q, F, B, t):
     return status
 
 
+def _inv12(A):
+    """Inverse of a rigid motion given as its top 3x4 rows (12 numbers)."""
+    return (A[0], A[4], A[8], -(A[0] * A[3] + A[4] * A[7] + A[8] * A[11]),
+            A[1], A[5], A[9], -(A[1] * A[3] + A[5] * A[7] + A[9] * A[11]),
+            A[2], A[6], A[10], -(A[2] * A[3] + A[6] * A[7] + A[10] * A[11]))
+
+
+def _closest(w1, r1, w2, r2):
+    """The point of line (w1, r1) closest to line (w2, r2) (unit directions, not parallel)."""
+    d = _sub(r2, r1)
+    c = _dot(w1, w2)
+    t1 = (_dot(d, w1) - c * _dot(d, w2)) / (1.0 - c * c)
+    return _add(r1, _mul(w1, t1))
+
+
+def _unit_perp(w):
+    ax, ay, az = abs(w[0]), abs(w[1]), abs(w[2])
+    e = (1.0, 0.0, 0.0) if (ax <= ay and ax <= az) else ((0.0, 1.0, 0.0) if ay <= az else (0.0, 0.0, 1.0))
+    x = _cross(w, e)
+    return _mul(x, 1.0 / math.sqrt(_dot(x, x)))
+
+
+def _free(G, T, fval, tol, Q, F, B, t):
+    """Kernel 3: a 6- or 7-joint arm whose six (remaining) joints have a spherical wrist or shoulder.
+
+    G (analytic._pack_free): 0 code 3, 1 n, 2 length scale, 3 fixed joint j (-1: none), 4 side
+    (0: the axes after j move with joint j, 1: those before it), 5 inverse chain (spherical
+    shoulder), 6:10 label slots, 10:31 axes w, 31:52 points r (n x 3), 52:64 inv(M), 64:76 M,
+    76:83 joint values meaning q = 0, 83:97 qlim rows, 97:104 revolute. fval: joint value of j."""
+    P, status = _target_m(G[52:64], T)
+    if status:
+        return status
+    n, j, side, rev = int(G[1]), int(G[3]), G[4], G[5] == 1.0
+    Pt = (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11])
+    E = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+    if j >= 0:
+        E = _motion(_v(G, 10 + 3 * j), _v(G, 31 + 3 * j), fval, False)
+        if side == 0.0:
+            Pt = _compose(Pt, _inv12(E))
+        else:
+            E = _inv12(E)
+            Pt = _compose(E, Pt)
+    W, R, D = np.empty((6, 3)), np.empty((6, 3)), np.empty(6)
+    idx = np.empty(6, dtype=np.int64)
+    m = 0
+    for i in range(n):
+        if i == j:
+            continue
+        wi, ri = _v(G, 10 + 3 * i), _v(G, 31 + 3 * i)
+        if j >= 0 and ((side == 0.0 and i > j) or (side == 1.0 and i < j)):
+            wi, ri = _mv(E, wi), _pt(E, ri)
+        mm = 5 - m if rev else m
+        W[mm, 0], W[mm, 1], W[mm, 2] = wi
+        R[mm, 0], R[mm, 1], R[mm, 2] = ri
+        D[mm] = -G[76 + i] if rev else G[76 + i]
+        idx[mm] = i
+        m += 1
+    if rev:
+        Pt = _inv12(Pt)
+    w = [(W[i, 0], W[i, 1], W[i, 2]) for i in range(6)]
+    r = [(R[i, 0], R[i, 1], R[i, 2]) for i in range(6)]
+    s = _closest(w[0], r[0], w[1], r[1])
+    c = _closest(w[3], r[3], w[4], r[4])
+    V8, S8 = np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    _pieper_core(w[0], w[1], w[2], w[3], w[4], w[5], r[2], c, s, _unit_perp(w[5]), D, False, G[2], Pt,
+                 G[6:10], V8, S8)
+    V = np.empty(n)
+    if j >= 0:
+        V[j] = fval
+    for k in range(8):
+        for i in range(6):
+            V[idx[i]] = -V8[k, i] if rev else V8[k, i]
+        status |= _finish_n(G, n, T, V, S8[k], tol, Q, F, B, t, k)
+    return status
+
+
+def _finish_n(G, n, T, V, sing, tol, Q, F, B, t, k):
+    """_finish for kernel 3's layout and n joints (FK of the whole chain, the fixed joint included)."""
+    A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+    for i in range(n):
+        A = _compose(A, _motion(_v(G, 10 + 3 * i), _v(G, 31 + 3 * i), V[i], False))
+    A = _compose(A, (G[64], G[65], G[66], G[67], G[68], G[69], G[70], G[71], G[72], G[73], G[74], G[75]))
+    pos, rot = _pose_error(A, T)
+    res = max(pos / G[2], rot)
+    valid = res <= tol
+    near = res > 1e-3 * tol and res < 1e-5
+    inside = True
+    for i in range(n):
+        q = _wrap1(V[i] - G[76 + i], G[83 + 2 * i], G[84 + 2 * i], G[97 + i] == 1.0)
+        inside = inside and (G[83 + 2 * i] <= q <= G[84 + 2 * i])
+        Q[t, k, i] = q if (valid or near) else math.nan
+    F[t, k, 0], F[t, k, 1], F[t, k, 2] = pos, rot, res
+    B[t, k, 0], B[t, k, 1], B[t, k, 2] = valid, valid and inside, sing and (valid or near)
+    return 4 if near else 0
+
+
+def _wrap1(q, lo, hi, revolute):
+    if revolute:
+        q = math.pi - (math.pi - q) % (2.0 * math.pi)
+        if not (lo <= q <= hi):
+            if lo <= q + 2.0 * math.pi <= hi:
+                q += 2.0 * math.pi
+            elif lo <= q - 2.0 * math.pi <= hi:
+                q -= 2.0 * math.pi
+    return q
+
+
+def _pose_error(A, T):
+    """Position error and rotation angle of R_A^T R_T between A (12 numbers) and T (4, 4)."""
+    pos = math.sqrt((A[3] - T[0, 3]) ** 2 + (A[7] - T[1, 3]) ** 2 + (A[11] - T[2, 3]) ** 2)
+    tr = 0.0
+    for i in range(3):
+        tr += A[i] * T[0, i] + A[4 + i] * T[1, i] + A[8 + i] * T[2, i]
+    e01 = A[0] * T[0, 1] + A[4] * T[1, 1] + A[8] * T[2, 1]
+    e10 = A[1] * T[0, 0] + A[5] * T[1, 0] + A[9] * T[2, 0]
+    e02 = A[0] * T[0, 2] + A[4] * T[1, 2] + A[8] * T[2, 2]
+    e20 = A[2] * T[0, 0] + A[6] * T[1, 0] + A[10] * T[2, 0]
+    e12 = A[1] * T[0, 2] + A[5] * T[1, 2] + A[9] * T[2, 2]
+    e21 = A[2] * T[0, 1] + A[6] * T[1, 1] + A[10] * T[2, 1]
+    vx, vy, vz = e21 - e12, e02 - e20, e10 - e01
+    return pos, math.atan2(0.5 * math.sqrt(vx * vx + vy * vy + vz * vz), 0.5 * (tr - 1.0))
+
+
+def _solve_free(G, T, fv, tol, Q, F, B, S):
+    for t in range(T.shape[0]):
+        S[t] = _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t)
+
+
 def _solve_pieper(G, T, tol, Q, F, B, S):
     for t in range(T.shape[0]):
         S[t] = _pieper(G, T[t], tol, Q, F, B, t)
@@ -326,8 +463,9 @@ def _solve_ur(G, T, tol, Q, F, B, S):
 
 
 _INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_mv", "_mtv", "_pt")
-_CALLED = ("_compose", "_motion", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target", "_pieper", "_ur",
-           "_solve_pieper", "_solve_ur")
+_CALLED = ("_compose", "_motion", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target_m", "_target",
+           "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur", "_inv12", "_closest", "_unit_perp",
+           "_wrap1", "_pose_error", "_finish_n", "_free", "_solve_free")
 
 
 def load():
@@ -344,5 +482,5 @@ def load():
     if not jit_into(g, inline=_INLINE, plain=_CALLED, error_model="numpy"):
         _state["kernels"] = False
         return None
-    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"]}
+    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"]}
     return _state["kernels"]

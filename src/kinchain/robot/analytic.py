@@ -49,22 +49,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import as_batch, check_finite
+from .._checks import as_batch, as_float_array, check_finite
 from .chain import Chain
 from . import fk as _fk
-from ._analytic_solvers import (_perp, _pieper_order, _solve_parallel3, _solve_pieper_general,
+from ._analytic_solvers import (_perp, _pieper_order, _rotmat, _solve_parallel3, _solve_pieper_general,
                                 _solve_pieper_intersect, _solve_pieper_parallel, _solve_planar, _unit_perp)
 
-__all__ = ["IKSolutions", "ik_all", "family"]
+__all__ = ["IKSolutions", "ik_all", "family", "default_free_joint"]
 
 _GEOM_TOL = 1e-9       # relative tolerance of the structure tests (parallel, intersecting)
-_SUPPORTED = ("6 joints with a spherical wrist (Pieper), 6 revolute joints with axes 2-4 parallel "
-              "and axes 5, 6 intersecting (UR family), or 2-3 parallel revolute joints (planar)")
+_SUPPORTED = ("6 joints with a spherical wrist or a spherical shoulder (Pieper), 6 revolute joints with axes "
+              "2-4 parallel and axes 5, 6 intersecting (UR family), 2-3 parallel revolute joints (planar), or "
+              "7 revolute joints of which one, held fixed, leaves one of these")
 
 
-@dataclass(frozen=True, eq=False)
 class IKSolutions:
-    """Every analytic IK solution for a batch of target poses.
+    """Every analytic IK solution for a batch of target poses (read-only views of packed arrays).
 
     Attributes
     ----------
@@ -73,7 +73,9 @@ class IKSolutions:
         the robot's unit for prismatic ones), NaN where ``valid`` is False.
         Not filtered by joint limits. Revolute angles are wrapped to
         (-pi, pi]; if that value lies outside the joint's limits but the
-        value + 2 pi or - 2 pi lies inside, that one is returned.
+        value + 2 pi or - 2 pi lies inside, that one is returned. For a
+        7-joint arm the fixed joint ``free_joint`` holds ``free`` (wrapped
+        the same way).
     valid : ndarray of bool, shape (..., k)
         True where slot k holds a real solution that passed the FK re-check.
     within_limits : ndarray of bool, shape (..., k)
@@ -93,26 +95,63 @@ class IKSolutions:
         ``"shoulder=left elbow=up wrist=noflip"`` (see `ik_all` for how each
         word is defined).
     family : str
-        ``"pieper"``, ``"parallel3"`` or ``"planar"``.
+        ``"pieper"`` (spherical wrist), ``"pieper_shoulder"`` (spherical
+        shoulder: first three axes through one point), ``"parallel3"`` or
+        ``"planar"``; for a 7-joint arm the family of the remaining six joints.
     length_scale : float
         The robot's length scale used for the position tolerance.
+    free_joint : int or None
+        7-joint arms: index (0-based, into ``q``) of the joint held fixed; None otherwise.
+    free : ndarray, shape (...), or None
+        7-joint arms: the value of the fixed joint for each pose of the batch (as
+        given, broadcast with the batch of `T`; deg with ``degrees=True``).
     """
 
-    q: np.ndarray
-    valid: np.ndarray
-    within_limits: np.ndarray
-    singular: np.ndarray
-    position_error: np.ndarray
-    rotation_error: np.ndarray
-    residual: np.ndarray
-    branch: tuple
-    family: str
-    length_scale: float
+    __slots__ = ("_Q", "_F", "_B", "_shape", "branch", "family", "length_scale", "free_joint", "free")
+
+    def __init__(self, Q, F, B, shape, branch, family, length_scale, free_joint=None, free=None):
+        # Q (N, k, n) joint values, F (N, k, 3) position/rotation error and residual,
+        # B (N, k, 3) bool valid / within limits / singular; shape = batch + (k,)
+        self._Q, self._F, self._B, self._shape = Q, F, B, shape
+        self.branch, self.family, self.length_scale = branch, family, length_scale
+        self.free_joint, self.free = free_joint, free
+
+    @property
+    def q(self) -> np.ndarray:
+        return self._Q.reshape(self._shape + self._Q.shape[-1:])
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self._B[..., 0].reshape(self._shape)
+
+    @property
+    def within_limits(self) -> np.ndarray:
+        return self._B[..., 1].reshape(self._shape)
+
+    @property
+    def singular(self) -> np.ndarray:
+        return self._B[..., 2].reshape(self._shape)
+
+    @property
+    def position_error(self) -> np.ndarray:
+        return self._F[..., 0].reshape(self._shape)
+
+    @property
+    def rotation_error(self) -> np.ndarray:
+        return self._F[..., 1].reshape(self._shape)
+
+    @property
+    def residual(self) -> np.ndarray:
+        return self._F[..., 2].reshape(self._shape)
 
     @property
     def count(self) -> np.ndarray:
         """Number of valid solutions per pose, shape (...)."""
         return np.count_nonzero(self.valid, axis=-1)
+
+    def __repr__(self) -> str:
+        return (f"IKSolutions(family={self.family!r}, shape={self._shape}, "
+                f"valid={int(np.count_nonzero(self._B[..., 0]))})")
 
 
 # ---------------------------------------------------------------------------
@@ -178,7 +217,15 @@ def _detect(chain: Chain) -> _Plan:
         raise NotImplementedError("ik_all: chains with coupled (mimic) joints have no closed form here; "
                                   "use robot.ik(T) (numerical).")
     geo = _geometry(chain)
+    if n == 7:
+        return _detect_seven(geo)
+    return _detect_geometry(geo)
+
+
+def _detect_geometry(geo: _Geometry, shoulder: bool = True) -> _Plan:
+    """The closed-form family of a 2-, 3- or 6-joint screw geometry (NotImplementedError naming it if none)."""
     w, r, pr = geo.w, geo.r, geo.prismatic
+    n = len(w)
     tol = _GEOM_TOL * geo.scale
     why = None
     if n in (2, 3) and not pr.any():
@@ -188,21 +235,131 @@ def _detect(chain: Chain) -> _Plan:
             return _Plan("planar", _solve_planar, _labels(("elbow",)), geo)
         why = "its joint axes are not all parallel"
     elif n == 6:
-        if not pr[3:].any() and not _parallel(w[3], w[4]) and not _parallel(w[4], w[5]):
-            c, c2, dist = _closest(w[3], r[3], w[4], r[4])
-            if dist <= tol and _line_dist(w[5], r[5], c) <= tol:
-                return _detect_pieper(geo, c)
+        c = _meet3(geo, 3, tol)
+        if c is not None:
+            return _detect_pieper(geo, c)
         if (not pr.any() and _parallel(w[1], w[2]) and _parallel(w[1], w[3])
                 and not _parallel(w[0], w[1]) and not _parallel(w[4], w[1]) and not _parallel(w[4], w[5])):
             o, o2, dist = _closest(w[4], r[4], w[5], r[5])
             if dist <= tol and _line_dist(w[1], r[1], r[2]) > tol and _line_dist(w[2], r[2], r[3]) > tol:
                 return _Plan("parallel3", _solve_parallel3, _labels(("shoulder", "wrist", "elbow")), geo, o=o,
                              kernel=2)
-        why = "it has neither a spherical wrist (axes 4-6 through one point) nor axes 2-4 parallel"
+        if shoulder and _meet3(geo, 0, tol) is not None:
+            inner = _detect_pieper(_reversed(geo), _meet3(geo, 0, tol))
+            return _Plan("pieper_shoulder", None, tuple(_swap_words(b) for b in inner.branch), geo, inner=inner,
+                         kernel=3 if inner.data.get("kernel") == 1 else None)
+        why = ("it has no spherical wrist (axes 4-6 through one point), no spherical shoulder (axes 1-3 "
+               "through one point) and not axes 2-4 parallel")
     else:
         why = f"it has {n} joints"
     raise NotImplementedError(f"ik_all: no closed-form solution for this chain: {why} "
                               f"(supported: {_SUPPORTED}); use robot.ik(T) (numerical).")
+
+
+def _meet3(geo, i, tol):
+    """The common point of revolute axes i, i+1, i+2 (no two parallel), or None."""
+    w, r, pr = geo.w, geo.r, geo.prismatic
+    if pr[i:i + 3].any() or _parallel(w[i], w[i + 1]) or _parallel(w[i + 1], w[i + 2]):
+        return None
+    c, c2, dist = _closest(w[i], r[i], w[i + 1], r[i + 1])
+    return c if dist <= tol and _line_dist(w[i + 2], r[i + 2], c) <= tol else None
+
+
+def _reversed(geo: _Geometry) -> _Geometry:
+    """The inverse chain: P^-1 = e_n(-v_n) ... e_1(-v_1), so axes in reverse order, joint values negated."""
+    eye = np.eye(4)
+    return _Geometry(w=geo.w[::-1].copy(), r=geo.r[::-1].copy(), M=eye, Minv=eye, prismatic=geo.prismatic[::-1].copy(),
+                     default=-geo.default[::-1], scale=geo.scale)
+
+
+def _swap_words(label):
+    """Branch label of the inverse chain in the arm's own terms: its wrist is the arm's shoulder."""
+    words = dict(w.split("=") for w in label.split())
+    out = {"shoulder": words.pop("wrist", None)}
+    rest = {k: v for k, v in words.items() if k != "shoulder"}
+    out.update(rest)
+    out["wrist"] = words.get("shoulder")
+    return " ".join(f"{k}={v}" for k, v in out.items() if v is not None)
+
+
+def _screw(w, r, v):
+    """4x4 motion about the line (w, r) by v (product-of-exponentials factor)."""
+    E = np.eye(4)
+    E[:3, :3] = _rotmat(w, np.asarray(v, dtype=float))
+    E[:3, 3] = r - E[:3, :3] @ r
+    return E
+
+
+def _inv4(E):
+    out = np.eye(4)
+    out[:3, :3] = E[:3, :3].T
+    out[:3, 3] = -E[:3, :3].T @ E[:3, 3]
+    return out
+
+
+def _sub_geometry(geo: _Geometry, j: int, vj: float, side: int):
+    """Six-joint geometry left when joint j is held at joint value vj, and the target maps (L, Rm).
+
+    e_1 ... e_7 = P becomes e'_1 ... e'_6 = L P Rm: with ``side == 0`` the axes after j are moved by
+    E = e_j(vj) and Rm = E^-1; with ``side == 1`` the axes before j by E^-1 and L = E^-1."""
+    E = _screw(geo.w[j], geo.r[j], vj)
+    A = E if side == 0 else _inv4(E)
+    w, r = geo.w.copy(), geo.r.copy()
+    moved = np.arange(len(w)) > j if side == 0 else np.arange(len(w)) < j
+    w[moved] = w[moved] @ A[:3, :3].T
+    r[moved] = r[moved] @ A[:3, :3].T + A[:3, 3]
+    keep = np.arange(len(w)) != j
+    eye = np.eye(4)
+    sub = _Geometry(w=w[keep], r=r[keep], M=eye, Minv=eye, prismatic=geo.prismatic[keep],
+                    default=geo.default[keep], scale=geo.scale)
+    return sub, (eye if side == 0 else A), (_inv4(E) if side == 0 else eye)
+
+
+_FREE_ORDER = (2, 6, 0, 1, 3, 4, 5)   # default free joint: q3 (SRS arms), then q7 (Panda-like), then the rest
+
+
+def _detect_seven(geo: _Geometry) -> _Plan:
+    """A 7-joint arm: which joints, held fixed, leave a closed-form six-joint chain (checked lazily)."""
+    if geo.prismatic.any():
+        raise NotImplementedError("ik_all: 7-joint arms with a prismatic joint have no closed form here; "
+                                  "use robot.ik(T) (numerical).")
+    plan = _Plan("seven", None, (), geo, free={})
+    reasons = []
+    for j in _FREE_ORDER:
+        sub = _free_plan(plan, j)
+        if isinstance(sub, _Plan):
+            plan.data["default_free"] = j
+            return plan
+        reasons.append(f"q{j + 1} fixed: {sub}")
+    raise NotImplementedError("ik_all: no closed-form solution for this 7-joint chain with any one joint fixed ("
+                              + "; ".join(reasons) + "); use robot.ik(T) (numerical).")
+
+
+def _free_plan(plan: _Plan, j: int):
+    """The plan of the 7-joint arm with joint j fixed, or the reason (str) there is none; cached."""
+    cache = plan.data["free"]
+    if j not in cache:
+        geo = plan.geo
+        side = 1 if j < (len(geo.w) - 1) / 2 else 0
+        subs = []
+        why = None
+        for dv in (0.0, 0.7, -1.9):   # the structure must not depend on the fixed value
+            try:
+                subs.append(_detect_geometry(_sub_geometry(geo, j, geo.default[j] + dv, side)[0]))
+            except NotImplementedError as exc:
+                why = str(exc).split(": ", 2)[-1].split(" (supported")[0]
+                break
+        if why is None and len({(s.family, s.branch, s.data.get("kernel")) for s in subs}) > 1:
+            why = "the remaining chain changes family with the fixed joint's value"
+        if why is None and subs[0].family == "planar":
+            why = "planar remainder"
+        if why is None:
+            s0 = subs[0]
+            kernel = 3 if (s0.data.get("kernel") == 1 or s0.data.get("kernel") == 3) else None
+            cache[j] = _Plan(s0.family, None, s0.branch, geo, j=j, side=side, kernel=kernel)
+        else:
+            cache[j] = why
+    return cache[j]
 
 
 def _detect_pieper(geo, c):
@@ -217,6 +374,9 @@ def _detect_pieper(geo, c):
                                       "after parallel axes 1, 2 is not supported; use robot.ik(T) (numerical).")
         return _Plan("pieper", _solve_pieper_parallel, _labels(("lift", "elbow", "wrist")), geo, c=c)
     s, s2, dist = _closest(w[0], r[0], w[1], r[1])
+    if dist <= tol and not pr[2] and (_line_dist(w[2], r[2], s) <= tol or _line_dist(w[2], r[2], c) <= tol):
+        raise NotImplementedError("ik_all: axis 3 passes through the shoulder or the wrist centre, so joint 3 "
+                                  "cannot change their distance (a degenerate arm)")
     if dist <= tol:
         kind = "reach" if pr[2] else "elbow"
         return _Plan("pieper", _solve_pieper_intersect, _labels(("shoulder", kind, "wrist")), geo, c=c, s=s,
@@ -254,9 +414,34 @@ def _plan(chain: Chain) -> _Plan:
     return plan
 
 
-def family(chain: Chain) -> str:
-    """Name of the closed-form family of `chain`; NotImplementedError (pointing to robot.ik) if none."""
-    return _plan(chain).family
+def family(chain: Chain, free_joint: int | None = None) -> str:
+    """Name of the closed-form family of `chain`; NotImplementedError (pointing to robot.ik) if none.
+
+    For a 7-joint chain: the family of the six joints left when `free_joint` (default
+    `default_free_joint`) is held fixed."""
+    plan = _plan(chain)
+    return _seven_plan(plan, free_joint).family if plan.family == "seven" else plan.family
+
+
+def default_free_joint(chain: Chain) -> int | None:
+    """7-joint chains: the index of the joint `ik_all` holds fixed by default; None for other chains."""
+    plan = _plan(chain)
+    return plan.data["default_free"] if plan.family == "seven" else None
+
+
+def _seven_plan(plan: _Plan, free_joint) -> _Plan:
+    if free_joint is None:
+        return plan.data["free"][plan.data["default_free"]]
+    if isinstance(free_joint, (bool, np.bool_)) or not isinstance(free_joint, (int, np.integer)):
+        raise TypeError(f"`free_joint` must be a joint index (int) or name; got {type(free_joint).__name__}.")
+    j = int(free_joint)
+    if not 0 <= j < 7:
+        raise ValueError(f"`free_joint` must be in 0..6 (an index into q); got {j}.")
+    sub = _free_plan(plan, j)
+    if isinstance(sub, str):
+        raise NotImplementedError(f"ik_all: no closed form with q{j + 1} (free_joint={j}) fixed: {sub}; "
+                                  f"free_joint={plan.data['default_free']} has one.")
+    return sub
 
 
 
@@ -284,13 +469,17 @@ def _rotation_angle(R_a, R_b):
     return np.arctan2(0.5 * np.linalg.norm(vee, axis=-1), 0.5 * (np.trace(E, axis1=-2, axis2=-1) - 1.0))
 
 
-def _polish(chain, q, T, iterations=2):
-    """Gauss-Newton steps on candidates q (M, n) towards targets T (M, 4, 4) (geometric Jacobian)."""
+def _polish(chain, q, T, iterations=2, fixed=None):
+    """Gauss-Newton steps on candidates q (M, n) towards targets T (M, 4, 4) (geometric Jacobian).
+
+    Joint `fixed` (a 7-joint arm's free joint) does not move: its Jacobian column is zero."""
     for _ in range(iterations):
         F = _fk.fk_all(chain, q)
-        J = np.empty(q.shape[:-1] + (6, chain.n))
+        J = np.zeros(q.shape[:-1] + (6, chain.n))
         p_tool = F[:, -1, :3, 3]
         for i in range(chain.n):
+            if i == fixed:
+                continue
             G = F[:, i] @ chain.pre[i]
             w = np.einsum("mij,j->mi", G[:, :3, :3], chain.axis[i])
             if chain.prismatic[i]:
@@ -300,7 +489,7 @@ def _polish(chain, q, T, iterations=2):
         E = T[:, :3, :3] @ np.swapaxes(F[:, -1, :3, :3], -1, -2)
         err = np.concatenate([T[:, :3, 3] - p_tool, 0.5 * np.stack(
             [E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], -1)], axis=-1)
-        dq = np.linalg.lstsq(J, err[..., None], rcond=None)[0][..., 0] if J.shape[0] == 1 else \
+        dq = np.linalg.lstsq(J[0], err[0], rcond=None)[0][None] if J.shape[0] == 1 else \
             np.einsum("mij,mj->mi", np.linalg.pinv(J, rcond=1e-10), err)
         q = q + dq
     return q
@@ -333,46 +522,72 @@ def _kernel_params(plan, qlim, revolute):
     key = (np.asarray(qlim).tobytes(), np.asarray(revolute).tobytes())
     cache = plan.data.setdefault("G", {})
     if key not in cache:
-        geo, w, r = plan.geo, plan.geo.w, plan.geo.r
-        G = np.zeros(105)
-        G[0], G[1], G[2] = plan.data["kernel"], float(geo.prismatic[2]), geo.scale
-        G[4:22], G[22:40] = w.reshape(-1), r.reshape(-1)
-        G[40:52], G[52:64] = geo.Minv[:3].reshape(-1), geo.M[:3].reshape(-1)
-        G[64:67] = plan.data["c"] if plan.data["kernel"] == 1 else plan.data["o"]
-        if plan.data["kernel"] == 1:
-            G[67:70] = plan.data["s"]
-            for slot, (e, s_) in enumerate(_pieper_order(geo)):
-                G[101 + 2 * e + s_] = slot
-        G[70:76], G[76:88], G[88:94] = geo.default, np.asarray(qlim).reshape(-1), np.asarray(revolute)
-        G[94:97], G[97:100] = _unit_perp(w[5]), _unit_perp(w[3])
-        G[100] = float(np.sum(_perp(w[1], r[2] - r[1]) ** 2) + np.sum(_perp(w[1], r[3] - r[2]) ** 2))
-        G.setflags(write=False)
-        cache[key] = G
+        cache[key] = _pack_free(plan, qlim, revolute) if plan.data["kernel"] == 3 else _pack(plan, qlim, revolute)
+        cache[key].setflags(write=False)
     if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:
         plan.data["G_last"] = (qlim, cache[key])
     return cache[key]
 
 
-def _ik_all_kernel(plan, chain, T, qlim, revolute, tol):
-    """Numba path; None when Numba is missing or a candidate needs the NumPy path's polish."""
+def _pack(plan, qlim, revolute):
+    geo, w, r = plan.geo, plan.geo.w, plan.geo.r
+    G = np.zeros(105)
+    G[0], G[1], G[2] = plan.data["kernel"], float(geo.prismatic[2]), geo.scale
+    G[4:22], G[22:40] = w.reshape(-1), r.reshape(-1)
+    G[40:52], G[52:64] = geo.Minv[:3].reshape(-1), geo.M[:3].reshape(-1)
+    G[64:67] = plan.data["c"] if plan.data["kernel"] == 1 else plan.data["o"]
+    if plan.data["kernel"] == 1:
+        G[67:70] = plan.data["s"]
+        for slot, (e, s_) in enumerate(_pieper_order(geo)):
+            G[101 + 2 * e + s_] = slot
+    G[70:76], G[76:88], G[88:94] = geo.default, np.asarray(qlim).reshape(-1), np.asarray(revolute)
+    G[94:97], G[97:100] = _unit_perp(w[5]), _unit_perp(w[3])
+    G[100] = float(np.sum(_perp(w[1], r[2] - r[1]) ** 2) + np.sum(_perp(w[1], r[3] - r[2]) ** 2))
+    return G
+
+
+def _pack_free(plan, qlim, revolute):
+    """Kernel 3 (robot/_analytic_kernels.py): a Pieper chain with a spherical wrist or shoulder, 6 or 7 joints."""
+    geo = plan.geo
+    n = len(geo.w)
+    G = np.zeros(104)
+    G[0], G[1], G[2] = 3.0, n, geo.scale
+    G[3], G[4] = plan.data.get("j", -1), plan.data.get("side", 0)
+    G[5] = float(plan.family == "pieper_shoulder")
+    for slot, (e, s_) in enumerate(_pieper_order(_Geometry(geo.w, geo.r, geo.M, geo.Minv, np.zeros(6, bool),
+                                                           geo.default, geo.scale))):
+        G[6 + 2 * e + s_] = slot
+    G[10:10 + 3 * n], G[31:31 + 3 * n] = geo.w.reshape(-1), geo.r.reshape(-1)
+    G[52:64], G[64:76] = geo.Minv[:3].reshape(-1), geo.M[:3].reshape(-1)
+    G[76:76 + n], G[83:83 + 2 * n], G[97:97 + n] = geo.default, np.asarray(qlim).reshape(-1), np.asarray(revolute)
+    return G
+
+
+_ZERO = np.zeros(1)
+
+
+def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol):
+    """Numba path on Tf (N, 4, 4) (and fixed values fv (N,)); None when Numba is missing or T is not rigid."""
     from . import _analytic_kernels
 
     kernels = _analytic_kernels.load()
     if kernels is None:
         return None
     G = _kernel_params(plan, qlim, revolute)
-    Tf = np.ascontiguousarray(T.reshape(-1, 4, 4))
-    N = Tf.shape[0]
-    Q, F = np.empty((N, 8, 6)), np.empty((N, 8, 3))
+    N, n = Tf.shape[0], chain.n
+    Q, F = np.empty((N, 8, n)), np.empty((N, 8, 3))
     B, S = np.zeros((N, 8, 3), dtype=np.bool_), np.zeros(N, dtype=np.int64)
-    kernels[plan.data["kernel"]](G, Tf, float(tol), Q, F, B, S)
+    code = plan.data["kernel"]
+    if code == 3:
+        kernels[3](G, Tf, _ZERO if fv is None else np.ascontiguousarray(fv), float(tol), Q, F, B, S)
+    else:
+        kernels[code](G, Tf, float(tol), Q, F, B, S)
     if S.any():
         if np.any(S & 1):
-            _check_targets(T)
             return None
         near = (F[..., 2] > 1e-3 * tol) & (F[..., 2] < 1e-5)
         Tn = np.broadcast_to(Tf[:, None], near.shape + (4, 4))[near]
-        qn = _polish(chain, Q[near], Tn)
+        qn = _polish(chain, Q[near], Tn, fixed=plan.data.get("j"))
         pos, rot, res = _recheck(chain, qn, Tn, plan.geo.scale, False)
         qn = _wrap(qn, revolute, qlim)
         ok = res <= tol
@@ -383,42 +598,111 @@ def _ik_all_kernel(plan, chain, T, qlim, revolute, tol):
     return Q, F, B
 
 
+def _solve_plan(plan, P):
+    """Joint values V (N, k, n) and singular flags of a 2-, 3- or 6-joint plan for P = e_1 ... e_n (N, 4, 4)."""
+    inner = plan.data.get("inner")
+    if inner is None:
+        return plan.solver(plan, P[:, :3, :3], P[:, :3, 3])
+    R_inv = np.swapaxes(P[:, :3, :3], -1, -2)           # the inverse chain solves P^-1
+    V, S = inner.solver(inner, R_inv, -_mv(R_inv, P[:, :3, 3]))
+    return -V[..., ::-1], S
+
+
+def _mv(R, x):
+    return np.einsum("...ij,...j->...i", R, x)
+
+
+def _solve_seven(sub, P, vfree):
+    """7-joint arm, joint ``sub.data["j"]`` at joint values vfree (N,): V (N, k, 7) and singular flags.
+
+    The NumPy reference loops over the distinct fixed values (each gives its own six-joint
+    geometry) and is batched over the poses sharing one; the Numba kernel needs no loop."""
+    geo, j, side = sub.geo, sub.data["j"], sub.data["side"]
+    N, k = P.shape[0], len(sub.branch)
+    V, S = np.full((N, k, 7), np.nan), np.zeros((N, k), dtype=bool)
+    keep = np.arange(7) != j
+    vals, inv = np.unique(vfree, return_inverse=True)
+    for u, val in enumerate(vals):
+        sel = inv.reshape(-1) == u
+        geo6, L, Rm = _sub_geometry(geo, j, val, side)
+        V6, S6 = _solve_plan(_detect_geometry(geo6), L @ P[sel] @ Rm)
+        Vs = np.empty(V6.shape[:-1] + (7,))
+        Vs[..., keep], Vs[..., j] = V6, val
+        V[sel], S[sel] = Vs, S6
+    return V, S
+
+
+def _free_values(plan, sub, free, batch_T, qlim, revolute, degrees):
+    """The fixed joint's values as given (broadcast with T's batch) and in rad; the common batch shape."""
+    j = sub.data["j"]
+    if free is None:
+        lo, hi = qlim[j]
+        free = 0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi) else float(np.clip(0.0, lo, hi))
+    given = as_float_array(free, "free")
+    check_finite(given, "free")
+    try:
+        batch = np.broadcast_shapes(batch_T, given.shape)
+    except ValueError:
+        raise ValueError(f"`free` must broadcast with the batch shape of `T` {batch_T}; got {given.shape}.") from None
+    rad = np.deg2rad(given) if degrees and revolute[j] else given
+    return np.broadcast_to(given, batch), np.broadcast_to(rad, batch).reshape(-1), batch
+
+
 def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: bool = False,
-           tol: float = 1e-9, position_only: bool = False, backend: str = "auto") -> IKSolutions:
+           tol: float = 1e-9, position_only: bool = False, backend: str = "auto", free=None,
+           free_joint: int | None = None) -> IKSolutions:
     """Every closed-form IK solution of `chain` for target poses T (..., 4, 4).
 
     Called as ``robot.ik_all(T)``; see `kinchain.SerialRobot.ik_all` for the
-    branch labels and the choices made at singularities.
+    branch labels, the fixed joint of 7-joint arms and the choices made at singularities.
     """
     plan = _plan(chain)
     if not isinstance(degrees, (bool, np.bool_)):
         raise TypeError(f"`degrees` must be True or False; got {type(degrees).__name__}.")
     if not (isinstance(tol, (int, float)) and not isinstance(tol, bool) and math.isfinite(tol) and tol > 0):
         raise ValueError(f"`tol` must be a finite number > 0; got {tol!r}.")
-    if position_only and not (plan.family == "planar" and chain.n == 2):
-        raise ValueError(f"`position_only` needs a planar 2R arm (finitely many position solutions); "
-                         f"got a {plan.family!r} chain with {chain.n} joints.")
     if backend not in ("auto", "numpy"):
         raise ValueError(f"`backend` must be 'auto' or 'numpy'; got {backend!r}.")
-    if backend == "auto" and "kernel" in plan.data:
-        T = as_batch(T, "T", (4, 4))
-        out = _ik_all_kernel(plan, chain, T, qlim, revolute, tol)
-        if out is not None:
-            Q, F, B = out
-            return _result(plan, Q, B[..., 0], B[..., 1], B[..., 2], F[..., 0], F[..., 1], F[..., 2],
-                           T.shape[:-2], revolute, degrees)
-    T = _check_targets(T)
-    batch = T.shape[:-2]
-    Tf = T.reshape(-1, 4, 4)
+    seven = plan.family == "seven"
+    if seven:
+        sub = _seven_plan(plan, free_joint)
+    elif free is not None or free_joint is not None:
+        raise ValueError(f"`free` and `free_joint` are for 7-joint arms; this chain has {chain.n} joints.")
+    else:
+        sub = plan
+    if position_only and not (sub.family == "planar" and chain.n == 2):
+        raise ValueError(f"`position_only` needs a planar 2R arm (finitely many position solutions); "
+                         f"got a {sub.family!r} chain with {chain.n} joints.")
+    T = as_batch(T, "T", (4, 4))
+    batch, given, fv = T.shape[:-2], None, None
+    if seven:
+        given, fv, batch = _free_values(plan, sub, free, batch, qlim, revolute, degrees)
+        fv = fv + plan.geo.default[sub.data["j"]]                         # q -> joint value v
+    Tf = T.reshape(-1, 4, 4) if T.shape[:-2] == batch else np.broadcast_to(T, batch + (4, 4)).reshape(-1, 4, 4)
+    out = None
+    if backend == "auto" and sub.data.get("kernel"):
+        out = _ik_all_kernel(sub, chain, np.ascontiguousarray(Tf), fv, qlim, revolute, tol)
+    if out is None:
+        _check_targets(Tf)
+        out = _ik_all_numpy(sub, chain, Tf, fv, qlim, revolute, tol, position_only)
+    Q, F, B = out
+    if degrees:
+        Q = np.where(revolute, np.rad2deg(Q), Q)
+    return IKSolutions(Q, F, B, batch + (Q.shape[-2],), sub.branch, sub.family, plan.geo.scale,
+                       sub.data.get("j") if seven else None, given)
+
+
+def _ik_all_numpy(plan, chain, Tf, fv, qlim, revolute, tol, position_only):
     geo = plan.geo
     P = Tf @ geo.Minv
+    fixed = plan.data.get("j")
     with np.errstate(invalid="ignore"):
-        V, singular = plan.solver(plan, P[:, :3, :3], P[:, :3, 3])
+        V, singular = _solve_seven(plan, P, fv) if fixed is not None else _solve_plan(plan, P)
         q = V - geo.default
         pos, rot, residual = _recheck(chain, q, Tf[:, None], geo.scale, position_only)
         near = (residual > 1e-3 * tol) & (residual < 1e-5) & (not position_only)
         if np.any(near):   # a near miss (ill-conditioned subproblem): polish it, then re-check
-            qn = _polish(chain, q[near], np.broadcast_to(Tf[:, None], near.shape + (4, 4))[near])
+            qn = _polish(chain, q[near], np.broadcast_to(Tf[:, None], near.shape + (4, 4))[near], fixed=fixed)
             q[near] = qn
             pos[near], rot[near], residual[near] = _recheck(chain, qn, Tf[:, None].repeat(
                 near.shape[1], 1)[near], geo.scale, False)
@@ -426,15 +710,4 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: 
         valid = residual <= tol
     q[~valid] = np.nan
     within = valid & np.all((q >= qlim[:, 0]) & (q <= qlim[:, 1]), axis=-1)
-    return _result(plan, q, valid, within, singular & valid, pos, rot, residual, batch, revolute, degrees)
-
-
-def _result(plan, q, valid, within, singular, pos, rot, residual, batch, revolute, degrees):
-    if degrees:
-        q = np.where(revolute, np.rad2deg(q), q)
-    k, n = q.shape[-2:]
-    shape = batch + (k,)
-    return IKSolutions(q=q.reshape(shape + (n,)), valid=valid.reshape(shape), within_limits=within.reshape(shape),
-                       singular=singular.reshape(shape), position_error=pos.reshape(shape),
-                       rotation_error=rot.reshape(shape), residual=residual.reshape(shape), branch=plan.branch,
-                       family=plan.family, length_scale=plan.geo.scale)
+    return q, np.stack([pos, rot, residual], axis=-1), np.stack([valid, within, singular & valid], axis=-1)

@@ -481,20 +481,36 @@ class SerialRobot:
 
         return _traj.follow(self, path, q0, **options)
 
-    def ik_all(self, T: ArrayLike, *, degrees: bool = False, tol: float = 1e-9,
-               position_only: bool = False):
+    def ik_all(self, T: ArrayLike, free: ArrayLike | None = None, free_joint: int | str | None = None, *,
+               degrees: bool = False, tol: float = 1e-9, position_only: bool = False):
         """Every closed-form IK solution for target poses T (`kinchain.robot.analytic`).
 
-        The family is detected from the chain: 6 joints with a spherical wrist
-        (Pieper: Puma 560, Stanford, ...), 6 revolute joints with axes 2-4
-        parallel and axes 5, 6 intersecting (UR family), planar 2R/3R.
+        The family is detected from the chain, never from the model's name: 6
+        joints with a spherical wrist (Pieper: Puma 560, Stanford, ...) or a
+        spherical shoulder (axes 1-3 through one point, solved through the
+        inverse chain), 6 revolute joints with axes 2-4 parallel and axes 5, 6
+        intersecting (UR family), planar 2R/3R, and 7 revolute joints of which
+        one, held fixed, leaves one of these (Franka Panda with q7 fixed, KUKA
+        iiwa and other SRS arms with q3 fixed). See docs/ik.md.
 
         Parameters
         ----------
         T : array_like, shape (..., 4, 4)
             Target poses T_base_tool (rigid transforms).
+        free : array_like, shape broadcastable with T's batch, optional
+            7-joint arms only: the value(s) of the fixed joint (rad, or deg with
+            ``degrees=True``; a sweep over the self-motion if an array). The batch
+            of the result is ``np.broadcast_shapes(T.shape[:-2], np.shape(free))``:
+            one pose and ``free`` of shape (F,) give ``q`` of shape (F, k, 7);
+            ``T[:, None]`` (N, 1, 4, 4) with (F,) gives (N, F, k, 7). Default: the
+            middle of the fixed joint's limits (0 where unlimited).
+        free_joint : int or str, optional
+            7-joint arms only: the joint held fixed, as an index into ``q``
+            (0-based: 6 is q7) or a name from `joint_names`. Default: the first of
+            q3, q7, q1, q2, q4, q5, q6 that leaves a closed-form six-joint chain
+            (q3 is the usual redundancy parameter of SRS arms, q7 that of the Panda).
         degrees : bool, default False
-            Return revolute joints in degrees.
+            Return revolute joints in degrees (and read `free` in degrees).
         tol : float, default 1e-9
             A candidate is valid when its FK position error is at most
             ``tol * length_scale`` and its rotation error at most ``tol`` rad.
@@ -507,7 +523,8 @@ class SerialRobot:
         IKSolutions
             ``q`` (..., k, n) NaN where not ``valid``, ``valid``,
             ``within_limits``, ``singular``, ``residual``, ``position_error``,
-            ``rotation_error`` (..., k) and ``branch`` (k labels).
+            ``rotation_error`` (..., k), ``branch`` (k labels); for 7-joint arms
+            ``free_joint`` and ``free`` (the fixed values, broadcast to the batch).
 
         Notes
         -----
@@ -516,18 +533,21 @@ class SerialRobot:
         Puma 560 these are Corke's ``ikine_a`` letters l/r, u/d, n/f;
         a prismatic joint 3 gives ``reach=far|near``, parallel axes 1, 2 give
         ``lift=a|b``, general axes 1-3 ``arm=1..4`` in increasing joint-3
-        angle); UR family ``"shoulder=left|right wrist=noflip|flip
-        elbow=up|down"``; planar ``"elbow=up|down"`` (up: the elbow joint turns
-        negatively about its axis, e.g. q2 < 0 for `models.planar`). Other
-        words name the first/second root of the subproblem that fixes that
-        joint (`kinchain.robot.analytic`).
+        angle); spherical-shoulder arms (and the Panda with q7 fixed)
+        ``"shoulder=noflip|flip elbow=up|down wrist=left|right"`` (the words of
+        the inverse chain, whose wrist is the arm's shoulder); UR family
+        ``"shoulder=left|right wrist=noflip|flip elbow=up|down"``; planar
+        ``"elbow=up|down"`` (up: the elbow joint turns negatively about its
+        axis, e.g. q2 < 0 for `models.planar`). Other words name the
+        first/second root of the subproblem that fixes that joint
+        (`kinchain.robot.analytic`).
 
         Revolute angles are wrapped to (-pi, pi]; when that is outside the
         joint's limits but the value +- 2 pi is inside, that one is returned.
         A joint the pose leaves undetermined (a singularity, e.g. the wrist
         with axes 4 and 6 aligned) is set to q = 0 and its solutions are
         flagged ``singular``. Chains of no supported family raise
-        NotImplementedError; use `ik` for them.
+        NotImplementedError naming the geometry found; use `ik` for them.
 
         Examples
         --------
@@ -538,11 +558,27 @@ class SerialRobot:
         >>> sol.q.round(6) + 0.0
         array([[ 1.1, -0.8],
                [ 0.3,  0.8]])
+
+        A 7-joint arm with one joint held fixed, swept over three values:
+
+        >>> from kinchain import models
+        >>> panda = models.panda()
+        >>> q = panda.configs["ready"]
+        >>> sol = panda.ik_all(panda.fk(q), free=[q[6] - 0.2, q[6], q[6] + 0.2])
+        >>> sol.free_joint, sol.q.shape
+        (6, (3, 8, 7))
+        >>> bool(np.any(np.all(np.abs(sol.q[1] - q) < 1e-9, axis=-1)))
+        True
         """
         from . import analytic
 
+        if isinstance(free_joint, str):
+            if free_joint not in self._joint_names:
+                raise ValueError(f"`free_joint` must be a joint index or one of {self._joint_names}; "
+                                 f"got {free_joint!r}.")
+            free_joint = self._joint_names.index(free_joint)
         return analytic.ik_all(self._chain, T, qlim=self._qlim, revolute=self.revolute, degrees=degrees,
-                               tol=tol, position_only=position_only)
+                               tol=tol, position_only=position_only, free=free, free_joint=free_joint)
 
     # -- files and symbolic form ---------------------------------------------
     def save(self, path, *, angles: str | None = None):

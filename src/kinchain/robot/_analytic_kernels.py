@@ -168,6 +168,13 @@ def _finish(G, T, V, sing, tol, Q, F, B, t, k):
 
     Q gets the wrapped candidate (NaN if not valid, except for a near miss, which the
     caller polishes), B the flags valid, valid-and-inside-limits, singular."""
+    for j in range(6):
+        if math.isnan(V[j]):          # no candidate in this slot (an unreachable root)
+            for m in range(6):
+                Q[t, k, m] = math.nan
+            F[t, k, 0], F[t, k, 1], F[t, k, 2] = math.nan, math.nan, math.nan
+            B[t, k, 0], B[t, k, 1], B[t, k, 2] = False, False, False
+            return 0
     A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
     for j in range(6):
         A = _compose(A, _motion(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), V[j], G[1] == 1.0 and j == 2))
@@ -383,12 +390,12 @@ def _free(G, T, fval, tol, Q, F, B, t):
         m += 1
     if rev:
         Pt = _inv12(Pt)
-    w = [(W[i, 0], W[i, 1], W[i, 2]) for i in range(6)]
-    r = [(R[i, 0], R[i, 1], R[i, 2]) for i in range(6)]
-    s = _closest(w[0], r[0], w[1], r[1])
-    c = _closest(w[3], r[3], w[4], r[4])
+    w0, w1, w2 = (W[0, 0], W[0, 1], W[0, 2]), (W[1, 0], W[1, 1], W[1, 2]), (W[2, 0], W[2, 1], W[2, 2])
+    w3, w4, w5 = (W[3, 0], W[3, 1], W[3, 2]), (W[4, 0], W[4, 1], W[4, 2]), (W[5, 0], W[5, 1], W[5, 2])
+    s = _closest(w0, (R[0, 0], R[0, 1], R[0, 2]), w1, (R[1, 0], R[1, 1], R[1, 2]))
+    c = _closest(w3, (R[3, 0], R[3, 1], R[3, 2]), w4, (R[4, 0], R[4, 1], R[4, 2]))
     V8, S8 = np.empty((8, 6)), np.empty(8, dtype=np.bool_)
-    _pieper_core(w[0], w[1], w[2], w[3], w[4], w[5], r[2], c, s, _unit_perp(w[5]), D, False, G[2], Pt,
+    _pieper_core(w0, w1, w2, w3, w4, w5, (R[2, 0], R[2, 1], R[2, 2]), c, s, _unit_perp(w5), D, False, G[2], Pt,
                  G[6:10], V8, S8)
     V = np.empty(n)
     if j >= 0:
@@ -402,6 +409,13 @@ def _free(G, T, fval, tol, Q, F, B, t):
 
 def _finish_n(G, n, T, V, sing, tol, Q, F, B, t, k):
     """_finish for kernel 3's layout and n joints (FK of the whole chain, the fixed joint included)."""
+    for i in range(n):
+        if math.isnan(V[i]):          # no candidate in this slot (an unreachable root)
+            for m in range(n):
+                Q[t, k, m] = math.nan
+            F[t, k, 0], F[t, k, 1], F[t, k, 2] = math.nan, math.nan, math.nan
+            B[t, k, 0], B[t, k, 1], B[t, k, 2] = False, False, False
+            return 0
     A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
     for i in range(n):
         A = _compose(A, _motion(_v(G, 10 + 3 * i), _v(G, 31 + 3 * i), V[i], False))
@@ -447,19 +461,26 @@ def _pose_error(A, T):
     return pos, math.atan2(0.5 * math.sqrt(vx * vx + vy * vy + vz * vz), 0.5 * (tr - 1.0))
 
 
-def _solve_free(G, T, fv, tol, Q, F, B, S):
+def _solve_free(G, T, fv, tol, Q, F, B):
+    """Kernel 3 over targets T (N, 4, 4), fixed joint values fv (N,) or (1,); returns the OR of the status bits."""
+    status = 0
     for t in range(T.shape[0]):
-        S[t] = _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t)
+        status |= _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t)
+    return status
 
 
-def _solve_pieper(G, T, tol, Q, F, B, S):
+def _solve_pieper(G, T, tol, Q, F, B):
+    status = 0
     for t in range(T.shape[0]):
-        S[t] = _pieper(G, T[t], tol, Q, F, B, t)
+        status |= _pieper(G, T[t], tol, Q, F, B, t)
+    return status
 
 
-def _solve_ur(G, T, tol, Q, F, B, S):
+def _solve_ur(G, T, tol, Q, F, B):
+    status = 0
     for t in range(T.shape[0]):
-        S[t] = _ur(G, T[t], tol, Q, F, B, t)
+        status |= _ur(G, T[t], tol, Q, F, B, t)
+    return status
 
 
 _INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_mv", "_mtv", "_pt")

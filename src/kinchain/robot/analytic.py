@@ -567,7 +567,9 @@ _ZERO = np.zeros(1)
 
 
 def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol):
-    """Numba path on Tf (N, 4, 4) (and fixed values fv (N,)); None when Numba is missing or T is not rigid."""
+    """Numba path on Tf (N, 4, 4) C-contiguous (and joint values fv (N,) or (1,) of the fixed joint).
+
+    None when Numba is missing or a target is not rigid (the NumPy path then raises)."""
     from . import _analytic_kernels
 
     kernels = _analytic_kernels.load()
@@ -575,15 +577,14 @@ def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol):
         return None
     G = _kernel_params(plan, qlim, revolute)
     N, n = Tf.shape[0], chain.n
-    Q, F = np.empty((N, 8, n)), np.empty((N, 8, 3))
-    B, S = np.zeros((N, 8, 3), dtype=np.bool_), np.zeros(N, dtype=np.int64)
+    Q, F, B = np.empty((N, 8, n)), np.empty((N, 8, 3)), np.empty((N, 8, 3), dtype=np.bool_)
     code = plan.data["kernel"]
     if code == 3:
-        kernels[3](G, Tf, _ZERO if fv is None else np.ascontiguousarray(fv), float(tol), Q, F, B, S)
+        status = kernels[3](G, Tf, _ZERO if fv is None else fv, float(tol), Q, F, B)
     else:
-        kernels[code](G, Tf, float(tol), Q, F, B, S)
-    if S.any():
-        if np.any(S & 1):
+        status = kernels[code](G, Tf, float(tol), Q, F, B)
+    if status:
+        if status & 1:
             return None
         near = (F[..., 2] > 1e-3 * tol) & (F[..., 2] < 1e-5)
         Tn = np.broadcast_to(Tf[:, None], near.shape + (4, 4))[near]
@@ -632,8 +633,8 @@ def _solve_seven(sub, P, vfree):
     return V, S
 
 
-def _free_values(plan, sub, free, batch_T, qlim, revolute, degrees):
-    """The fixed joint's values as given (broadcast with T's batch) and in rad; the common batch shape."""
+def _free_values(sub, free, batch_T, qlim, revolute, degrees):
+    """The fixed joint's values as given (broadcast with T's batch), its joint values v (N,), the batch shape."""
     j = sub.data["j"]
     if free is None:
         lo, hi = qlim[j]
@@ -645,7 +646,17 @@ def _free_values(plan, sub, free, batch_T, qlim, revolute, degrees):
     except ValueError:
         raise ValueError(f"`free` must broadcast with the batch shape of `T` {batch_T}; got {given.shape}.") from None
     rad = np.deg2rad(given) if degrees and revolute[j] else given
-    return np.broadcast_to(given, batch), np.broadcast_to(rad, batch).reshape(-1), batch
+    v = np.ascontiguousarray(np.broadcast_to(rad, batch).reshape(-1)) + sub.geo.default[j]
+    return (given if given.shape == batch else np.broadcast_to(given, batch)), v, batch
+
+
+def _check_options(degrees, tol, backend):
+    if not isinstance(degrees, (bool, np.bool_)):
+        raise TypeError(f"`degrees` must be True or False; got {type(degrees).__name__}.")
+    if not (isinstance(tol, (int, float)) and not isinstance(tol, bool) and math.isfinite(tol) and tol > 0):
+        raise ValueError(f"`tol` must be a finite number > 0; got {tol!r}.")
+    if backend not in ("auto", "numpy"):
+        raise ValueError(f"`backend` must be 'auto' or 'numpy'; got {backend!r}.")
 
 
 def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: bool = False,
@@ -657,12 +668,8 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: 
     branch labels, the fixed joint of 7-joint arms and the choices made at singularities.
     """
     plan = _plan(chain)
-    if not isinstance(degrees, (bool, np.bool_)):
-        raise TypeError(f"`degrees` must be True or False; got {type(degrees).__name__}.")
-    if not (isinstance(tol, (int, float)) and not isinstance(tol, bool) and math.isfinite(tol) and tol > 0):
-        raise ValueError(f"`tol` must be a finite number > 0; got {tol!r}.")
-    if backend not in ("auto", "numpy"):
-        raise ValueError(f"`backend` must be 'auto' or 'numpy'; got {backend!r}.")
+    if degrees is not False or tol != 1e-9 or backend != "auto":
+        _check_options(degrees, tol, backend)
     seven = plan.family == "seven"
     if seven:
         sub = _seven_plan(plan, free_joint)
@@ -673,15 +680,26 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: 
     if position_only and not (sub.family == "planar" and chain.n == 2):
         raise ValueError(f"`position_only` needs a planar 2R arm (finitely many position solutions); "
                          f"got a {sub.family!r} chain with {chain.n} joints.")
-    T = as_batch(T, "T", (4, 4))
-    batch, given, fv = T.shape[:-2], None, None
+    if type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64 and T.flags.c_contiguous:
+        batch, Tf = (), T.reshape(1, 4, 4)                                # one pose: the latency path
+    else:
+        T = as_batch(T, "T", (4, 4))
+        batch, Tf = T.shape[:-2], T.reshape(-1, 4, 4)
+    given = fv = None
     if seven:
-        given, fv, batch = _free_values(plan, sub, free, batch, qlim, revolute, degrees)
-        fv = fv + plan.geo.default[sub.data["j"]]                         # q -> joint value v
-    Tf = T.reshape(-1, 4, 4) if T.shape[:-2] == batch else np.broadcast_to(T, batch + (4, 4)).reshape(-1, 4, 4)
+        if batch == () and (free is None or isinstance(free, float)) and not degrees:
+            given = np.float64(free if free is not None else _free_values(sub, None, (), qlim, revolute, False)[0])
+            if not math.isfinite(given):
+                check_finite(np.asarray(given), "free")
+            fv = np.array([given + sub.geo.default[sub.data["j"]]])
+        else:
+            given, fv, batch = _free_values(sub, free, batch, qlim, revolute, degrees)
+            if Tf.shape[0] != fv.shape[0]:
+                Tf = np.broadcast_to(T, batch + (4, 4)).reshape(-1, 4, 4)
     out = None
     if backend == "auto" and sub.data.get("kernel"):
-        out = _ik_all_kernel(sub, chain, np.ascontiguousarray(Tf), fv, qlim, revolute, tol)
+        out = _ik_all_kernel(sub, chain, Tf if Tf.flags.c_contiguous else np.ascontiguousarray(Tf), fv, qlim,
+                             revolute, tol)
     if out is None:
         _check_targets(Tf)
         out = _ik_all_numpy(sub, chain, Tf, fv, qlim, revolute, tol, position_only)

@@ -56,7 +56,7 @@ def test_all_solutions(capsys, puma):
 
 
 def test_all_unsupported_chain_is_one_error_line(capsys):
-    status = main(["ik", "panda", "--xyz", "0.4", "0.1", "0.4", "--all"])
+    status = main(["ik", "lecture_arm", "--xyz", "150", "40", "200", "--all"])   # 4 joints: no closed form
     err = capsys.readouterr().err
     assert status == 1 and err.count("\n") == 1 and "robot.ik" in err
 

@@ -154,7 +154,7 @@ def test_method_auto_uses_closed_form(puma):
 
 def test_progress_bar(puma, capsys):
     T = puma.fk(puma.random_q(20, rng=0))
-    puma.ik(T, rng=0, progress=True)
+    puma.ik(T, rng=0, progress=True, method="numerical")  # the bar belongs to the numerical solver
     assert "ik" in capsys.readouterr().err
 
 
@@ -196,7 +196,7 @@ def test_errors(puma):
         puma.ik(T, joint_limits="yes")
     with pytest.raises(ValueError, match=r"`q0` must have shape \(n,\) or broadcast to \(2, 6\); got \(3, 6\)"):
         puma.ik(np.stack([T, T]), q0=np.zeros((3, 6)))
-    with pytest.raises(ValueError, match=r"`method` must be 'numeric' or 'auto'; got 'fast'"):
+    with pytest.raises(ValueError, match=r"`method` must be 'auto', 'analytic' or 'numerical'; got 'fast'"):
         puma.ik(T, method="fast")
     with pytest.raises(ValueError, match=r"`damping` must be finite and > 0"):
         puma.ik(T, damping=0.0)

@@ -25,7 +25,7 @@ LAYERS = {
     "kinchain.robot._kernels": 4,
     "kinchain.robot.jacobian": 5,
     "kinchain.robot.ik": 6,
-    "kinchain.robot.analytic": 6,
+    "kinchain.robot.analytic": 5,   # robot.ik (6) calls its closed form first
     "kinchain.robot._ik_kernels": 5,
     "kinchain.robot._analytic_solvers": 5,
     "kinchain.robot._analytic_kernels": 5,

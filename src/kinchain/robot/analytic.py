@@ -55,7 +55,7 @@ from . import fk as _fk
 from ._analytic_solvers import (_perp, _pieper_order, _rotmat, _solve_parallel3, _solve_pieper_general,
                                 _solve_pieper_intersect, _solve_pieper_parallel, _solve_planar, _unit_perp)
 
-__all__ = ["IKSolutions", "ik_all", "family", "default_free_joint"]
+__all__ = ["IKSolutions", "ik_all", "family", "default_free_joint", "nearest"]
 
 _GEOM_TOL = 1e-9       # relative tolerance of the structure tests (parallel, intersecting)
 _SUPPORTED = ("6 joints with a spherical wrist or a spherical shoulder (Pieper), 6 revolute joints with axes "
@@ -729,3 +729,62 @@ def _ik_all_numpy(plan, chain, Tf, fv, qlim, revolute, tol, position_only):
     q[~valid] = np.nan
     within = valid & np.all((q >= qlim[:, 0]) & (q <= qlim[:, 1]), axis=-1)
     return q, np.stack([pos, rot, residual], axis=-1), np.stack([valid, within, singular & valid], axis=-1)
+
+
+def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, joint_limits: bool = True):
+    """Per target the closed-form solution nearest to `q0` (the closed-form half of ``robot.ik``).
+
+    Solves ``ik_all`` (7-joint arms: with the fixed joint at q0's value), keeps the valid
+    solutions (and within the limits unless ``joint_limits=False``), and picks the one with the
+    smallest largest joint difference to q0 (default: the middle of the limits); a revolute
+    joint may be turned by multiples of 2 pi towards q0 where that stays inside its limits. Returns
+    ``(out, batch, ok)``: ``out`` (N, n + 5) in `IKResult`'s layout (q, iterations = 0, restarts
+    = 0, success, position_error, rotation_error), where ``success`` is the FK re-check against
+    `tol_pos` (model unit) and `tol_rot` (rad); targets without a usable solution keep q0 (clipped
+    into the limits) with its own FK errors. NotImplementedError for chains without a closed form.
+    """
+    chain, qlim = robot.chain, robot.qlim
+    plan = _plan(chain)
+    if q0 is None:
+        lo, hi = qlim[:, 0], qlim[:, 1]
+        both = np.isfinite(lo) & np.isfinite(hi)
+        start = np.where(both, 0.5 * (np.where(both, lo, 0.0) + np.where(both, hi, 0.0)), np.clip(0.0, lo, hi))
+    else:
+        start = robot._q(q0)
+    free = None
+    if plan.family == "seven":
+        free = start[..., plan.data["default_free"]]
+        free = float(free) if free.ndim == 0 else free
+    sol = ik_all(chain, T, qlim=qlim, revolute=robot.revolute, free=free)
+    k, n = sol._Q.shape[-2:]
+    batch = sol._shape[:-1]
+    Q = sol._Q
+    usable = sol._B[..., 1] if joint_limits else sol._B[..., 0]
+    try:
+        S = np.broadcast_to(start, batch + (n,)).reshape(-1, n)
+    except ValueError:
+        raise ValueError(f"`q0` must have shape (n,) or broadcast to {batch + (n,)}; got {start.shape}.") from None
+    rev = np.asarray(robot.revolute)
+    if rev.any():   # a revolute joint's 2 pi turns nearer to q0 (inside the limits) count as the same solution
+        with np.errstate(invalid="ignore"):
+            alt = Q + 2.0 * np.pi * np.round((S[:, None, :] - Q) / (2.0 * np.pi))
+            inside = (alt >= qlim[:, 0]) & (alt <= qlim[:, 1]) if joint_limits else np.isfinite(alt)
+        Q = np.where(rev & inside, alt, Q)
+    diff = np.abs(Q - S[:, None, :])
+    d = np.where(usable, diff.max(axis=-1), np.inf)
+    best = np.argmin(d, axis=-1)
+    rows = np.arange(Q.shape[0])
+    found = usable[rows, best]
+    out = np.empty((Q.shape[0], n + 5))
+    out[:, :n] = np.where(found[:, None], Q[rows, best], S)
+    out[:, n:n + 2] = 0.0
+    out[:, n + 3], out[:, n + 4] = sol._F[rows, best, 0], sol._F[rows, best, 1]
+    if not found.all():
+        miss = ~found
+        q_miss = np.clip(S[miss], qlim[:, 0], qlim[:, 1]) if joint_limits else S[miss]
+        Tm = (np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4))[miss]
+        out[miss, :n] = q_miss
+        out[miss, n + 3], out[miss, n + 4], _ = _recheck(chain, q_miss, Tm, plan.geo.scale, False)
+    ok = found & (out[:, n + 3] <= tol_pos) & (out[:, n + 4] <= tol_rot)
+    out[:, n + 2] = ok
+    return out, batch, ok

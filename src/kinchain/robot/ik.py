@@ -257,17 +257,20 @@ def _start(robot, q0, s, batch):
     return np.ascontiguousarray(Q0.reshape(-1, robot.n))
 
 
-def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=1e-9, max_iter=60,
+def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-9, max_iter=60,
        restarts=250, rng=None, joint_limits=True, progress=None, backend=None, damping=1e-9,
        degrees=False, mask_frame="base") -> IKResult:
-    """`SerialRobot.ik` (the module docstring describes the method).
+    """`SerialRobot.ik` (the module docstring describes the numerical method).
 
-    ``method="auto"`` (full 6-component task only) calls `robot.ik_all` first; for each
-    target the valid, in-limit analytic solution closest to `q0` becomes the start of the
-    numerical solve, which then converges at once and is verified like any other result.
-    Chains no closed form covers, and targets without an in-limit analytic solution, get
-    the plain numerical solve. ``degrees=True``: `q0` and the returned ``q`` have their
-    revolute entries in degrees (tolerances stay in rad).
+    ``method="auto"`` (default): chains with a closed form (`robot.ik_all`; 7-joint arms
+    with their free joint at q0's value) get, per target, the valid in-limit closed-form
+    solution nearest to `q0`, verified by FK against `tol_pos`/`tol_rot`; targets where that
+    gives nothing get the numerical solve, started from the closed-form solution when there
+    is one (else from `q0`). Masked tasks and chains without a closed form go straight to the
+    numerical solver. ``"analytic"``: the closed form only (NotImplementedError without one;
+    targets without an in-limit solution keep q0 with ``success=False``). ``"numerical"``
+    (or ``"numeric"``): the numerical solver only. ``degrees=True``: `q0` and the returned
+    ``q`` have their revolute entries in degrees (tolerances stay in rad).
     ``mask_frame="tool"``: error, Jacobian and `mask` in the tool frame, so
     ``mask=[1, 1, 1, 1, 1, 0]`` asks for the position and the tool z axis only.
     """
@@ -276,17 +279,21 @@ def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=
             robot, T, None if q0 is None else robot._q(q0, degrees), method=method, mask=mask, tol_pos=tol_pos,
             tol_rot=tol_rot, max_iter=max_iter, restarts=restarts, rng=rng, joint_limits=joint_limits,
             progress=progress, backend=backend, damping=damping, mask_frame=mask_frame))
-    if method != "numeric":
-        if method != "auto":
-            raise ValueError(f"`method` must be 'numeric' or 'auto'; got {method!r}.")
-        if mask is None or np.all(parse_mask(mask) > 0):
-            try:
-                sol = robot.ik_all(T)
-            except NotImplementedError:
-                pass
-            else:
-                q0 = _closest_analytic(robot, sol, q0)
     s = settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, damping, mask_frame)
+    if method != "numerical" and method != "numeric":
+        _check_rng_backend(rng, backend)     # validated even when the closed form answers
+        closed = _closed_form_first(robot, T, q0, method, mask, s["tol_pos"], s["tol_rot"], joint_limits)
+        if closed is not None:
+            out, batch, ok = closed
+            if method == "analytic" or ok.all():
+                return IKResult(out, robot.n, batch)
+            rest = ~ok                            # the numerical solver, from the closed form's pick or q0
+            Tf = np.broadcast_to(_targets(T)[0], (out.shape[0], 4, 4))
+            res = ik(robot, Tf[rest], out[rest, :robot.n], method="numerical", mask=mask, tol_pos=tol_pos,
+                     tol_rot=tol_rot, max_iter=max_iter, restarts=restarts, rng=rng, joint_limits=joint_limits,
+                     progress=progress, backend=backend, damping=damping, mask_frame=mask_frame)
+            out[rest] = res._out
+            return IKResult(out, robot.n, batch)
     Tf, batch = _targets(T)
     Q0 = _start(robot, q0, s, batch)
     if backend is None and not batch and progress is None:  # one target, compiled: the latency path
@@ -297,6 +304,33 @@ def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=
                 _raise_bad_target(Tf, 0, batch)
             return IKResult(Out, robot.n, batch)
     return _solve(robot, s, Tf, batch, Q0, rng, progress, backend)
+
+
+def _check_rng_backend(rng, backend):
+    if not (rng is None or isinstance(rng, np.random.Generator)
+            or (isinstance(rng, (int, np.integer)) and not isinstance(rng, bool))):
+        _seed_base(rng)                                       # raises its TypeError
+    if backend not in (None, "numba", "numpy"):
+        raise ValueError(f"`backend` must be None, 'numba' or 'numpy'; got {backend!r}.")
+
+
+def _closed_form_first(robot, T, q0, method, mask, tol_pos, tol_rot, joint_limits):
+    """`analytic.nearest` for method "auto"/"analytic" (None: use the numerical solver)."""
+    if method not in ("auto", "analytic"):
+        raise ValueError(f"`method` must be 'auto', 'analytic' or 'numerical'; got {method!r}.")
+    full = mask is None or (np.size(mask) == 6 and np.all(np.asarray(mask, dtype=float) > 0))
+    if method == "analytic" and not full:
+        raise ValueError("`method='analytic'` solves the full pose; it takes no `mask`.")
+    if not full:
+        return None
+    from . import analytic
+
+    if method == "analytic":
+        return analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
+    try:  # anything the closed form cannot take (no family, bad input) goes to the numerical path
+        return analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
+    except (NotImplementedError, ValueError, TypeError):
+        return None
 
 
 def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
@@ -329,17 +363,6 @@ def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
     if bar is not None:
         bar.close()
     return _result(Out, batch, n)
-
-
-def _closest_analytic(robot, sol, q0):
-    """Per target the usable analytic solution nearest to q0 (q0 itself where there is none)."""
-    start = default_q0(robot) if q0 is None else robot._q(q0)
-    usable = sol.valid & sol.within_limits
-    Q = np.where(usable[..., None], sol.q, np.inf)
-    d = np.abs(Q - start[..., None, :]).max(axis=-1)
-    best = np.argmin(d, axis=-1)
-    pick = np.take_along_axis(sol.q, best[..., None, None], axis=-2)[..., 0, :]
-    return np.where(usable.any(axis=-1)[..., None], pick, start)
 
 
 def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, tol_pos=1e-9, tol_rot=1e-9,

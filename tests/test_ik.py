@@ -277,3 +277,73 @@ def test_lecture_arm_position_plus_one_tool_rotation(lecture_arm):
     assert np.all(np.linalg.norm(Tq[:, :3, 3] - T[res.success, :3, 3], axis=-1) < 1e-9)
     with pytest.raises(ValueError, match=r"`mask_frame` must be 'base' or 'tool'; got 'world'"):
         lecture_arm.ik(T[0], mask_frame="world")
+
+
+# -- closed form first (method="auto", the default) --------------------------------------------
+def _nearest_in_limits(robot, sol, q0):
+    """Independent statement of the rule: over every valid in-limit solution and every 2 pi turn of its
+    revolute joints that stays inside the limits, the smallest largest joint difference to q0."""
+    best = np.full(q0.shape[0], np.inf)
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    for i in range(q0.shape[0]):
+        for qk in sol.q[i][sol.within_limits[i]]:
+            d = np.abs(qk - q0[i])
+            for turn in (-2 * np.pi, 2 * np.pi):
+                alt = qk + turn
+                d = np.where(robot.revolute & (alt >= lo) & (alt <= hi), np.minimum(d, np.abs(alt - q0[i])), d)
+            best[i] = min(best[i], d.max())
+    return best
+
+
+def test_closed_form_first_gives_the_nearest_in_limit_solution(puma):
+    rng = np.random.default_rng(21)
+    q = puma.random_q(30, rng=rng)
+    T = puma.fk(q)
+    q0 = puma.random_q(30, rng=rng)
+    res = puma.ik(T, q0)
+    assert np.all(res.success) and np.all(res.iterations == 0)     # no LM step was needed
+    check_honest(puma, res, T)
+    got = np.abs(res.q - q0).max(axis=-1)
+    np.testing.assert_allclose(got, _nearest_in_limits(puma, puma.ik_all(T), q0), atol=1e-12)
+
+
+def test_numerical_method_can_be_forced(puma):
+    T = puma.fk(puma.random_q(10, rng=3))
+    res = puma.ik(T, method="numerical", rng=0)
+    assert np.all(res.success) and np.all(res.iterations > 0)
+    check_honest(puma, res, T)
+    np.testing.assert_array_equal(res.q, puma.ik(T, method="numeric", rng=0).q)   # the older spelling
+
+
+def test_seven_joint_arm_uses_the_closed_form_at_q0s_free_joint(panda):
+    rng = np.random.default_rng(22)
+    q = panda.random_q(50, rng=rng)
+    q = np.clip(q, panda.qlim[:, 0] + 0.05, panda.qlim[:, 1] - 0.05)
+    T = panda.fk(q)
+    q0 = q + rng.normal(0.0, 0.02, size=q.shape)
+    res = panda.ik(T, q0, rng=0)
+    assert res.success.mean() == 1.0
+    check_honest(panda, res, T)
+    closed = res.iterations == 0
+    # most in closed form; where q0's q7 lies outside the pose's self-motion range (no closed-form
+    # solution at that q7) the numerical solver took over, and still succeeded
+    assert closed.mean() > 0.75 and np.all(res.success[~closed])
+    np.testing.assert_allclose(res.q[closed, 6], q0[closed, 6], atol=1e-12)   # q7 held at q0's value
+    assert np.all(np.abs(res.q[closed] - q[closed]).max(axis=-1) < 0.5)    # the nearby branch
+
+
+def test_auto_falls_back_to_the_numerical_solver(puma):
+    far = se3.transl([3.0, 0.0, 0.5])                               # no closed-form solution: LM tries, fails
+    res = puma.ik(np.stack([puma.fk(puma.configs["ready"]), far]), rng=0, restarts=3)
+    assert res.success.tolist() == [True, False]
+    assert res.iterations[0] == 0 and res.iterations[1] > 0
+    check_honest(puma, res, np.stack([puma.fk(puma.configs["ready"]), far]))
+
+
+def test_analytic_method_errors(puma, lecture_arm):
+    with pytest.raises(NotImplementedError, match=r"it has 4 joints.*robot\.ik"):
+        lecture_arm.ik(lecture_arm.fk(np.zeros(4)), method="analytic")
+    with pytest.raises(ValueError, match=r"`method='analytic'` solves the full pose; it takes no `mask`"):
+        puma.ik(np.eye(4), method="analytic", mask=[1, 1, 1, 0, 0, 0])
+    out = puma.ik(se3.transl([3.0, 0.0, 0.5]), method="analytic")
+    assert not out.success and out.iterations == 0 and puma.within_limits(out.q)

@@ -26,7 +26,7 @@ from ._checks import as_float_array
 from .robot.link import Link
 from .robot.serial import SerialRobot
 
-__all__ = ["names", "lecture_arm", "puma560", "stanford", "ur5", "ur10", "panda", "planar", "scara"]
+__all__ = ["names", "lecture_arm", "puma560", "stanford", "ur5", "ur10", "panda", "iiwa14", "planar", "scara"]
 
 _DEG = math.pi / 180.0
 
@@ -248,6 +248,42 @@ def panda() -> SerialRobot:
                "ready": np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, math.pi / 4])}
     return SerialRobot(links, convention="modified", tool=se3.transl([0.0, 0.0, 0.107]),
                        name="panda", unit="m", configs=configs)
+
+
+def iiwa14() -> SerialRobot:
+    """KUKA LBR iiwa 14 R820, standard DH, lengths in m, with its flange as the last frame.
+
+    A spherical shoulder (axes 1-3 meet 0.36 m above the base), an elbow
+    (joint 4) and a spherical wrist (axes 5-7 meet 0.42 + 0.40 m further
+    up): the SRS arm, whose closed form holds q3 fixed (`SerialRobot.ik_all`).
+    Link lengths d_bs = 0.360, d_se = 0.420, d_ew = 0.400 and d_wf = 0.126 m
+    (base-shoulder, shoulder-elbow, elbow-wrist, wrist-flange) and the joint
+    limits (+-170, +-120, +-170, +-120, +-170, +-120, +-175 deg) as published by
+    KUKA (LBR iiwa specification) and used with this DH table by Faria,
+    Ferreira, Erlhagen, Monteiro and Bicho, "Position-based kinematics for
+    7-DoF serial manipulators with global configuration control, joint limit
+    and singularity avoidance", Mechanism and Machine Theory 121 (2018):
+    ``d = (0.36, 0, 0.42, 0, 0.4, 0, 0.126)``, ``a = 0``,
+    ``alpha = (-90, 90, 90, -90, -90, 90, 0) deg``. The last frame is the
+    flange frame; its joint directions and zero pose agree with the iiwa URDF
+    (tests/data/urdf/kuka_iiwa.urdf, whose tip link 7 sits 0.045 m before the
+    flange).
+
+    Configurations: ``"home"`` = all zeros (the arm straight up, a singular
+    pose), ``"ready"`` = (0, 30, 0, -60, 0, 90, 0) deg.
+
+    Examples
+    --------
+    >>> iiwa14().fk([0, 0, 0, 0, 0, 0, 0])[2, 3].round(3)
+    np.float64(1.306)
+    """
+    deg = _DEG
+    d = (0.36, 0.0, 0.42, 0.0, 0.4, 0.0, 0.126)
+    alpha = (-90, 90, 90, -90, -90, 90, 0)
+    lim = (170, 120, 170, 120, 170, 120, 175)
+    links = [Link(d=d[i], alpha=alpha[i] * deg, qlim=(-lim[i] * deg, lim[i] * deg)) for i in range(7)]
+    configs = {"home": np.zeros(7), "ready": np.deg2rad([0, 30, 0, -60, 0, 90, 0])}
+    return SerialRobot(links, convention="standard", name="iiwa14", unit="m", configs=configs)
 
 
 def planar(n: int = 2, lengths=None) -> SerialRobot:

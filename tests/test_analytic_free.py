@@ -1,0 +1,231 @@
+"""robot.ik_all for 7-joint arms with one joint held fixed, and 6R arms with a spherical shoulder.
+
+Independent references: forward kinematics of every returned solution (it must
+reproduce the target to 1e-9 of the arm's reach), the generating configuration
+(it must be among the solutions when the fixed joint is given its value), the
+NumPy reference path against the Numba kernel, the DH and URDF models of the
+same arm (same solution sets), and one-call-per-pose loops against batches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kinchain import Link, SerialRobot, load_robot, models, se3
+from kinchain.robot import analytic
+
+TOL = 1e-9
+pytestmark = pytest.mark.filterwarnings("ignore:`q` is outside the joint limits")
+
+
+@pytest.fixture(scope="module")
+def panda_urdf(urdf_dir):
+    return load_robot(urdf_dir / "panda.urdf", tip="panda_link8")
+
+
+@pytest.fixture(scope="module")
+def iiwa_urdf(urdf_dir):
+    return load_robot(urdf_dir / "kuka_iiwa.urdf")
+
+
+def _wrapdiff(a, b):
+    return np.abs(np.angle(np.exp(1j * (a - b))))
+
+
+def _check(robot, q, sol, T=None, generating=True):
+    """Valid solutions reproduce their targets; the generating q is among them (each pose)."""
+    T = robot.fk(q) if T is None else T
+    ref = np.broadcast_to(T[..., None, :, :], sol.q.shape[:-1] + (4, 4))[sol.valid]
+    T_sol = robot.fk(sol.q[sol.valid])
+    reach = sol.length_scale
+    np.testing.assert_allclose(T_sol[..., :3, 3], ref[..., :3, 3], atol=TOL * reach, rtol=0)
+    np.testing.assert_allclose(T_sol[..., :3, :3], ref[..., :3, :3], atol=2 * TOL, rtol=0)
+    assert np.all(np.isnan(sol.q[~sol.valid]))
+    if generating:
+        d = np.where(sol.valid, np.max(_wrapdiff(np.where(sol.valid[..., None], sol.q, 9.0), q[..., None, :]),
+                                       axis=-1), np.inf)
+        missing = int(np.sum(d.min(axis=-1) > 1e-6))
+        assert missing == 0, f"generating q missing for {missing} poses"
+    inside = robot.within_limits(np.where(sol.valid[..., None], sol.q, 0.0))
+    np.testing.assert_array_equal(sol.within_limits, sol.valid & inside)
+
+
+@pytest.mark.parametrize("name, free_joint, family", [
+    ("panda", 6, "pieper_shoulder"), ("iiwa14", 2, "pieper"), ("iiwa14", 6, "pieper_shoulder"),
+    ("iiwa14", 0, "pieper"),
+])
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_dh_models_every_solution_and_the_generating_one(name, free_joint, family, backend):
+    robot = getattr(models, name)()
+    rng = np.random.default_rng(3)
+    q = robot.random_q(300 if backend == "auto" else 60, rng=rng)
+    sol = analytic.ik_all(robot.chain, robot.fk(q), qlim=robot.qlim, revolute=robot.revolute,
+                          free=q[:, free_joint], free_joint=free_joint, backend=backend)
+    assert sol.family == family and sol.free_joint == free_joint and sol.q.shape == (len(q), 8, 7)
+    np.testing.assert_array_equal(sol.free, q[:, free_joint])
+    np.testing.assert_allclose(sol.q[..., free_joint][sol.valid],
+                               np.broadcast_to(q[:, free_joint, None], sol.valid.shape)[sol.valid], atol=1e-15)
+    _check(robot, q, sol)
+
+
+def test_default_free_joint_is_q7_for_panda_and_q3_for_iiwa(panda):
+    iiwa = models.iiwa14()
+    assert analytic.default_free_joint(panda.chain) == 6
+    assert analytic.default_free_joint(iiwa.chain) == 2
+    assert analytic.default_free_joint(models.puma560().chain) is None
+    q = iiwa.configs["ready"]
+    by_name = iiwa.ik_all(iiwa.fk(q), free=q[2], free_joint="q3")
+    by_default = iiwa.ik_all(iiwa.fk(q), free=q[2])
+    np.testing.assert_array_equal(by_name.q, by_default.q)
+
+
+def test_kernel_and_numpy_reference_agree(panda):
+    rng = np.random.default_rng(7)
+    q = panda.random_q(100, rng=rng)
+    free = q[:, 6] + rng.normal(0.0, 0.3, size=100)       # other fixed values than the generating ones
+    kw = dict(qlim=panda.qlim, revolute=panda.revolute, free=free)
+    a = analytic.ik_all(panda.chain, panda.fk(q), backend="auto", **kw)
+    b = analytic.ik_all(panda.chain, panda.fk(q), backend="numpy", **kw)
+    np.testing.assert_array_equal(a.valid, b.valid)
+    np.testing.assert_allclose(a.q[a.valid], b.q[b.valid], atol=1e-9)
+    assert a.branch == b.branch
+
+
+def test_panda_dh_and_urdf_agree(panda, panda_urdf):
+    rng = np.random.default_rng(11)
+    q = panda.random_q(100, rng=rng)
+    T = panda.fk(q)
+    np.testing.assert_allclose(panda_urdf.fk(q), T, atol=1e-12)       # the same flange frame
+    a, b = panda.ik_all(T, free=q[:, 6]), panda_urdf.ik_all(T, free=q[:, 6])
+    assert a.family == b.family and a.branch == b.branch
+    np.testing.assert_array_equal(a.valid, b.valid)
+    np.testing.assert_allclose(a.q[a.valid], b.q[b.valid], atol=1e-9)
+    _check(panda_urdf, q, b)
+
+
+def test_iiwa_dh_and_urdf_agree(iiwa_urdf):
+    iiwa = models.iiwa14()
+    rng = np.random.default_rng(12)
+    q = iiwa.random_q(100, rng=rng)
+    T_urdf = iiwa_urdf.fk(q)
+    np.testing.assert_allclose(iiwa.fk(q) @ se3.transl([0.0, 0.0, -0.045]), T_urdf, atol=1e-10)  # link 7 vs flange
+    a = iiwa.ik_all(T_urdf @ se3.transl([0.0, 0.0, 0.045]), free=q[:, 2])
+    b = iiwa_urdf.ik_all(T_urdf, free=q[:, 2])
+    np.testing.assert_array_equal(a.valid, b.valid)
+    # joint space is ill-conditioned near the wrist singularity (q6 ~ 0), so 1e-6 there
+    np.testing.assert_allclose(a.q[a.valid], b.q[b.valid], atol=1e-6)
+    _check(iiwa_urdf, q, b)
+
+
+def test_sweep_over_the_self_motion(panda):
+    q = panda.configs["ready"]
+    sweep = q[6] + np.linspace(-0.5, 0.5, 11)
+    sol = panda.ik_all(panda.fk(q), free=sweep)
+    assert sol.q.shape == (11, 8, 7) and sol.free.shape == (11,)
+    assert np.all(sol.count >= 1)                                      # the pose stays reachable
+    np.testing.assert_allclose(sol.q[..., 6][sol.valid], np.broadcast_to(sweep[:, None], (11, 8))[sol.valid],
+                               atol=1e-12)
+    _check(panda, np.broadcast_to(q, (11, 7)), sol, T=np.broadcast_to(panda.fk(q), (11, 4, 4)), generating=False)
+    d = np.nanmax(_wrapdiff(sol.q[5], q), axis=-1)                     # sweep[5] is q7 itself
+    assert np.nanmin(d) < 1e-9
+
+
+def test_batch_with_sweep_equals_loop(panda):
+    rng = np.random.default_rng(5)
+    q = panda.random_q(4, rng=rng)
+    T = panda.fk(q)
+    free = np.array([-0.4, 0.1, 0.9])
+    sol = panda.ik_all(T[:, None], free=free)
+    assert sol.q.shape == (4, 3, 8, 7) and sol.free.shape == (4, 3)
+    for i in range(4):
+        for f in range(3):
+            one = panda.ik_all(T[i], free=float(free[f]))
+            np.testing.assert_array_equal(one.valid, sol.valid[i, f])
+            np.testing.assert_allclose(one.q[one.valid], sol.q[i, f][sol.valid[i, f]], atol=1e-12)
+
+
+def test_degrees(panda):
+    q = panda.configs["ready"]
+    rad = panda.ik_all(panda.fk(q), free=q[6])
+    deg = panda.ik_all(panda.fk(q), free=np.rad2deg(q[6]), degrees=True)
+    np.testing.assert_allclose(deg.q[deg.valid], np.rad2deg(rad.q[rad.valid]), atol=1e-9)
+    assert deg.free == pytest.approx(np.rad2deg(q[6]))
+
+
+def test_default_free_value_is_the_middle_of_the_limits():
+    iiwa = models.iiwa14()
+    q = iiwa.configs["ready"]                       # q3 = 0 = the middle of its limits
+    sol = iiwa.ik_all(iiwa.fk(q)[None])
+    assert sol.free.shape == (1,) and sol.free[0] == 0.0
+    _check(iiwa, q[None], sol)
+
+
+def _random_dh(rng, zero_a=(), zero_d=()):
+    rows = []
+    for i in range(7):
+        a = 0.0 if i in zero_a else rng.uniform(0.05, 0.4) * rng.choice([-1, 1])
+        d = 0.0 if i in zero_d else rng.uniform(0.05, 0.5) * rng.choice([-1, 1])
+        alpha = rng.uniform(0.4, 1.3) * rng.choice([-1, 1])
+        rows.append(Link(a=a, d=d, alpha=alpha, offset=rng.uniform(-1, 1)))
+    return rows
+
+
+@pytest.mark.parametrize("kind", ["srs", "panda_like", "shoulder6"])
+def test_random_arms_of_the_same_families(kind):
+    """Random standard-DH arms with the axis structure only: SRS (axes 1-3 and 5-7 meet; q3 fixed),
+    Panda-like (axes 1-3 meet, axes 5, 6 meet, offset axis 7; q7 fixed), and 6R arms with a
+    spherical shoulder (axes 1-3 meet, axes 5, 6 meet)."""
+    rng = np.random.default_rng({"srs": 1, "panda_like": 2, "shoulder6": 3}[kind])
+    for trial in range(4):
+        if kind == "srs":    # z0, z1, z2 through one point: a1 = a2 = d2 = 0; z4, z5, z6 too: a5 = a6 = d6 = 0
+            links = _random_dh(rng, zero_a=(0, 1, 4, 5), zero_d=(1, 5))
+        elif kind == "panda_like":   # a5 = 0: z4 and z5 meet
+            links = _random_dh(rng, zero_a=(0, 1, 4), zero_d=(1,))
+        else:
+            links = _random_dh(rng, zero_a=(0, 1, 4), zero_d=(1,))[:6]
+        robot = SerialRobot(links, name=f"random_{kind}")
+        q = rng.uniform(-np.pi, np.pi, size=(50, robot.n))
+        if kind == "shoulder6":
+            sol = robot.ik_all(robot.fk(q))
+            assert sol.family == "pieper_shoulder"
+        else:
+            j = 2 if kind == "srs" else 6
+            sol = robot.ik_all(robot.fk(q), free=q[:, j], free_joint=j)
+            assert sol.family == ("pieper" if kind == "srs" else "pieper_shoulder")
+        _check(robot, q, sol)
+
+
+def test_spherical_shoulder_6r_numpy_and_kernel_agree():
+    rng = np.random.default_rng(4)
+    robot = SerialRobot(_random_dh(rng, zero_a=(0, 1, 4), zero_d=(1,))[:6])
+    q = rng.uniform(-np.pi, np.pi, size=(40, 6))
+    kw = dict(qlim=robot.qlim, revolute=robot.revolute)
+    a = analytic.ik_all(robot.chain, robot.fk(q), backend="auto", **kw)
+    b = analytic.ik_all(robot.chain, robot.fk(q), backend="numpy", **kw)
+    np.testing.assert_array_equal(a.valid, b.valid)
+    np.testing.assert_allclose(a.q[a.valid], b.q[b.valid], atol=1e-9)
+    assert a.branch[0] == "shoulder=noflip elbow=up wrist=left"
+
+
+def test_errors(panda):
+    iiwa = models.iiwa14()
+    T = panda.fk(panda.configs["ready"])
+    with pytest.raises(NotImplementedError, match=r"no closed form with q4 \(free_joint=3\) fixed.*free_joint=2"):
+        iiwa.ik_all(iiwa.fk(iiwa.configs["ready"]), free_joint=3)
+    with pytest.raises(NotImplementedError, match=r"7-joint chain with any one joint fixed.*q3 fixed: .*robot\.ik"):
+        SerialRobot([Link(a=0.3, alpha=0.7, d=0.1)] * 7).ik_all(np.eye(4))
+    with pytest.raises(ValueError, match=r"`free_joint` must be in 0\.\.6 \(an index into q\); got 7"):
+        panda.ik_all(T, free_joint=7)
+    with pytest.raises(TypeError, match=r"`free_joint` must be a joint index \(int\) or name; got float"):
+        panda.ik_all(T, free_joint=6.0)
+    with pytest.raises(ValueError, match=r"`free_joint` must be a joint index or one of \('q1'"):
+        panda.ik_all(T, free_joint="elbow")
+    with pytest.raises(ValueError, match=r"`free` and `free_joint` are for 7-joint arms; this chain has 6 joints"):
+        models.puma560().ik_all(np.eye(4), free=0.1)
+    with pytest.raises(ValueError, match=r"`free` must broadcast with the batch shape of `T` \(2,\); got \(3,\)"):
+        panda.ik_all(np.stack([T, T]), free=[0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match=r"`free` must be finite"):
+        panda.ik_all(T, free=np.nan)
+    with pytest.raises(TypeError, match=r"`free` must be array_like of numbers; got str"):
+        panda.ik_all(T, free="q7")

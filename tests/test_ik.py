@@ -329,7 +329,9 @@ def test_seven_joint_arm_uses_the_closed_form_at_q0s_free_joint(panda):
     # solution at that q7) the numerical solver took over, and still succeeded
     assert closed.mean() > 0.75 and np.all(res.success[~closed])
     np.testing.assert_allclose(res.q[closed, 6], q0[closed, 6], atol=1e-12)   # q7 held at q0's value
-    assert np.all(np.abs(res.q[closed] - q[closed]).max(axis=-1) < 0.5)    # the nearby branch
+    sol = panda.ik_all(T[closed], free=q0[closed, 6])
+    np.testing.assert_allclose(np.abs(res.q[closed] - q0[closed]).max(axis=-1),
+                               _nearest_in_limits(panda, sol, q0[closed]), atol=1e-12)
 
 
 def test_auto_falls_back_to_the_numerical_solver(puma):

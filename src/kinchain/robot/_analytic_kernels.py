@@ -163,11 +163,77 @@ def _pk2(w1, w2, u, v, d1, d2, sign):
     return th1, th2, f1 or f2 or abs(g2) <= 1e-12 * scale
 
 
-def _finish(G, T, V, sing, tol, Q, F, B, t, k):
+def _rotcs(w, c, s, u):
+    """_rot with the cosine and sine of the angle given."""
+    k = _dot(w, u) * (1.0 - c)
+    x = _cross(w, u)
+    return (u[0] * c + x[0] * s + w[0] * k, u[1] * c + x[1] * s + w[1] * k, u[2] * c + x[2] * s + w[2] * k)
+
+
+def _motion_cs(w, r, c, s):
+    """_motion of a revolute joint from the cosine and sine of its joint value."""
+    x, y, z = w
+    t = 1.0 - c
+    r00, r01, r02 = t * x * x + c, t * x * y - s * z, t * x * z + s * y
+    r10, r11, r12 = t * x * y + s * z, t * y * y + c, t * y * z - s * x
+    r20, r21, r22 = t * x * z - s * y, t * y * z + s * x, t * z * z + c
+    return (r00, r01, r02, r[0] - (r00 * r[0] + r01 * r[1] + r02 * r[2]),
+            r10, r11, r12, r[1] - (r10 * r[0] + r11 * r[1] + r12 * r[2]),
+            r20, r21, r22, r[2] - (r20 * r[0] + r21 * r[1] + r22 * r[2]))
+
+
+def _pk1cs(w, u, v, default):
+    """_pk1 plus the cosine and sine of the angle (from the same two numbers as its atan2)."""
+    up, vp = _perp(w, u), _perp(w, v)
+    if _dot(up, up) * _dot(vp, vp) <= _TINY * max(_dot(u, u) * _dot(v, v), 1e-300):
+        return default, math.cos(default), math.sin(default), True
+    x, y = _dot(up, vp), _dot(_cross(up, vp), w)
+    h = math.hypot(x, y)
+    return math.atan2(y, x), x / h, y / h, False
+
+
+def _pk2cs(w1, w2, u, v, d1, d2, sign):
+    """_pk2 with the cosines and sines: (th1, c1, s1, th2, c2, s2, flag)."""
+    c12 = _dot(w1, w2)
+    n12 = _cross(w1, w2)
+    s2 = _dot(n12, n12)
+    alpha = (_dot(w1, v) - c12 * _dot(w2, u)) / s2
+    beta = (_dot(w2, u) - c12 * _dot(w1, v)) / s2
+    uu = _dot(u, u)
+    g2 = (uu - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / s2
+    scale = max(uu, 1e-300)
+    gamma = math.sqrt(max(g2, 0.0)) if g2 >= -1e-9 * scale else math.nan
+    z = _add(_add(_mul(w1, alpha), _mul(w2, beta)), _mul(n12, sign * gamma))
+    th2, ca, sa, f2 = _pk1cs(w2, u, z, d2)
+    th1, cb, sb, f1 = _pk1cs(w1, z, v, d1)
+    return th1, cb, sb, th2, ca, sa, f1 or f2 or abs(g2) <= 1e-12 * scale
+
+
+def _pk3cs(w, u, v, delta2):
+    """_pk3 (no clipping) with cosines and sines: (tha, ca, sa, thb, cb, sb, flag), tha = theta0 + phi."""
+    up, vp = _perp(w, u), _perp(w, v)
+    a2, b2 = _dot(up, up), _dot(vp, vp)
+    x, y = _dot(up, vp), _dot(_cross(up, vp), w)
+    h = math.hypot(x, y)
+    theta0, c0, s0 = math.atan2(y, x), x / h, y / h
+    cphi = (a2 + b2 - delta2) / (2.0 * math.sqrt(a2 * b2))
+    if abs(cphi) <= 1.0 + 1e-9:
+        cp = min(max(cphi, -1.0), 1.0)
+        phi, sp = math.acos(cp), math.sqrt(1.0 - cp * cp)
+    else:
+        phi = cp = sp = math.nan
+    return (theta0 + phi, c0 * cp - s0 * sp, s0 * cp + c0 * sp, theta0 - phi, c0 * cp + s0 * sp, s0 * cp - c0 * sp,
+            abs(cphi) >= 1.0 - 1e-12)
+
+
+def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k):
     """FK re-check (product of exponentials), wrap, limits; returns 4 for a near miss, else 0.
 
-    Q gets the wrapped candidate (NaN if not valid, except for a near miss, which the
-    caller polishes), B the flags valid, valid-and-inside-limits, singular."""
+    V are the joint values, C and S the cosines and sines of the revolute ones as the
+    subproblems produced them (the same numbers as cos V, sin V to rounding; the FK uses
+    them so that it needs no further trigonometric calls). Q gets the wrapped candidate (NaN
+    if not valid, except for a near miss, which the caller polishes), B the flags valid,
+    valid-and-inside-limits, singular."""
     for j in range(6):
         if math.isnan(V[j]):          # no candidate in this slot (an unreachable root)
             for m in range(6):
@@ -177,7 +243,10 @@ def _finish(G, T, V, sing, tol, Q, F, B, t, k):
             return 0
     A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
     for j in range(6):
-        A = _compose(A, _motion(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), V[j], G[1] == 1.0 and j == 2))
+        if G[1] == 1.0 and j == 2:
+            A = _compose(A, _motion(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), V[j], True))
+        else:
+            A = _compose(A, _motion_cs(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), C[j], S[j]))
     A = _compose(A, (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61], G[62], G[63]))
     pos = math.sqrt((A[3] - T[0, 3]) ** 2 + (A[7] - T[1, 3]) ** 2 + (A[11] - T[2, 3]) ** 2)
     # E = R_A^T R_T: its trace and vee(E - E^T)
@@ -215,12 +284,11 @@ def _finish(G, T, V, sing, tol, Q, F, B, t, k):
 
 def _target(G, T):
     """P = T @ inv(M) as 12 numbers, and status bits (1 not rigid / not finite)."""
-    return _target_m(G[40:52], T)
+    return _target_m(G[40:52], T, np.empty(12))
 
 
-def _target_m(Mi, T):
-    """P = T @ Mi (Mi: the top 3x4 rows of inv(M)) and the status bits of `_target`."""
-    P = np.empty(12)
+def _target_m(Mi, T, P):
+    """P (12, written) = T @ Mi (Mi: the top 3x4 rows of inv(M)) and the status bits of `_target`."""
     for i in range(3):
         for j in range(4):
             P[4 * i + j] = T[i, 0] * Mi[j] + T[i, 1] * Mi[4 + j] + T[i, 2] * Mi[8 + j] + (T[i, 3] if j == 3 else 0.0)
@@ -239,24 +307,23 @@ def _target_m(Mi, T):
     return P, (1 if (bad or not (err <= 1e-6) or det < 0 or not finite) else 0)
 
 
-def _pieper(G, T, tol, Q, F, B, t):
-    P, status = _target(G, T)
+def _pieper(G, T, tol, Q, F, B, t, P, V8, C8, S8, Z8):
+    P, status = _target_m(G[40:52], T, P)
     if status:
         return status
-    V8, S8 = np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     _pieper_core(_v(G, 4), _v(G, 7), _v(G, 10), _v(G, 13), _v(G, 16), _v(G, 19), _v(G, 28), _v(G, 64),
-                 _v(G, 67), _v(G, 94), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, S8)
+                 _v(G, 67), _v(G, 94), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, C8, S8, Z8)
     for k in range(8):
-        status |= _finish(G, T, V8[k], S8[k], tol, Q, F, B, t, k)
+        status |= _finish(G, T, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k)
     return status
 
 
-def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, S8):
-    """The 8 candidates (V8, S8 singular flags) of a spherical-wrist arm with axes 1, 2 meeting at s.
+def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, C8, S8, Z8):
+    """The 8 candidates of a spherical-wrist arm with axes 1, 2 meeting at s.
 
-    P = e_1 ... e_6 (12 numbers); c the wrist centre, x6 a unit normal of w6; slots[e * 2 + g]
-    the label slot of (elbow root e, shoulder root g); d the joint values meaning q = 0;
-    scale the length scale."""
+    V8 (8, 6) joint values, C8, S8 their cosines and sines, Z8 singular flags. P = e_1 ... e_6
+    (12 numbers); c the wrist centre, x6 a unit normal of w6; slots[e * 2 + g] the label slot
+    of (elbow root e, shoulder root g); d the joint values meaning q = 0; scale the length scale."""
     pw = _pt(P, c)
     D2 = _dot(_sub(pw, s), _sub(pw, s))
     a, b = _mv(P, w6), _mv(P, x6)
@@ -265,33 +332,34 @@ def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots
         disc = bb * bb - _dot(_sub(c, s), _sub(c, s)) + D2
         tolp = 1e-12 * scale * scale
         root = math.sqrt(max(disc, 0.0)) if disc >= -tolp else math.nan
-        v3s = (-bb + root, -bb - root)
+        v3a, c3a, s3a, v3b, c3b, s3b = -bb + root, 1.0, 0.0, -bb - root, 1.0, 0.0
         f3 = abs(disc) <= tolp
     else:
         h = _dot(w3, _sub(c, s))
-        v3a, v3b, f3 = _pk3(w3, _sub(c, r3), _sub(s, r3), D2 - h * h, False)
-        v3s = (v3a, v3b)
+        v3a, c3a, s3a, v3b, c3b, s3b, f3 = _pk3cs(w3, _sub(c, r3), _sub(s, r3), D2 - h * h)
     for e in range(2):
-        v3 = v3s[e]
-        Y = _add(c, _mul(w3, v3)) if prism else _add(r3, _rot(w3, v3, _sub(c, r3)))
+        v3, c3, s3 = (v3a, c3a, s3a) if e == 0 else (v3b, c3b, s3b)
+        Y = _add(c, _mul(w3, v3)) if prism else _add(r3, _rotcs(w3, c3, s3, _sub(c, r3)))
         for g in range(2):
             sign = 1.0 if g == 0 else -1.0
-            th1, th2, f12 = _pk2(w1, w2, _sub(Y, s), _sub(pw, s), d[0], d[1], sign)
-            aw = _rot(w2, -th2, _rot(w1, -th1, a))
-            bw = _rot(w2, -th2, _rot(w1, -th1, b))
+            th1, c1, s1, th2, c2, s2, f12 = _pk2cs(w1, w2, _sub(Y, s), _sub(pw, s), d[0], d[1], sign)
+            aw = _rotcs(w2, c2, -s2, _rotcs(w1, c1, -s1, a))
+            bw = _rotcs(w2, c2, -s2, _rotcs(w1, c1, -s1, b))
             if not prism:
-                aw, bw = _rot(w3, -v3, aw), _rot(w3, -v3, bw)
+                aw, bw = _rotcs(w3, c3, -s3, aw), _rotcs(w3, c3, -s3, bw)
             for f in range(2):
-                th4, th5, f45 = _pk2(w4, w5, w6, aw, d[3], d[4], 1.0 if f == 0 else -1.0)
-                y = _rot(w5, -th5, _rot(w4, -th4, bw))
-                th6, f6 = _pk1(w6, x6, y, d[5])
+                th4, c4, s4, th5, c5, s5, f45 = _pk2cs(w4, w5, w6, aw, d[3], d[4], 1.0 if f == 0 else -1.0)
+                y = _rotcs(w5, c5, -s5, _rotcs(w4, c4, -s4, bw))
+                th6, c6, s6, f6 = _pk1cs(w6, x6, y, d[5])
                 k = int(slots[2 * e + g]) * 2 + f
                 V8[k, 0], V8[k, 1], V8[k, 2], V8[k, 3], V8[k, 4], V8[k, 5] = th1, th2, v3, th4, th5, th6
-                S8[k] = f3 or f12 or f45 or f6
+                C8[k, 0], C8[k, 1], C8[k, 2], C8[k, 3], C8[k, 4], C8[k, 5] = c1, c2, c3, c4, c5, c6
+                S8[k, 0], S8[k, 1], S8[k, 2], S8[k, 3], S8[k, 4], S8[k, 5] = s1, s2, s3, s4, s5, s6
+                Z8[k] = f3 or f12 or f45 or f6
 
 
-def _ur(G, T, tol, Q, F, B, t):
-    P, status = _target(G, T)
+def _ur(G, T, tol, Q, F, B, t, P, V, C, Sn):
+    P, status = _target_m(G[40:52], T, P)
     if status:
         return status
     w1, wp, w3, w4, w5, w6 = _v(G, 4), _v(G, 7), _v(G, 10), _v(G, 13), _v(G, 16), _v(G, 19)
@@ -301,7 +369,6 @@ def _ur(G, T, tol, Q, F, B, t):
     th_a, th_b, f1 = _pk4(w1, _sub(pt_o, r1), wp, _dot(wp, _sub(o, r1)), -d[0])
     g6 = _mv(P, w6)
     pP = (P[3], P[7], P[11])
-    V = np.empty(6)
     for sh in range(2):
         v1 = -(th_a if sh == 0 else th_b)
         R1wp = _rot(w1, v1, wp)
@@ -326,8 +393,10 @@ def _ur(G, T, tol, Q, F, B, t):
                 v2, f2 = _pk1(wp, _sub(Y, r2), _sub(q4, r2), d[1])
                 v4, f4 = _pk1(w4, x4, _rot(w3, -v3, _rot(wp, -v2, yq)), d[3])
                 V[0], V[1], V[2], V[3], V[4], V[5] = v1, v2, v3, v4, v5, v6
+                for m in range(6):
+                    C[m], Sn[m] = math.cos(V[m]), math.sin(V[m])
                 sing = f1 or f5 or f6 or f3 or f2 or f4
-                status |= _finish(G, T, V, sing, tol, Q, F, B, t, sh * 4 + wr * 2 + el)
+                status |= _finish(G, T, V, C, Sn, sing, tol, Q, F, B, t, sh * 4 + wr * 2 + el)
     return status
 
 
@@ -353,14 +422,14 @@ def _unit_perp(w):
     return _mul(x, 1.0 / math.sqrt(_dot(x, x)))
 
 
-def _free(G, T, fval, tol, Q, F, B, t):
+def _free(G, T, fval, tol, Q, F, B, t, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn):
     """Kernel 3: a 6- or 7-joint arm whose six (remaining) joints have a spherical wrist or shoulder.
 
     G (analytic._pack_free): 0 code 3, 1 n, 2 length scale, 3 fixed joint j (-1: none), 4 side
     (0: the axes after j move with joint j, 1: those before it), 5 inverse chain (spherical
     shoulder), 6:10 label slots, 10:31 axes w, 31:52 points r (n x 3), 52:64 inv(M), 64:76 M,
     76:83 joint values meaning q = 0, 83:97 qlim rows, 97:104 revolute. fval: joint value of j."""
-    P, status = _target_m(G[52:64], T)
+    P, status = _target_m(G[52:64], T, P)
     if status:
         return status
     n, j, side, rev = int(G[1]), int(G[3]), G[4], G[5] == 1.0
@@ -373,8 +442,6 @@ def _free(G, T, fval, tol, Q, F, B, t):
         else:
             E = _inv12(E)
             Pt = _compose(E, Pt)
-    W, R, D = np.empty((6, 3)), np.empty((6, 3)), np.empty(6)
-    idx = np.empty(6, dtype=np.int64)
     m = 0
     for i in range(n):
         if i == j:
@@ -394,21 +461,21 @@ def _free(G, T, fval, tol, Q, F, B, t):
     w3, w4, w5 = (W[3, 0], W[3, 1], W[3, 2]), (W[4, 0], W[4, 1], W[4, 2]), (W[5, 0], W[5, 1], W[5, 2])
     s = _closest(w0, (R[0, 0], R[0, 1], R[0, 2]), w1, (R[1, 0], R[1, 1], R[1, 2]))
     c = _closest(w3, (R[3, 0], R[3, 1], R[3, 2]), w4, (R[4, 0], R[4, 1], R[4, 2]))
-    V8, S8 = np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     _pieper_core(w0, w1, w2, w3, w4, w5, (R[2, 0], R[2, 1], R[2, 2]), c, s, _unit_perp(w5), D, False, G[2], Pt,
-                 G[6:10], V8, S8)
-    V = np.empty(n)
+                 G[6:10], V8, C8, S8, Z8)
     if j >= 0:
-        V[j] = fval
+        V[j], C[j], Sn[j] = fval, math.cos(fval), math.sin(fval)
     for k in range(8):
         for i in range(6):
             V[idx[i]] = -V8[k, i] if rev else V8[k, i]
-        status |= _finish_n(G, n, T, V, S8[k], tol, Q, F, B, t, k)
+            C[idx[i]] = C8[k, i]
+            Sn[idx[i]] = -S8[k, i] if rev else S8[k, i]
+        status |= _finish_n(G, n, T, V, C, Sn, Z8[k], tol, Q, F, B, t, k)
     return status
 
 
-def _finish_n(G, n, T, V, sing, tol, Q, F, B, t, k):
-    """_finish for kernel 3's layout and n joints (FK of the whole chain, the fixed joint included)."""
+def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k):
+    """_finish for kernel 3's layout and n revolute joints (FK of the whole chain, the fixed joint included)."""
     for i in range(n):
         if math.isnan(V[i]):          # no candidate in this slot (an unreachable root)
             for m in range(n):
@@ -418,7 +485,7 @@ def _finish_n(G, n, T, V, sing, tol, Q, F, B, t, k):
             return 0
     A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
     for i in range(n):
-        A = _compose(A, _motion(_v(G, 10 + 3 * i), _v(G, 31 + 3 * i), V[i], False))
+        A = _compose(A, _motion_cs(_v(G, 10 + 3 * i), _v(G, 31 + 3 * i), C[i], S[i]))
     A = _compose(A, (G[64], G[65], G[66], G[67], G[68], G[69], G[70], G[71], G[72], G[73], G[74], G[75]))
     pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
@@ -464,27 +531,35 @@ def _pose_error(A, T):
 def _solve_free(G, T, fv, tol, Q, F, B):
     """Kernel 3 over targets T (N, 4, 4), fixed joint values fv (N,) or (1,); returns the OR of the status bits."""
     status = 0
-    for t in range(T.shape[0]):
-        status |= _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t)
+    n = int(G[1])
+    P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
+    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
+    for t in range(T.shape[0]):   # scratch arrays allocated once per call, not per target
+        status |= _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t, P, W, R, D, idx,
+                        V8, C8, S8, Z8, V, C, Sn)
     return status
 
 
 def _solve_pieper(G, T, tol, Q, F, B):
     status = 0
+    P = np.empty(12)
+    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     for t in range(T.shape[0]):
-        status |= _pieper(G, T[t], tol, Q, F, B, t)
+        status |= _pieper(G, T[t], tol, Q, F, B, t, P, V8, C8, S8, Z8)
     return status
 
 
 def _solve_ur(G, T, tol, Q, F, B):
     status = 0
+    P, V, C, Sn = np.empty(12), np.empty(6), np.empty(6), np.empty(6)
     for t in range(T.shape[0]):
-        status |= _ur(G, T[t], tol, Q, F, B, t)
+        status |= _ur(G, T[t], tol, Q, F, B, t, P, V, C, Sn)
     return status
 
 
-_INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_mv", "_mtv", "_pt")
-_CALLED = ("_compose", "_motion", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target_m", "_target",
+_INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt")
+_CALLED = ("_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target_m", "_target",
            "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur", "_inv12", "_closest", "_unit_perp",
            "_wrap1", "_pose_error", "_finish_n", "_free", "_solve_free")
 

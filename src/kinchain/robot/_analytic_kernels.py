@@ -188,7 +188,7 @@ def _pk1cs(w, u, v, default):
     if _dot(up, up) * _dot(vp, vp) <= _TINY * max(_dot(u, u) * _dot(v, v), 1e-300):
         return default, math.cos(default), math.sin(default), True
     x, y = _dot(up, vp), _dot(_cross(up, vp), w)
-    h = math.hypot(x, y)
+    h = math.sqrt(x * x + y * y)
     return math.atan2(y, x), x / h, y / h, False
 
 
@@ -214,7 +214,7 @@ def _pk3cs(w, u, v, delta2):
     up, vp = _perp(w, u), _perp(w, v)
     a2, b2 = _dot(up, up), _dot(vp, vp)
     x, y = _dot(up, vp), _dot(_cross(up, vp), w)
-    h = math.hypot(x, y)
+    h = math.sqrt(x * x + y * y)
     theta0, c0, s0 = math.atan2(y, x), x / h, y / h
     cphi = (a2 + b2 - delta2) / (2.0 * math.sqrt(a2 * b2))
     if abs(cphi) <= 1.0 + 1e-9:
@@ -541,6 +541,15 @@ def _solve_free(G, T, fv, tol, Q, F, B):
     return status
 
 
+def _solve_free1(G, T, fval, tol, Q, F, B):
+    """Kernel 3 for one target T (4, 4) and the fixed joint's value fval (a float)."""
+    n = int(G[1])
+    P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
+    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
+    return _free(G, T, fval, tol, Q, F, B, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn)
+
+
 def _solve_pieper(G, T, tol, Q, F, B):
     status = 0
     P = np.empty(12)
@@ -561,7 +570,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 _INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt")
 _CALLED = ("_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target_m", "_target",
            "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur", "_inv12", "_closest", "_unit_perp",
-           "_wrap1", "_pose_error", "_finish_n", "_free", "_solve_free")
+           "_wrap1", "_pose_error", "_finish_n", "_free", "_solve_free", "_solve_free1")
 
 
 def load():
@@ -578,5 +587,5 @@ def load():
     if not jit_into(g, inline=_INLINE, plain=_CALLED, error_model="numpy"):
         _state["kernels"] = False
         return None
-    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"]}
+    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"]}
     return _state["kernels"]

@@ -519,9 +519,10 @@ def _kernel_params(plan, qlim, revolute):
     last = plan.data.get("G_last")
     if last is not None and last[0] is qlim:          # the same robot calling again
         return last[1]
-    key = (np.asarray(qlim).tobytes(), np.asarray(revolute).tobytes())
+    key = (np.asarray(qlim).tobytes(), None if revolute is None else np.asarray(revolute).tobytes())
     cache = plan.data.setdefault("G", {})
     if key not in cache:
+        revolute = ~plan.geo.prismatic if revolute is None else revolute
         cache[key] = _pack_free(plan, qlim, revolute) if plan.data["kernel"] == 3 else _pack(plan, qlim, revolute)
         cache[key].setflags(write=False)
     if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:
@@ -575,6 +576,7 @@ def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol):
     kernels = _analytic_kernels.load()
     if kernels is None:
         return None
+    _KERNELS[0] = kernels
     G = _kernel_params(plan, qlim, revolute)
     N, n = Tf.shape[0], chain.n
     Q, F, B = np.empty((N, 8, n)), np.empty((N, 8, 3)), np.empty((N, 8, 3), dtype=np.bool_)
@@ -636,10 +638,7 @@ def _solve_seven(sub, P, vfree):
 def _free_values(sub, free, batch_T, qlim, revolute, degrees):
     """The fixed joint's values as given (broadcast with T's batch), its joint values v (N,), the batch shape."""
     j = sub.data["j"]
-    if free is None:
-        lo, hi = qlim[j]
-        free = 0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi) else float(np.clip(0.0, lo, hi))
-    given = as_float_array(free, "free")
+    given = as_float_array(_middle(qlim[j]) if free is None else free, "free")
     check_finite(given, "free")
     try:
         batch = np.broadcast_shapes(batch_T, given.shape)
@@ -659,7 +658,45 @@ def _check_options(degrees, tol, backend):
         raise ValueError(f"`backend` must be 'auto' or 'numpy'; got {backend!r}.")
 
 
-def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: bool = False,
+def _one_pose(plan, chain, T, free, qlim, tol):
+    """One pose through the compiled kernel with no broadcasting; None if anything needs the general path."""
+    fast = plan.data.get("fast")
+    if fast is None:                  # (sub-plan, kernel code, fixed joint, its joint value offset), once
+        sub = plan.data["free"][plan.data["default_free"]] if plan.family == "seven" else plan
+        j = sub.data.get("j")
+        fast = plan.data["fast"] = (sub, sub.data.get("kernel"), j, None if j is None else float(sub.geo.default[j]))
+    sub, code, j, offset = fast
+    kernels = _KERNELS[0]
+    if not code or kernels is None or type(tol) is not float or not tol > 0:
+        return None
+    G = _kernel_params(sub, qlim, None)
+    Q, F, B = np.empty((1, 8, chain.n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
+    if j is not None:
+        if free is None:
+            free = _middle(qlim[j])
+        elif type(free) is not float and not isinstance(free, np.floating):
+            return None
+        if not math.isfinite(free):
+            return None
+        status = kernels[4](G, T, free + offset, tol, Q, F, B)
+    elif free is not None:
+        return None
+    else:
+        status = kernels[code](G, T.reshape(1, 4, 4), tol, Q, F, B)
+    if status:
+        return None
+    return IKSolutions(Q, F, B, (8,), sub.branch, sub.family, plan.geo.scale, j, free)
+
+
+def _middle(lim):
+    lo, hi = lim
+    return 0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi) else float(np.clip(0.0, lo, hi))
+
+
+_KERNELS: list = [None]   # the loaded Numba kernels (robot/_analytic_kernels.py) once a call needed them
+
+
+def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray | None = None, degrees: bool = False,
            tol: float = 1e-9, position_only: bool = False, backend: str = "auto", free=None,
            free_joint: int | None = None) -> IKSolutions:
     """Every closed-form IK solution of `chain` for target poses T (..., 4, 4).
@@ -668,6 +705,13 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: 
     branch labels, the fixed joint of 7-joint arms and the choices made at singularities.
     """
     plan = _plan(chain)
+    if (free_joint is None and not position_only and degrees is False and backend == "auto"
+            and type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64 and T.flags.c_contiguous):
+        out = _one_pose(plan, chain, T, free, qlim, tol)      # the latency path: one pose, compiled kernel
+        if out is not None:
+            return out
+    if revolute is None:
+        revolute = ~chain.prismatic
     if degrees is not False or tol != 1e-9 or backend != "auto":
         _check_options(degrees, tol, backend)
     seven = plan.family == "seven"
@@ -687,15 +731,9 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray, degrees: 
         batch, Tf = T.shape[:-2], T.reshape(-1, 4, 4)
     given = fv = None
     if seven:
-        if batch == () and (free is None or isinstance(free, float)) and not degrees:
-            given = np.float64(free if free is not None else _free_values(sub, None, (), qlim, revolute, False)[0])
-            if not math.isfinite(given):
-                check_finite(np.asarray(given), "free")
-            fv = np.array([given + sub.geo.default[sub.data["j"]]])
-        else:
-            given, fv, batch = _free_values(sub, free, batch, qlim, revolute, degrees)
-            if Tf.shape[0] != fv.shape[0]:
-                Tf = np.broadcast_to(T, batch + (4, 4)).reshape(-1, 4, 4)
+        given, fv, batch = _free_values(sub, free, batch, qlim, revolute, degrees)
+        if Tf.shape[0] != fv.shape[0]:
+            Tf = np.broadcast_to(T, batch + (4, 4)).reshape(-1, 4, 4)
     out = None
     if backend == "auto" and sub.data.get("kernel"):
         out = _ik_all_kernel(sub, chain, Tf if Tf.flags.c_contiguous else np.ascontiguousarray(Tf), fv, qlim,

@@ -577,8 +577,8 @@ class SerialRobot:
                 raise ValueError(f"`free_joint` must be a joint index or one of {self._joint_names}; "
                                  f"got {free_joint!r}.")
             free_joint = self._joint_names.index(free_joint)
-        return analytic.ik_all(self._chain, T, qlim=self._qlim, revolute=self.revolute, degrees=degrees,
-                               tol=tol, position_only=position_only, free=free, free_joint=free_joint)
+        return analytic.ik_all(self._chain, T, qlim=self._qlim, degrees=degrees, tol=tol,
+                               position_only=position_only, free=free, free_joint=free_joint)
 
     # -- files and symbolic form ---------------------------------------------
     def save(self, path, *, angles: str | None = None):

@@ -393,8 +393,11 @@ def _ur(G, T, tol, Q, F, B, t, P, V, C, Sn):
                 v2, f2 = _pk1(wp, _sub(Y, r2), _sub(q4, r2), d[1])
                 v4, f4 = _pk1(w4, x4, _rot(w3, -v3, _rot(wp, -v2, yq)), d[3])
                 V[0], V[1], V[2], V[3], V[4], V[5] = v1, v2, v3, v4, v5, v6
-                for m in range(6):
-                    C[m], Sn[m] = math.cos(V[m]), math.sin(V[m])
+                # written as the rotations above spell them (cos(-v), -sin(-v) for those turned by -v),
+                # so the compiler reuses those values instead of calling cos and sin again
+                C[0], Sn[0], C[2], Sn[2] = math.cos(v1), math.sin(v1), math.cos(v3), math.sin(v3)
+                C[1], Sn[1], C[3], Sn[3] = math.cos(-v2), -math.sin(-v2), math.cos(v4), math.sin(v4)
+                C[4], Sn[4], C[5], Sn[5] = math.cos(-v5), -math.sin(-v5), math.cos(-v6), -math.sin(-v6)
                 sing = f1 or f5 or f6 or f3 or f2 or f4
                 status |= _finish(G, T, V, C, Sn, sing, tol, Q, F, B, t, sh * 4 + wr * 2 + el)
     return status

@@ -84,7 +84,7 @@ def test_kernel_and_numpy_reference_agree(panda):
     rng = np.random.default_rng(7)
     q = panda.random_q(100, rng=rng)
     free = q[:, 6] + rng.normal(0.0, 0.3, size=100)       # other fixed values than the generating ones
-    kw = dict(qlim=panda.qlim, revolute=panda.revolute, free=free)
+    kw = {"qlim": panda.qlim, "revolute": panda.revolute, "free": free}
     a = analytic.ik_all(panda.chain, panda.fk(q), backend="auto", **kw)
     b = analytic.ik_all(panda.chain, panda.fk(q), backend="numpy", **kw)
     np.testing.assert_array_equal(a.valid, b.valid)
@@ -200,7 +200,7 @@ def test_spherical_shoulder_6r_numpy_and_kernel_agree():
     rng = np.random.default_rng(4)
     robot = SerialRobot(_random_dh(rng, zero_a=(0, 1, 4), zero_d=(1,))[:6])
     q = rng.uniform(-np.pi, np.pi, size=(40, 6))
-    kw = dict(qlim=robot.qlim, revolute=robot.revolute)
+    kw = {"qlim": robot.qlim, "revolute": robot.revolute}
     a = analytic.ik_all(robot.chain, robot.fk(q), backend="auto", **kw)
     b = analytic.ik_all(robot.chain, robot.fk(q), backend="numpy", **kw)
     np.testing.assert_array_equal(a.valid, b.valid)

@@ -50,12 +50,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import as_batch, as_float_array, check_finite
-from .chain import Chain
 from . import fk as _fk
 from ._analytic_solvers import (_perp, _pieper_order, _rotmat, _solve_parallel3, _solve_pieper_general,
                                 _solve_pieper_intersect, _solve_pieper_parallel, _solve_planar, _unit_perp)
+from .chain import Chain
 
-__all__ = ["IKSolutions", "ik_all", "family", "default_free_joint", "nearest"]
+__all__ = ["IKSolutions", "default_free_joint", "family", "ik_all", "nearest"]
 
 _GEOM_TOL = 1e-9       # relative tolerance of the structure tests (parallel, intersecting)
 _SUPPORTED = ("6 joints with a spherical wrist or a spherical shoulder (Pieper), 6 revolute joints with axes "
@@ -240,7 +240,7 @@ def _detect_geometry(geo: _Geometry, shoulder: bool = True) -> _Plan:
             return _detect_pieper(geo, c)
         if (not pr.any() and _parallel(w[1], w[2]) and _parallel(w[1], w[3])
                 and not _parallel(w[0], w[1]) and not _parallel(w[4], w[1]) and not _parallel(w[4], w[5])):
-            o, o2, dist = _closest(w[4], r[4], w[5], r[5])
+            o, _, dist = _closest(w[4], r[4], w[5], r[5])
             if dist <= tol and _line_dist(w[1], r[1], r[2]) > tol and _line_dist(w[2], r[2], r[3]) > tol:
                 return _Plan("parallel3", _solve_parallel3, _labels(("shoulder", "wrist", "elbow")), geo, o=o,
                              kernel=2)
@@ -261,7 +261,7 @@ def _meet3(geo, i, tol):
     w, r, pr = geo.w, geo.r, geo.prismatic
     if pr[i:i + 3].any() or _parallel(w[i], w[i + 1]) or _parallel(w[i + 1], w[i + 2]):
         return None
-    c, c2, dist = _closest(w[i], r[i], w[i + 1], r[i + 1])
+    c, _, dist = _closest(w[i], r[i], w[i + 1], r[i + 1])
     return c if dist <= tol and _line_dist(w[i + 2], r[i + 2], c) <= tol else None
 
 
@@ -398,7 +398,7 @@ def _labels(names):
                  for idx in itertools.product((0, 1), repeat=len(names)))
 
 
-_CACHE: "weakref.WeakKeyDictionary[Chain, object]" = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary[Chain, object] = weakref.WeakKeyDictionary()
 
 
 def _plan(chain: Chain) -> _Plan:
@@ -411,7 +411,7 @@ def _plan(chain: Chain) -> _Plan:
         _CACHE[chain] = plan
     if isinstance(plan, NotImplementedError):
         raise NotImplementedError(str(plan))
-    return plan
+    return plan  # type: ignore[return-value]
 
 
 def family(chain: Chain, free_joint: int | None = None) -> str:
@@ -789,12 +789,12 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
         start = np.where(both, 0.5 * (np.where(both, lo, 0.0) + np.where(both, hi, 0.0)), np.clip(0.0, lo, hi))
     else:
         start = robot._q(q0)
-    free = None
+    free: float | np.ndarray | None = None
     if plan.family == "seven":
-        free = start[..., plan.data["default_free"]]
-        free = float(free) if free.ndim == 0 else free
+        f = start[..., plan.data["default_free"]]
+        free = float(f) if f.ndim == 0 else f
     sol = ik_all(chain, T, qlim=qlim, revolute=robot.revolute, free=free)
-    k, n = sol._Q.shape[-2:]
+    n = sol._Q.shape[-1]
     batch = sol._shape[:-1]
     Q = sol._Q
     usable = sol._B[..., 1] if joint_limits else sol._B[..., 0]

@@ -553,6 +553,52 @@ def _solve_free1(G, T, fval, tol, Q, F, B):
     return _free(G, T, fval, tol, Q, F, B, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn)
 
 
+def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
+    """robot.ik's closed-form pick (analytic.nearest): per target the usable slot nearest to its start.
+
+    Q, F, B as the kernels fill them, S (N or 1, n) starts; a revolute joint may turn by whole
+    turns towards the start inside its limits. out (N, n + 5) in IKResult's layout; the
+    success column is the FK re-check against tol_pos/tol_rot. Returns the number of targets
+    without a successful pick (their q is NaN, for the caller to fill)."""
+    N, k, n = Q.shape
+    missing = 0
+    for t in range(N):
+        st = t if S.shape[0] > 1 else 0
+        best, kb = math.inf, -1
+        for kk in range(k):
+            if not (B[t, kk, 1] if limits else B[t, kk, 0]):
+                continue
+            d = 0.0
+            for i in range(n):
+                x = Q[t, kk, i]
+                if rev[i]:
+                    alt = x + 2.0 * math.pi * math.floor((S[st, i] - x) / (2.0 * math.pi) + 0.5)
+                    if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
+                        x = alt
+                d = max(d, abs(x - S[st, i]))
+            if d < best:
+                best, kb = d, kk
+        out[t, n], out[t, n + 1] = 0.0, 0.0
+        if kb < 0:
+            for i in range(n):
+                out[t, i] = math.nan
+            out[t, n + 2], out[t, n + 3], out[t, n + 4] = 0.0, math.nan, math.nan
+            missing += 1
+            continue
+        for i in range(n):
+            x = Q[t, kb, i]
+            if rev[i]:
+                alt = x + 2.0 * math.pi * math.floor((S[st, i] - x) / (2.0 * math.pi) + 0.5)
+                if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
+                    x = alt
+            out[t, i] = x
+        ok = F[t, kb, 0] <= tol_pos and F[t, kb, 1] <= tol_rot
+        out[t, n + 2], out[t, n + 3], out[t, n + 4] = 1.0 if ok else 0.0, F[t, kb, 0], F[t, kb, 1]
+        if not ok:
+            missing += 1
+    return missing
+
+
 def _solve_pieper(G, T, tol, Q, F, B):
     status = 0
     P = np.empty(12)
@@ -573,7 +619,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 _INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt")
 _CALLED = ("_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target_m", "_target",
            "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur", "_inv12", "_closest", "_unit_perp",
-           "_wrap1", "_pose_error", "_finish_n", "_free", "_solve_free", "_solve_free1")
+           "_wrap1", "_pose_error", "_finish_n", "_free", "_solve_free", "_solve_free1", "_pick")
 
 
 def load():
@@ -590,5 +636,6 @@ def load():
     if not jit_into(g, inline=_INLINE, plain=_CALLED, error_model="numpy"):
         _state["kernels"] = False
         return None
-    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"]}
+    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],
+                        "pick": g["_pick"]}
     return _state["kernels"]

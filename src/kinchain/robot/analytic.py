@@ -769,60 +769,78 @@ def _ik_all_numpy(plan, chain, Tf, fv, qlim, revolute, tol, position_only):
     return q, np.stack([pos, rot, residual], axis=-1), np.stack([valid, within, singular & valid], axis=-1)
 
 
-def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, joint_limits: bool = True):
+def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, joint_limits: bool = True,
+            fill: bool = True):
     """Per target the closed-form solution nearest to `q0` (the closed-form half of ``robot.ik``).
 
     Solves ``ik_all`` (7-joint arms: with the fixed joint at q0's value), keeps the valid
     solutions (and within the limits unless ``joint_limits=False``), and picks the one with the
     smallest largest joint difference to q0 (default: the middle of the limits); a revolute
-    joint may be turned by multiples of 2 pi towards q0 where that stays inside its limits. Returns
-    ``(out, batch, ok)``: ``out`` (N, n + 5) in `IKResult`'s layout (q, iterations = 0, restarts
-    = 0, success, position_error, rotation_error), where ``success`` is the FK re-check against
-    `tol_pos` (model unit) and `tol_rot` (rad); targets without a usable solution keep q0 (clipped
-    into the limits) with its own FK errors. NotImplementedError for chains without a closed form.
+    joint may be turned by whole turns towards q0 where that stays inside its limits. Returns
+    ``(out, batch, missing)``: ``out`` (N, n + 5) in `IKResult`'s layout (q, iterations = 0,
+    restarts = 0, success, position_error, rotation_error), where ``success`` is the FK re-check
+    against `tol_pos` (model unit) and `tol_rot` (rad), and ``missing`` the number of targets
+    without success; those without any usable solution keep q0 (clipped into the limits) with
+    its own FK errors (``fill=False``: q0 clipped and NaN errors, for a caller that solves them
+    numerically anyway). NotImplementedError for chains without a closed form.
     """
     chain, qlim = robot.chain, robot.qlim
     plan = _plan(chain)
+    n = chain.n
     if q0 is None:
-        lo, hi = qlim[:, 0], qlim[:, 1]
-        both = np.isfinite(lo) & np.isfinite(hi)
-        start = np.where(both, 0.5 * (np.where(both, lo, 0.0) + np.where(both, hi, 0.0)), np.clip(0.0, lo, hi))
+        start = plan.data.get("middle")
+        if start is None:
+            start = plan.data["middle"] = np.array([_middle(lim) for lim in qlim])
     else:
         start = robot._q(q0)
     free: float | np.ndarray | None = None
     if plan.family == "seven":
         f = start[..., plan.data["default_free"]]
         free = float(f) if f.ndim == 0 else f
-    sol = ik_all(chain, T, qlim=qlim, revolute=robot.revolute, free=free)
-    n = sol._Q.shape[-1]
+    sol = ik_all(chain, T, qlim=qlim, free=free)
+    Q, F, B = sol._Q, sol._F, sol._B
     batch = sol._shape[:-1]
-    Q = sol._Q
-    usable = sol._B[..., 1] if joint_limits else sol._B[..., 0]
     try:
-        S = np.broadcast_to(start, batch + (n,)).reshape(-1, n)
+        S = start.reshape(1, n) if start.ndim == 1 else np.broadcast_to(start, batch + (n,)).reshape(-1, n)
     except ValueError:
         raise ValueError(f"`q0` must have shape (n,) or broadcast to {batch + (n,)}; got {start.shape}.") from None
-    rev = np.asarray(robot.revolute)
-    if rev.any():   # a revolute joint's 2 pi turns nearer to q0 (inside the limits) count as the same solution
-        with np.errstate(invalid="ignore"):
-            alt = Q + 2.0 * np.pi * np.round((S[:, None, :] - Q) / (2.0 * np.pi))
-            inside = (alt >= qlim[:, 0]) & (alt <= qlim[:, 1]) if joint_limits else np.isfinite(alt)
-        Q = np.where(rev & inside, alt, Q)
-    diff = np.abs(Q - S[:, None, :])
-    d = np.where(usable, diff.max(axis=-1), np.inf)
+    rev = plan.data.get("revolute")
+    if rev is None:
+        rev = plan.data["revolute"] = ~plan.geo.prismatic
+    out = np.empty((Q.shape[0], n + 5))
+    kernels = _KERNELS[0]
+    if kernels is not None:
+        missing = kernels["pick"](Q, F, B, np.ascontiguousarray(S), qlim, rev, bool(joint_limits), float(tol_pos),
+                                  float(tol_rot), out)
+    else:
+        missing = _pick_numpy(Q, F, B, S, qlim, rev, joint_limits, tol_pos, tol_rot, out)
+    if missing:
+        miss = np.isnan(out[:, 0])                   # no usable solution: q0 (clipped) and its own errors
+        if miss.any():
+            Sm = np.broadcast_to(S, (Q.shape[0], n))[miss]
+            q_miss = np.clip(Sm, qlim[:, 0], qlim[:, 1]) if joint_limits else Sm
+            out[miss, :n] = q_miss
+            if fill:
+                Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[miss]
+                out[miss, n + 3], out[miss, n + 4], _ = _recheck(chain, q_miss, Tm, plan.geo.scale, False)
+    return out, batch, int(missing)
+
+
+def _pick_numpy(Q, F, B, S, qlim, rev, joint_limits, tol_pos, tol_rot, out):
+    """The NumPy twin of ``_analytic_kernels._pick`` (no Numba)."""
+    n = Q.shape[-1]
+    usable = B[..., 1] if joint_limits else B[..., 0]
+    with np.errstate(invalid="ignore"):
+        alt = Q + 2.0 * np.pi * np.floor((S[:, None, :] - Q) / (2.0 * np.pi) + 0.5)
+        inside = (alt >= qlim[:, 0]) & (alt <= qlim[:, 1]) if joint_limits else np.isfinite(alt)
+    Q = np.where(rev & inside, alt, Q)
+    d = np.where(usable, np.abs(Q - S[:, None, :]).max(axis=-1), np.inf)
     best = np.argmin(d, axis=-1)
     rows = np.arange(Q.shape[0])
     found = usable[rows, best]
-    out = np.empty((Q.shape[0], n + 5))
-    out[:, :n] = np.where(found[:, None], Q[rows, best], S)
+    out[:, :n] = np.where(found[:, None], Q[rows, best], np.nan)
     out[:, n:n + 2] = 0.0
-    out[:, n + 3], out[:, n + 4] = sol._F[rows, best, 0], sol._F[rows, best, 1]
-    if not found.all():
-        miss = ~found
-        q_miss = np.clip(S[miss], qlim[:, 0], qlim[:, 1]) if joint_limits else S[miss]
-        Tm = (np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4))[miss]
-        out[miss, :n] = q_miss
-        out[miss, n + 3], out[miss, n + 4], _ = _recheck(chain, q_miss, Tm, plan.geo.scale, False)
+    out[:, n + 3], out[:, n + 4] = F[rows, best, 0], F[rows, best, 1]
     ok = found & (out[:, n + 3] <= tol_pos) & (out[:, n + 4] <= tol_rot)
     out[:, n + 2] = ok
-    return out, batch, ok
+    return int(np.count_nonzero(~ok))

@@ -284,14 +284,16 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
         _check_rng_backend(rng, backend)     # validated even when the closed form answers
         closed = _closed_form_first(robot, T, q0, method, mask, s["tol_pos"], s["tol_rot"], joint_limits)
         if closed is not None:
-            out, batch, ok = closed
-            if method == "analytic" or ok.all():
+            out, batch, missing = closed
+            if method == "analytic" or not missing:
                 return IKResult(out, robot.n, batch)
-            rest = ~ok                            # the numerical solver, from the closed form's pick or q0
+            rest = out[:, robot.n + 2] < 0.5      # the numerical solver, from the closed form's pick or q0
             Tf = np.broadcast_to(_targets(T)[0], (out.shape[0], 4, 4))
-            res = ik(robot, Tf[rest], out[rest, :robot.n], method="numerical", mask=mask, tol_pos=tol_pos,
-                     tol_rot=tol_rot, max_iter=max_iter, restarts=restarts, rng=rng, joint_limits=joint_limits,
-                     progress=progress, backend=backend, damping=damping, mask_frame=mask_frame)
+            one = batch == ()                    # one target keeps the numerical solver's latency path
+            res = ik(robot, Tf[0] if one else Tf[rest], out[0, :robot.n] if one else out[rest, :robot.n],
+                     method="numerical", mask=mask, tol_pos=tol_pos, tol_rot=tol_rot, max_iter=max_iter,
+                     restarts=restarts, rng=rng, joint_limits=joint_limits, progress=progress, backend=backend,
+                     damping=damping, mask_frame=mask_frame)
             out[rest] = res._out
             return IKResult(out, robot.n, batch)
     Tf, batch = _targets(T)
@@ -328,7 +330,8 @@ def _closed_form_first(robot, T, q0, method, mask, tol_pos, tol_rot, joint_limit
     if method == "analytic":
         return analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
     try:  # anything the closed form cannot take (no family, bad input) goes to the numerical path
-        return analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
+        return analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits,
+                                fill=False)
     except (NotImplementedError, ValueError, TypeError):
         return None
 

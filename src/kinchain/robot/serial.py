@@ -426,7 +426,13 @@ class SerialRobot:
         return _jacobian.is_singular(self.jacobian(q, degrees=degrees), tol, _task_rows(mask))
 
     def ik(self, T: ArrayLike, q0: ArrayLike | None = None, **options):
-        """Numerical IK with hard joint limits (`kinchain.robot.ik`); returns an `IKResult`.
+        """IK, closed form first, with hard joint limits (`kinchain.robot.ik`); returns an `IKResult`.
+
+        On chains with a closed form (see `ik_all`; 7-joint arms with their free joint
+        at q0's value) each target gets the valid in-limit closed-form solution nearest
+        to `q0`, verified by FK like every result; targets where that gives nothing, and
+        chains without a closed form, get the numerical solver (damped least squares,
+        started from the closed-form solution when there is one). See docs/ik.md.
 
         Parameters
         ----------
@@ -442,14 +448,16 @@ class SerialRobot:
             ``rng=None``, ``joint_limits=True``, ``progress=None`` (tqdm bar: True,
             False, or None = only for >= 10,000 targets on a terminal),
             ``backend=None`` ("numba" / "numpy"), ``damping=1e-9`` (LM floor w_n),
-            ``method="numeric"`` ("auto" tries `ik_all` first for supported chains),
+            ``method="auto"`` ("analytic": the closed form only, NotImplementedError without
+            one; "numerical" or "numeric": the numerical solver only),
             ``degrees=False`` (True: `q0` and the returned ``q`` in deg for revolute joints).
 
         Returns
         -------
         IKResult
             ``q``, ``success``, ``iterations``, ``position_error``, ``rotation_error``,
-            ``restarts_used``, ``status``. ``success`` comes from a fresh FK of ``q``.
+            ``restarts_used``, ``status``. ``success`` comes from a fresh FK of ``q``;
+            ``iterations == 0`` where the closed form answered.
 
         Examples
         --------

@@ -124,10 +124,13 @@ def _ikgeo(robot, kind):
         import ik_geo
     except ImportError:
         return None, None
-    from kinchain.robot.analytic import _geometry
+    from kinchain.robot.analytic import _geometry, _plan
 
     g = _geometry(robot.chain)
-    pts = [np.zeros(3)] + list(g.r) + [g.M[:3, 3]]
+    r = g.r.copy()
+    if kind == "puma560":   # IK-Geo's spherical wrist wants the three wrist points at the wrist centre
+        r[3] = r[4] = r[5] = _plan(robot.chain).data["c"]
+    pts = [np.zeros(3)] + list(r) + [g.M[:3, 3]]
     ctor = {"ur5": ik_geo.Robot.three_parallel_two_intersecting, "puma560": ik_geo.Robot.spherical_two_parallel}
     bot = ctor[kind]([list(x) for x in g.w], [list(pts[i + 1] - pts[i]) for i in range(7)])
     return bot, g

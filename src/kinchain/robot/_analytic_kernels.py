@@ -633,7 +633,7 @@ def load():
     from ._jit import jit_into
 
     g = globals()
-    if not jit_into(g, inline=_INLINE, plain=_CALLED, error_model="numpy"):
+    if not jit_into(g, inline=_INLINE, plain=_CALLED, error_model="numpy", fastmath={"contract"}):
         _state["kernels"] = False
         return None
     _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],

@@ -38,6 +38,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _util import median_time, print_table  # noqa: E402
 
 from kinchain import models, se3  # noqa: E402
+from kinchain.robot import analytic  # noqa: E402
 
 CONFIGS = {"lun": "shoulder=left elbow=up wrist=noflip", "luf": "shoulder=left elbow=up wrist=flip",
            "ldn": "shoulder=left elbow=down wrist=noflip", "ldf": "shoulder=left elbow=down wrist=flip",
@@ -140,12 +141,14 @@ def _six_r(name, number, quick):
     """Rows for one 6R arm: kinchain, eaik, ik-geo; timings and solution-set checks."""
     robot = getattr(models, name)()
     rng = np.random.default_rng(1)
-    q = robot.random_q(2_000 if quick else 10_000, rng=rng)
+    q = robot.random_q(10_000, rng=rng)
     T = robot.fk(q)
     T1 = np.ascontiguousarray(T[0])
     rows, notes = [], []
-    t1 = per_call_cpu(lambda: robot.ik_all(T1), number=number)
+    # the batch first: 10,000 poses load the compiled kernels (a fresh process solving a few poses
+    # stays on NumPy, see kinchain.robot.analytic), so the single-pose timing below is the compiled path
     tb = per_call_cpu(lambda: robot.ik_all(T), number=1, repeat=3 if quick else 7) / len(T)
+    t1 = per_call_cpu(lambda: robot.ik_all(T1), number=number)
     sol = robot.ik_all(T[:2000])
     res_k = _residual(robot, sol.q, T[:2000, None])
     rows.append([f"{name}: kinchain ik_all", t1 * 1e6, tb * 1e6, f"{np.mean(sol.count):.2f}",
@@ -196,8 +199,9 @@ def _panda(number, quick):
     q = panda.random_q(N, rng=rng)
     T = panda.fk(q)
     T1, f1 = np.ascontiguousarray(T[0]), float(q[0, 6])
-    t1 = per_call_cpu(lambda: panda.ik_all(T1, free=f1), number=number)
+    analytic.ik_all(panda.chain, T1, qlim=panda.qlim, free=f1, backend="numba")   # load the kernels (as above)
     tb = per_call_cpu(lambda: panda.ik_all(T, free=q[:, 6]), number=1, repeat=3 if quick else 7) / N
+    t1 = per_call_cpu(lambda: panda.ik_all(T1, free=f1), number=number)
     sol = panda.ik_all(T, free=q[:, 6])
     res = _residual(panda, sol.q, T[:, None])
     inlim = np.where(sol.within_limits[..., None], sol.q, np.nan)

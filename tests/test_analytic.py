@@ -410,7 +410,7 @@ def test_compiled_and_numpy_paths_agree(name, rng):
     T[-1, :3, 3] += 10.0                                             # and an unreachable pose
     kw = dict(qlim=robot.qlim, revolute=robot.revolute)
     for batch in (T, T[3]):                                          # a batch and a single pose
-        auto = analytic.ik_all(robot.chain, batch, **kw)
+        auto = analytic.ik_all(robot.chain, batch, backend="numba", **kw)   # the compiled kernels
         ref = analytic.ik_all(robot.chain, batch, backend="numpy", **kw)
         for field in ("valid", "within_limits", "singular"):
             np.testing.assert_array_equal(getattr(auto, field), getattr(ref, field))
@@ -421,7 +421,7 @@ def test_compiled_and_numpy_paths_agree(name, rng):
         regular = np.isfinite(diff) & ~ref.singular[..., None]
         assert np.all(np.abs(diff[regular]) < 1e-9)
         np.testing.assert_allclose(auto.residual, ref.residual, atol=1e-9, equal_nan=True)
-    with pytest.raises(ValueError, match=r"`backend` must be 'auto' or 'numpy'; got 'gpu'"):
+    with pytest.raises(ValueError, match=r"`backend` must be 'auto', 'numpy' or 'numba'; got 'gpu'"):
         analytic.ik_all(robot.chain, T, backend="gpu", **kw)
     with pytest.raises(ValueError, match=r"`T` must hold rigid transforms"):
         analytic.ik_all(robot.chain, T * 2.0, **kw)
@@ -453,7 +453,7 @@ def test_length_scale_matches_numerical_ik():
         assert robot.ik_all(np.eye(4)).length_scale == pytest.approx(ik.length_scale(robot.chain), rel=1e-12)
 
 
-@pytest.mark.parametrize("backend", ["auto", "numpy"])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_near_misses_are_polished_and_rechecked(backend, rng):
     # with a tight tol nearly every candidate lands in the "near miss" band and is polished
     puma = models.puma560()

@@ -55,11 +55,11 @@ def _check(robot, q, sol, T=None, generating=True):
     ("panda", 6, "pieper_shoulder"), ("iiwa14", 2, "pieper"), ("iiwa14", 6, "pieper_shoulder"),
     ("iiwa14", 0, "pieper"),
 ])
-@pytest.mark.parametrize("backend", ["auto", "numpy"])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_dh_models_every_solution_and_the_generating_one(name, free_joint, family, backend):
     robot = getattr(models, name)()
     rng = np.random.default_rng(3)
-    q = robot.random_q(300 if backend == "auto" else 60, rng=rng)
+    q = robot.random_q(300 if backend == "numba" else 60, rng=rng)
     sol = analytic.ik_all(robot.chain, robot.fk(q), qlim=robot.qlim, revolute=robot.revolute,
                           free=q[:, free_joint], free_joint=free_joint, backend=backend)
     assert sol.family == family and sol.free_joint == free_joint and sol.q.shape == (len(q), 8, 7)
@@ -80,12 +80,24 @@ def test_default_free_joint_is_q7_for_panda_and_q3_for_iiwa(panda):
     np.testing.assert_array_equal(by_name.q, by_default.q)
 
 
+def test_fresh_process_stays_on_numpy_for_a_few_poses():
+    """A process solving a few poses (the CLI) neither imports Numba nor compiles anything."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from kinchain import models; p = models.panda(); q = p.configs['ready']; "
+            "s = p.ik_all(p.fk(q), free=q[6]); r = p.ik(p.fk(q), q); "
+            "print(int(s.count) >= 1, bool(r.success), int(r.iterations), 'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["True", "True", "0", "False"]
+
+
 def test_kernel_and_numpy_reference_agree(panda):
     rng = np.random.default_rng(7)
     q = panda.random_q(100, rng=rng)
     free = q[:, 6] + rng.normal(0.0, 0.3, size=100)       # other fixed values than the generating ones
     kw = {"qlim": panda.qlim, "revolute": panda.revolute, "free": free}
-    a = analytic.ik_all(panda.chain, panda.fk(q), backend="auto", **kw)
+    a = analytic.ik_all(panda.chain, panda.fk(q), backend="numba", **kw)
     b = analytic.ik_all(panda.chain, panda.fk(q), backend="numpy", **kw)
     np.testing.assert_array_equal(a.valid, b.valid)
     np.testing.assert_allclose(a.q[a.valid], b.q[b.valid], atol=1e-9)
@@ -201,7 +213,7 @@ def test_spherical_shoulder_6r_numpy_and_kernel_agree():
     robot = SerialRobot(_random_dh(rng, zero_a=(0, 1, 4), zero_d=(1,))[:6])
     q = rng.uniform(-np.pi, np.pi, size=(40, 6))
     kw = {"qlim": robot.qlim, "revolute": robot.revolute}
-    a = analytic.ik_all(robot.chain, robot.fk(q), backend="auto", **kw)
+    a = analytic.ik_all(robot.chain, robot.fk(q), backend="numba", **kw)
     b = analytic.ik_all(robot.chain, robot.fk(q), backend="numpy", **kw)
     np.testing.assert_array_equal(a.valid, b.valid)
     np.testing.assert_allclose(a.q[a.valid], b.q[b.valid], atol=1e-9)

@@ -44,6 +44,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
+import time
 import weakref
 from dataclasses import dataclass
 
@@ -567,16 +569,23 @@ def _pack_free(plan, qlim, revolute):
 _ZERO = np.zeros(1)
 
 
-def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol):
+def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol, force=False):
     """Numba path on Tf (N, 4, 4) C-contiguous (and joint values fv (N,) or (1,) of the fixed joint).
 
     None when Numba is missing or a target is not rigid (the NumPy path then raises)."""
-    from . import _analytic_kernels
-
-    kernels = _analytic_kernels.load()
+    kernels = _KERNELS[0]
     if kernels is None:
-        return None
-    _KERNELS[0] = kernels
+        if not (force or Tf.shape[0] >= NUMBA_MIN_BATCH or _SPENT[0] > NUMBA_AFTER_SECONDS
+                or "numba" in sys.modules):
+            return None
+        from . import _analytic_kernels
+
+        kernels = _analytic_kernels.load()
+        if kernels is None:
+            if force:
+                raise ImportError("`backend='numba'` needs Numba: pip install 'kinchain[fast]'.")
+            return None
+        _KERNELS[0] = kernels
     G = _kernel_params(plan, qlim, revolute)
     N, n = Tf.shape[0], chain.n
     Q, F, B = np.empty((N, 8, n)), np.empty((N, 8, 3)), np.empty((N, 8, 3), dtype=np.bool_)
@@ -654,8 +663,8 @@ def _check_options(degrees, tol, backend):
         raise TypeError(f"`degrees` must be True or False; got {type(degrees).__name__}.")
     if not (isinstance(tol, (int, float)) and not isinstance(tol, bool) and math.isfinite(tol) and tol > 0):
         raise ValueError(f"`tol` must be a finite number > 0; got {tol!r}.")
-    if backend not in ("auto", "numpy"):
-        raise ValueError(f"`backend` must be 'auto' or 'numpy'; got {backend!r}.")
+    if backend not in ("auto", "numpy", "numba"):
+        raise ValueError(f"`backend` must be 'auto', 'numpy' or 'numba'; got {backend!r}.")
 
 
 def _one_pose(plan, chain, T, free, qlim, tol):
@@ -694,6 +703,13 @@ def _middle(lim):
 
 
 _KERNELS: list = [None]   # the loaded Numba kernels (robot/_analytic_kernels.py) once a call needed them
+# When the kernels load (as robot/fk.py does for FK): importing Numba and reading the cached kernels costs
+# about half a second (compiling them the first time after installation, seconds), so a process that solves
+# a few poses (the ``kinchain ik`` command) stays on NumPy. They load when Numba is already imported, for a
+# batch of at least NUMBA_MIN_BATCH poses, or once the NumPy path has spent NUMBA_AFTER_SECONDS here.
+NUMBA_MIN_BATCH = 10_000
+NUMBA_AFTER_SECONDS = 0.25
+_SPENT = [0.0]
 
 
 def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray | None = None, degrees: bool = False,
@@ -735,12 +751,14 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray | None = N
         if Tf.shape[0] != fv.shape[0]:
             Tf = np.broadcast_to(T, batch + (4, 4)).reshape(-1, 4, 4)
     out = None
-    if backend == "auto" and sub.data.get("kernel"):
+    if backend != "numpy" and sub.data.get("kernel"):
         out = _ik_all_kernel(sub, chain, Tf if Tf.flags.c_contiguous else np.ascontiguousarray(Tf), fv, qlim,
-                             revolute, tol)
+                             revolute, tol, force=backend == "numba")
     if out is None:
+        t0 = time.perf_counter()
         _check_targets(Tf)
         out = _ik_all_numpy(sub, chain, Tf, fv, qlim, revolute, tol, position_only)
+        _SPENT[0] += time.perf_counter() - t0
     Q, F, B = out
     if degrees:
         Q = np.where(revolute, np.rad2deg(Q), Q)

@@ -809,6 +809,8 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
         start = plan.data.get("middle")
         if start is None:
             start = plan.data["middle"] = np.array([_middle(lim) for lim in qlim])
+    elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == (n,) and math.isfinite(q0 @ q0):
+        start = q0                                     # one finite start: nothing to convert or check
     else:
         start = robot._q(q0)
     free: float | np.ndarray | None = None

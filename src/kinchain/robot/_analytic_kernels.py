@@ -137,7 +137,7 @@ def _pk4(w, u, a, h, default):
     up = _perp(w, u)
     A, B = _dot(up, a), _dot(_cross(w, up), a)
     C = h - _dot(a, w) * _dot(u, w)
-    rho = math.hypot(A, B)
+    rho = math.sqrt(A * A + B * B)
     free = rho * rho <= _TINY
     ratio = C / rho
     if free:
@@ -226,14 +226,15 @@ def _pk3cs(w, u, v, delta2):
             abs(cphi) >= 1.0 - 1e-12)
 
 
-def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k):
+def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
     """FK re-check (product of exponentials), wrap, limits; returns 4 for a near miss, else 0.
 
     V are the joint values, C and S the cosines and sines of the revolute ones as the
     subproblems produced them (the same numbers as cos V, sin V to rounding; the FK uses
     them so that it needs no further trigonometric calls). Q gets the wrapped candidate (NaN
     if not valid, except for a near miss, which the caller polishes), B the flags valid,
-    valid-and-inside-limits, singular."""
+    valid-and-inside-limits, singular. A3: e_1 e_2 e_3 (Pieper: shared by the two wrist roots), or
+    None to start from the base."""
     for j in range(6):
         if math.isnan(V[j]):          # no candidate in this slot (an unreachable root)
             for m in range(6):
@@ -242,7 +243,10 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k):
             B[t, k, 0], B[t, k, 1], B[t, k, 2] = False, False, False
             return 0
     A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
-    for j in range(6):
+    j0 = 0
+    if A3 is not None:
+        A, j0 = A3, 3
+    for j in range(j0, 6):
         if G[1] == 1.0 and j == 2:
             A = _compose(A, _motion(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), V[j], True))
         else:
@@ -269,7 +273,7 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k):
         q = V[j] - G[70 + j]
         lo, hi = G[76 + 2 * j], G[77 + 2 * j]
         if G[88 + j] == 1.0:
-            q = math.pi - (math.pi - q) % (2.0 * math.pi)
+            q = _wrap_pi(q)
             if not (lo <= q <= hi):
                 if lo <= q + 2.0 * math.pi <= hi:
                     q += 2.0 * math.pi
@@ -313,9 +317,21 @@ def _pieper(G, T, tol, Q, F, B, t, P, V8, C8, S8, Z8):
         return status
     _pieper_core(_v(G, 4), _v(G, 7), _v(G, 10), _v(G, 13), _v(G, 16), _v(G, 19), _v(G, 28), _v(G, 64),
                  _v(G, 67), _v(G, 94), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, C8, S8, Z8)
+    A3 = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
     for k in range(8):
-        status |= _finish(G, T, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k)
+        if k % 2 == 0:   # slots 2m and 2m + 1 differ in the wrist only: joints 1-3 (e_1 e_2 e_3) once per pair
+            A3 = _prefix3(G, V8[k], C8[k], S8[k])
+        status |= _finish(G, T, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, A3)
     return status
+
+
+def _prefix3(G, V, C, S):
+    """e_1 e_2 e_3 of a Pieper candidate (12 numbers), joint 3 prismatic when G[1] == 1."""
+    A = _motion_cs(_v(G, 4), _v(G, 22), C[0], S[0])
+    A = _compose(A, _motion_cs(_v(G, 7), _v(G, 25), C[1], S[1]))
+    if G[1] == 1.0:
+        return _compose(A, _motion(_v(G, 10), _v(G, 28), V[2], True))
+    return _compose(A, _motion_cs(_v(G, 10), _v(G, 28), C[2], S[2]))
 
 
 def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, C8, S8, Z8):
@@ -399,7 +415,7 @@ def _ur(G, T, tol, Q, F, B, t, P, V, C, Sn):
                 C[1], Sn[1], C[3], Sn[3] = math.cos(-v2), -math.sin(-v2), math.cos(v4), math.sin(v4)
                 C[4], Sn[4], C[5], Sn[5] = math.cos(-v5), -math.sin(-v5), math.cos(-v6), -math.sin(-v6)
                 sing = f1 or f5 or f6 or f3 or f2 or f4
-                status |= _finish(G, T, V, C, Sn, sing, tol, Q, F, B, t, sh * 4 + wr * 2 + el)
+                status |= _finish(G, T, V, C, Sn, sing, tol, Q, F, B, t, sh * 4 + wr * 2 + el, None)
     return status
 
 
@@ -504,9 +520,21 @@ def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k):
     return 4 if near else 0
 
 
+def _wrap_pi(q):
+    """q wrapped to (-pi, pi]: one or two whole turns by subtraction (the solvers' angles are within
+    a few pi; fmod, which Python's % compiles to, costs tens of cycles), the % otherwise."""
+    if -math.pi < q <= math.pi:
+        return q
+    if -3.0 * math.pi < q <= 3.0 * math.pi:
+        q = q - 2.0 * math.pi if q > math.pi else q + 2.0 * math.pi
+        if -math.pi < q <= math.pi:
+            return q
+    return math.pi - (math.pi - q) % (2.0 * math.pi)
+
+
 def _wrap1(q, lo, hi, revolute):
     if revolute:
-        q = math.pi - (math.pi - q) % (2.0 * math.pi)
+        q = _wrap_pi(q)
         if not (lo <= q <= hi):
             if lo <= q + 2.0 * math.pi <= hi:
                 q += 2.0 * math.pi
@@ -619,7 +647,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 _INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt")
 _CALLED = ("_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target_m", "_target",
            "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur", "_inv12", "_closest", "_unit_perp",
-           "_wrap1", "_pose_error", "_finish_n", "_free", "_solve_free", "_solve_free1", "_pick")
+           "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_solve_free", "_solve_free1", "_pick")
 
 
 def load():

@@ -40,6 +40,7 @@ import weakref
 import numpy as np
 
 from .._checks import as_batch, as_float_array, check_choice, check_positive
+from . import analytic as _analytic
 from . import fk as _fk
 from . import _ik_kernels as _kern
 from . import jacobian as _jac
@@ -325,13 +326,11 @@ def _closed_form_first(robot, T, q0, method, mask, tol_pos, tol_rot, joint_limit
         raise ValueError("`method='analytic'` solves the full pose; it takes no `mask`.")
     if not full:
         return None
-    from . import analytic
-
     if method == "analytic":
-        return analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
+        return _analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
     try:  # anything the closed form cannot take (no family, bad input) goes to the numerical path
-        return analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits,
-                                fill=False)
+        return _analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits,
+                                 fill=False)
     except (NotImplementedError, ValueError, TypeError):
         return None
 

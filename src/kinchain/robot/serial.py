@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from .._checks import as_batch, as_float_array, check_choice, check_finite, check_positive
 from .. import se3
+from . import analytic as _analytic
 from . import fk as _fk
 from . import ik as _ik
 from . import jacobian as _jacobian
@@ -578,14 +579,12 @@ class SerialRobot:
         >>> bool(np.any(np.all(np.abs(sol.q[1] - q) < 1e-9, axis=-1)))
         True
         """
-        from . import analytic
-
         if isinstance(free_joint, str):
             if free_joint not in self._joint_names:
                 raise ValueError(f"`free_joint` must be a joint index or one of {self._joint_names}; "
                                  f"got {free_joint!r}.")
             free_joint = self._joint_names.index(free_joint)
-        return analytic.ik_all(self._chain, T, qlim=self._qlim, degrees=degrees, tol=tol,
+        return _analytic.ik_all(self._chain, T, qlim=self._qlim, degrees=degrees, tol=tol,
                                position_only=position_only, free=free, free_joint=free_joint)
 
     # -- files and symbolic form ---------------------------------------------

@@ -404,6 +404,9 @@ _CACHE: weakref.WeakKeyDictionary[Chain, object] = weakref.WeakKeyDictionary()
 
 
 def _plan(chain: Chain) -> _Plan:
+    plan = chain._cache.get("ik_all")          # the chain's own cache dict: a plain lookup per call
+    if type(plan) is _Plan:
+        return plan
     plan = _CACHE.get(chain)
     if plan is None:
         try:
@@ -413,6 +416,7 @@ def _plan(chain: Chain) -> _Plan:
         _CACHE[chain] = plan
     if isinstance(plan, NotImplementedError):
         raise NotImplementedError(str(plan))
+    chain._cache["ik_all"] = plan
     return plan  # type: ignore[return-value]
 
 

@@ -152,7 +152,8 @@ def _six_r(name, number, quick):
     sol = robot.ik_all(T[:2000])
     res_k = _residual(robot, sol.q, T[:2000, None])
     rows.append([f"{name}: kinchain ik_all", t1 * 1e6, tb * 1e6, f"{np.mean(sol.count):.2f}",
-                 f"{np.mean(_found(robot, sol.q, q[:2000])):.4f}", f"{np.nanmax(np.where(sol.valid, res_k, np.nan)):.1e}"])
+                 f"{np.mean(_found(robot, sol.q, q[:2000])):.4f}",
+                 f"{np.nanmax(np.where(sol.valid, res_k, np.nan)):.1e}"])
     bot = _eaik(robot)
     if bot is not None:
         te = per_call_cpu(lambda: bot.IK(T1), number=number)

@@ -645,9 +645,10 @@ def _solve_ur(G, T, tol, Q, F, B):
 
 
 _INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt")
-_CALLED = ("_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2", "_finish", "_target_m", "_target",
-           "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur", "_inv12", "_closest", "_unit_perp",
-           "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_solve_free", "_solve_free1", "_pick")
+_CALLED = ("_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2",
+           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur",
+           "_inv12", "_closest", "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free",
+           "_solve_free", "_solve_free1", "_pick")
 
 
 def load():

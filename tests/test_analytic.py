@@ -347,10 +347,10 @@ def test_ik_solutions_is_exported():
 
 
 @pytest.mark.parametrize("robot, match", [
-    (models.panda, r"it has 7 joints.*use robot\.ik"),
+    (lambda: SerialRobot([Link(a=0.3, alpha=0.7, d=0.1)] * 7), r"7-joint chain with any one joint fixed.*robot\.ik"),
     (models.lecture_arm, r"it has 4 joints.*use robot\.ik"),
     (lambda: SerialRobot([Link(a=1.0, alpha=0.5), Link(a=1.0)]), r"axes are not all parallel.*robot\.ik"),
-    (lambda: SerialRobot([Link(a=0.3, alpha=0.7)] * 6), r"neither a spherical wrist.*robot\.ik"),
+    (lambda: SerialRobot([Link(a=0.3, alpha=0.7)] * 6), r"no spherical wrist.*no spherical shoulder.*robot\.ik"),
     (lambda: SerialRobot([Link(joint="prismatic", alpha=1.0), Link(alpha=1.0), Link(a=1.0, alpha=0.5),
                           Link(alpha=1.0), Link(alpha=-1.0), Link()]), r"prismatic joint 1 or 2.*robot\.ik"),
     (lambda: SerialRobot([Link(a=0.3), Link(a=0.4, alpha=1.0), Link(joint="prismatic", alpha=0.5),
@@ -410,7 +410,7 @@ def test_compiled_and_numpy_paths_agree(name, rng):
     T[-1, :3, 3] += 10.0                                             # and an unreachable pose
     kw = dict(qlim=robot.qlim, revolute=robot.revolute)
     for batch in (T, T[3]):                                          # a batch and a single pose
-        auto = analytic.ik_all(robot.chain, batch, **kw)
+        auto = analytic.ik_all(robot.chain, batch, backend="numba", **kw)   # the compiled kernels
         ref = analytic.ik_all(robot.chain, batch, backend="numpy", **kw)
         for field in ("valid", "within_limits", "singular"):
             np.testing.assert_array_equal(getattr(auto, field), getattr(ref, field))
@@ -421,7 +421,7 @@ def test_compiled_and_numpy_paths_agree(name, rng):
         regular = np.isfinite(diff) & ~ref.singular[..., None]
         assert np.all(np.abs(diff[regular]) < 1e-9)
         np.testing.assert_allclose(auto.residual, ref.residual, atol=1e-9, equal_nan=True)
-    with pytest.raises(ValueError, match=r"`backend` must be 'auto' or 'numpy'; got 'gpu'"):
+    with pytest.raises(ValueError, match=r"`backend` must be 'auto', 'numpy' or 'numba'; got 'gpu'"):
         analytic.ik_all(robot.chain, T, backend="gpu", **kw)
     with pytest.raises(ValueError, match=r"`T` must hold rigid transforms"):
         analytic.ik_all(robot.chain, T * 2.0, **kw)
@@ -454,7 +454,7 @@ def test_length_scale_matches_numerical_ik():
         assert robot.ik_all(np.eye(4)).length_scale == pytest.approx(ik.length_scale(robot.chain), rel=1e-12)
 
 
-@pytest.mark.parametrize("backend", ["auto", "numpy"])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_near_misses_are_polished_and_rechecked(backend, rng):
     # with a tight tol nearly every candidate lands in the "near miss" band and is polished
     puma = models.puma560()

@@ -18,7 +18,7 @@ import re
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SRC = ROOT / "src"
 # kinchain.cli.<command> modules are argparse plumbing (documented by `kinchain --help`)
-SKIP_PREFIXES = ("kinchain.cli.",)
+SKIP_PREFIXES = ("kinchain.cli.", "kinchain.urdf")   # cli: no API; urdf: the deprecated shim of io.urdf
 
 
 def public_modules() -> list[str]:

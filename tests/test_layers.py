@@ -37,6 +37,7 @@ LAYERS = {
     "kinchain.models": 8,
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
+    "kinchain.workspace": 9,
     "kinchain.plot": 10,
     "kinchain.cli": 11,
 }
@@ -50,7 +51,7 @@ ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.traj"),
     ("kinchain.io", "kinchain.urdf"),  # load_robot dispatches .urdf files at call time
 }
-HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL")
+HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "dask", "distributed")
 
 
 def _module_name(path: pathlib.Path) -> str:

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from ._checks import as_batch, check_finite, check_positive
 from . import se3
 
-__all__ = ["robot", "frame", "frames", "animate", "teach", "Teach",
+__all__ = ["robot", "frame", "frames", "animate", "teach", "Teach", "workspace",
            "LINK_COLOR", "REVOLUTE_COLOR", "PRISMATIC_COLOR", "AXIS_COLORS"]
 
 LINK_COLOR = "#7b2d8e"                  # the lecture's purple arm
@@ -591,3 +591,93 @@ def teach(robot, q0: ArrayLike | None = None, *, degrees: bool = False) -> Teach
     if q0.shape != (robot.n,):
         raise ValueError(f"`q0` must have shape ({robot.n},); got {q0.shape}.")
     return Teach(robot, q0)
+
+
+# -- workspace maps (kinchain.workspace) ------------------------------------------
+def _map_values(wmap, value):
+    """(values (nx, ny, nz), reached mask, label) of a WorkspaceMap or CapabilityMap."""
+    if hasattr(wmap, "index"):
+        if value not in (None, "index"):
+            raise ValueError(f"`value` must be 'index' for a CapabilityMap; got {value!r}.")
+        return wmap.index, wmap.reachable, "reachability index"
+    if value in (None, "counts"):
+        return wmap.counts.astype(float), wmap.reachable, "samples per voxel"
+    if value == "manipulability":
+        return np.where(wmap.reachable, wmap.manipulability_max, np.nan), wmap.reachable, "max manipulability"
+    raise ValueError(f"`value` must be 'counts' or 'manipulability' for a WorkspaceMap; got {value!r}.")
+
+
+def workspace(wmap, z: float | None = None, *, ax=None, kind: str = "slice", value: str | None = None,
+              max_points: int = 20_000):
+    """A reachability or capability map: a horizontal slice as a heat map, or its reachable voxels in 3D.
+
+    Parameters
+    ----------
+    wmap : kinchain.workspace.WorkspaceMap or CapabilityMap
+    z : float, optional
+        Height of the slice (model unit); the layer of voxels containing it is
+        drawn. Default: the layer with the most reachable voxels.
+    ax : matplotlib Axes, optional
+        2D Axes for ``kind="slice"``, 3D Axes for ``kind="3d"``; new when None.
+    kind : {"slice", "3d"}
+        "3d" draws the reachable voxel centres coloured by the value (at most
+        `max_points`, every k-th in index order beyond that).
+    value : str, optional
+        WorkspaceMap: "counts" (default) or "manipulability"; CapabilityMap: "index".
+
+    Returns
+    -------
+    matplotlib Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from kinchain import models, plot, workspace
+    >>> m = workspace.reachability(models.planar(2), 20_000, 0.25, manipulability=False, workers=1)
+    >>> ax = plot.workspace(m, z=0.0)
+    >>> ax.get_title()
+    'planar2: samples per voxel at z = 0 m'
+    >>> import matplotlib.pyplot as plt; plt.close(ax.figure)
+    """
+    if kind not in ("slice", "3d"):
+        raise ValueError(f"`kind` must be 'slice' or '3d'; got {kind!r}.")
+    vals, reached, label = _map_values(wmap, value)
+    unit = wmap.params.get("unit", "m")
+    name = wmap.robot_name or "map"
+    if kind == "3d":
+        ax = _axes3d(ax)
+        idx = np.flatnonzero(reached)
+        if idx.size > max_points:
+            idx = idx[:: -(-idx.size // max_points)]
+        ijk = np.stack(np.unravel_index(idx, reached.shape), axis=-1)
+        pts = wmap.origin + (ijk + 0.5) * wmap.voxel
+        sc = ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=vals.reshape(-1)[idx], cmap="viridis", s=4,
+                        depthshade=False)
+        ax.figure.colorbar(sc, ax=ax, shrink=0.6, label=label)
+        ax.set_xlabel(f"x [{unit}]")
+        ax.set_ylabel(f"y [{unit}]")
+        ax.set_zlabel(f"z [{unit}]")
+        ax.set_title(f"{name}: reachable voxels ({idx.size} shown)")
+        return ax
+    if z is None:
+        k = int(np.argmax(reached.sum(axis=(0, 1))))
+    else:
+        k = int(np.floor((float(z) - wmap.origin[2]) / wmap.voxel))
+        if not 0 <= k < reached.shape[2]:
+            raise ValueError(f"`z` = {z} is outside the map (z from {wmap.origin[2]:g} to "
+                             f"{wmap.origin[2] + reached.shape[2] * wmap.voxel:g}).")
+    if ax is None:
+        import matplotlib.pyplot as plt
+        _, ax = plt.subplots(figsize=(6.0, 5.0))
+    layer = np.where(reached[:, :, k], vals[:, :, k], np.nan)
+    x0, y0 = wmap.origin[0], wmap.origin[1]
+    nx, ny = layer.shape
+    im = ax.imshow(layer.T, origin="lower", cmap="viridis", interpolation="nearest",
+                   extent=(x0, x0 + nx * wmap.voxel, y0, y0 + ny * wmap.voxel))
+    ax.figure.colorbar(im, ax=ax, label=label)
+    zc = wmap.origin[2] + (k + 0.5) * wmap.voxel
+    ax.set_xlabel(f"x [{unit}]")
+    ax.set_ylabel(f"y [{unit}]")
+    ax.set_title(f"{name}: {label} at z = {zc:.3g} {unit}".replace("-0 ", "0 "))
+    return ax

@@ -15,7 +15,7 @@ import sys
 __all__ = ["main"]
 
 # subcommand modules, in the order `kinchain --help` lists them
-_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert")
+_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert", "workspace")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -113,7 +113,7 @@ class _Run:
 def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: ArrayLike | None = None,
                  seed: int = 0, directions: int = 0, chunk: int | None = None, client=None, progress=None,
                  manipulability: bool = True, workers: int | None = None, path=None,
-                 resume: bool = False) -> WorkspaceMap:
+                 resume: bool = False, connect_timeout: float = 10.0) -> WorkspaceMap:
     """Reachable workspace by FK sampling: tool positions counted per voxel.
 
     Parameters
@@ -150,6 +150,8 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
         Output .npz, also written during the run (every 30 s) with the chunks done so far.
     resume : bool
         Continue from the partial `path` of an interrupted run (same parameters).
+    connect_timeout : float
+        Seconds to wait for a scheduler given by address (then ConnectionError).
 
     Returns
     -------
@@ -175,7 +177,7 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     grid = _chunks.make_grid(robot, voxel, b, q_lo, q_hi)
     dirs = _chunks.fibonacci_sphere(k) if k else None
     task = _chunks.ReachTask(grid, q_lo, q_hi, samples, chunk, seed, dirs, bool(manipulability))
-    params = {"kind": "reachability", "samples": samples, "voxel": voxel,
+    params = {"kind": "reachability", "unit": robot.unit, "samples": samples, "voxel": voxel,
               "bounds": None if b is None else b.tolist(), "seed": seed, "directions": k, "chunk": chunk,
               "manipulability": bool(manipulability), "shape": list(grid.shape), "origin": grid.origin.tolist()}
     arrays: dict[str, Any] = {"counts": np.zeros(grid.shape, np.int64),
@@ -201,7 +203,7 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
                             direction_counts=None if not k else arrays["direction_counts"].copy(), directions=dirs)
 
     return run.execute(_chunks.reach_chunk, task, make, collect=collect, client=client, workers=workers,
-                       progress=progress, unit="sample", desc="reachability")
+                       progress=progress, unit="sample", desc="reachability", connect_timeout=connect_timeout)
 
 
 def _dilate(mask: np.ndarray) -> np.ndarray:
@@ -235,7 +237,8 @@ def _method(robot, method):
 def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int = 12,
                bounds: ArrayLike | None = None, seed: int = 0, client=None, progress=None, chunk: int | None = None,
                envelope: int = 10**6, method: str | None = None, ik_options: dict | None = None,
-               workers: int | None = None, path=None, resume: bool = False) -> CapabilityMap:
+               workers: int | None = None, path=None, resume: bool = False,
+               connect_timeout: float = 10.0) -> CapabilityMap:
     """Zacharias' capability map: per voxel centre, the share of `directions` x `rolls` poses IK solves.
 
     Direction k is ``fibonacci_sphere(directions)[k]``; its poses have the tool
@@ -253,7 +256,7 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
         Voxel edge (model unit).
     directions, rolls : int
         K tool z axes per voxel, rotations about each.
-    bounds, seed, client, progress, workers, path, resume
+    bounds, seed, client, progress, workers, path, resume, connect_timeout
         As for `reachability` (the envelope uses the same seed).
     chunk : int, optional
         IK problems per task, rounded down to whole voxels (default 2**17 for
@@ -293,7 +296,7 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     chunk = (2**17 if method == "ik_all" else 2**12) if chunk is None else _count(chunk, "chunk")
     own = False
     if client is not None:
-        client, own = _engine.connect(client)
+        client, own = _engine.connect(client, connect_timeout)
     try:
         env = reachability(robot, envelope, voxel, bounds=b, seed=seed, manipulability=False, client=client,
                            workers=workers, progress=False)
@@ -301,7 +304,7 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
         grid = _chunks.Grid(env.origin, voxel, env.shape)
         task = _chunks.CapabilityTask(grid, np.flatnonzero(tried), max(1, chunk // (k * r)), seed,
                                       _chunks.fibonacci_sphere(k), r, method, tuple(sorted(opts.items())))
-        params = {"kind": "capability", "voxel": voxel, "directions": k, "rolls": r,
+        params = {"kind": "capability", "unit": robot.unit, "voxel": voxel, "directions": k, "rolls": r,
                   "bounds": None if b is None else b.tolist(), "seed": seed, "chunk": chunk, "envelope": envelope,
                   "method": method, "ik_options": opts, "shape": list(grid.shape), "origin": grid.origin.tolist()}
         arrays: dict[str, Any] = {"solved": np.zeros(grid.shape + (k,), np.int32)}

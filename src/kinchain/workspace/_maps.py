@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,7 +118,7 @@ class _Map:
                 data = {k: z[k] for k in z.files}
             meta = json.loads(str(data.pop("meta")))
             kind, fmt = meta["kind"], meta["format"]
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             if isinstance(exc, FileNotFoundError):
                 raise
             raise ValueError(f"{path}: not a readable kinchain workspace map (corrupted or another file?): "

@@ -1,0 +1,179 @@
+"""Speed and scale of `kinchain.workspace` (issue 13): FK mode, Dask scaling, Zacharias-size maps.
+
+Run: ``.venv/bin/python bench/workspace.py [fk] [dask] [puma] [panda] [paper]`` (no argument: all but
+puma, which takes minutes). Prints Markdown tables of medians over repeats, with the load average.
+
+- fk: `reachability` (counts only, and with manipulability) against plain batched `robot.fk` on
+  the same number of configurations, in this process (Numba's threads) and on the process pool.
+- dask: the same map on a `LocalCluster` of 1 and of 2 worker processes (cluster start and the
+  workers' first, compiling run excluded).
+- puma: the Zacharias-size capability map of the Puma 560 (5 cm voxels, 200 directions x 12 rolls),
+  closed-form `ik_all`, on both cores; the map is written to ``--out`` (default /tmp).
+- panda: a smaller Panda map (numerical IK), its IK problems per second per core, and the time the
+  full 5 cm / 200 x 12 map would take here, extrapolated from the measured rate and voxel count.
+- paper: the 2.5 cm Kinova-size map on 20 cores from the measured per-core rates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _util import print_table
+
+from kinchain import models, workspace
+
+RATES: dict = {}   # measured IK problems / s / core, for the paper section
+
+
+def _load() -> str:
+    with open("/proc/loadavg") as f:
+        return " ".join(f.read().split()[:3])
+
+
+def _median(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def bench_fk(repeat: int) -> None:
+    puma = models.puma560()
+    n = 2**22
+    q = puma.random_q(n, rng=0)
+    puma.fk(q[:1000])
+    t_fk = _median(lambda: puma.fk(q), repeat)
+    run: dict[str, Any] = {"samples": n, "voxel": 0.05, "chunk": 2**20, "progress": False}
+    workspace.reachability(puma, 2**16, 0.05, manipulability=False, workers=1, progress=False)  # warm-up
+    t_in = _median(lambda: workspace.reachability(puma, manipulability=False, workers=1, **run), repeat)
+    t_pool = _median(lambda: workspace.reachability(puma, manipulability=False, workers=2, **run), repeat)
+    m = 2**18
+    t_man = _median(lambda: workspace.reachability(puma, m, 0.05, chunk=2**16, workers=2, progress=False), repeat)
+    t_dir = _median(lambda: workspace.reachability(puma, manipulability=False, directions=200, workers=2,
+                                                   **run), repeat)
+    rows = [["plain batched robot.fk (one call)", n, t_fk, n / t_fk / 1e6, 1.0],
+            ["reachability, counts, in-process (Numba threads)", n, t_in, n / t_in / 1e6, t_fk / t_in],
+            ["reachability, counts, pool of 2 processes", n, t_pool, n / t_pool / 1e6, t_fk / t_pool],
+            ["reachability, counts + 200 direction bins, pool of 2", n, t_dir, n / t_dir / 1e6, t_fk / t_dir],
+            ["reachability + manipulability_max, pool of 2", m, t_man, m / t_man / 1e6, (t_fk / n) / (t_man / m)]]
+    print_table(f"FK mode vs plain robot.fk, Puma 560, 5 cm voxels (median of {repeat}; load {_load()})",
+                ["what", "configurations", "time s", "M configs/s", "x robot.fk"], rows)
+
+
+def _dask_map(client, puma):
+    return workspace.capability(puma, 0.1, directions=40, rolls=6, envelope=2 * 10**5, chunk=24_000,
+                                client=client, progress=False)
+
+
+def bench_dask(repeat: int) -> None:
+    from distributed import Client, LocalCluster
+
+    puma = models.puma560()
+    local = _dask_map(None, puma)
+    rows, times = [], {}
+    for nw in (1, 2):
+        with LocalCluster(n_workers=nw, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+                Client(cl) as client:
+            _dask_map(client, puma)          # workers import kinchain and load the Numba kernels
+            t = _median(lambda: _dask_map(client, puma), repeat)
+            same = np.array_equal(_dask_map(client, puma).solved, local.solved)
+            times[nw] = t
+            rows.append([f"LocalCluster, {nw} worker process(es)", local.ik_tried, t, local.ik_tried / t / 1e3,
+                         times[1] / t, same])
+    print_table(f"Dask scaling: Puma capability map 10 cm, 40 x 6 poses per voxel (median of {repeat}; "
+                f"load {_load()})", ["engine", "IK problems", "time s", "k problems/s", "speed-up vs 1",
+                                     "map identical to local"], rows)
+
+
+def bench_puma(out: str) -> None:
+    puma = models.puma560()
+    t0 = time.perf_counter()
+    c = workspace.capability(puma, 0.05, directions=200, rolls=12, envelope=4 * 10**6, path=out,
+                             progress=sys.stderr.isatty())
+    t = time.perf_counter() - t0
+    RATES["puma"] = c.ik_tried / t / (os.cpu_count() or 1)
+    full = int(np.prod(c.shape)) * 2400
+    print_table(f"Zacharias-size capability map, Puma 560 (5 cm, 200 x 12, ik_all, both cores; load {_load()})",
+                ["voxels in grid", "voxels tried (envelope)", "IK problems tried", "solved", "of the full grid",
+                 "time s", "k problems/s", "per core k/s"],
+                [[int(np.prod(c.shape)), int(c.tried.sum()), c.ik_tried, c.ik_solved, c.ik_tried / full, t,
+                  c.ik_tried / t / 1e3, RATES["puma"] / 1e3]])
+    print(f"\nmap written to {out}; reachable volume {c.volume():.3f} m^3")
+
+
+def bench_panda(voxel: float, directions: int, rolls: int) -> None:
+    panda = models.panda()
+    t0 = time.perf_counter()
+    c = workspace.capability(panda, voxel, directions=directions, rolls=rolls, envelope=10**6, progress=False)
+    t = time.perf_counter() - t0
+    cores = os.cpu_count() or 1
+    RATES["panda"] = c.ik_tried / t / cores
+    env = workspace.reachability(panda, 4 * 10**6, 0.05, manipulability=False, progress=False)
+    tried_5cm = int(workspace._dilate(env.reachable).sum())
+    full = tried_5cm * 2400
+    print_table(f"Panda capability map (numerical IK, robot.ik defaults; {voxel:g} m, {directions} x {rolls}; "
+                f"both cores; load {_load()})",
+                ["voxels tried", "IK problems", "solved", "time s", "problems/s", "per core problems/s"],
+                [[int(c.tried.sum()), c.ik_tried, c.ik_solved, t, c.ik_tried / t, RATES["panda"]]])
+    print_table("Panda, full Zacharias size (5 cm, 200 x 12), extrapolated from the rate above",
+                ["voxels tried at 5 cm (envelope)", "IK problems", "hours on this machine (2 cores)",
+                 "hours on 20 cores"],
+                [[tried_5cm, full, full / (RATES["panda"] * cores) / 3600, full / (RATES["panda"] * 20) / 3600]])
+
+
+def bench_paper() -> None:
+    # Kinova Gen3: 7 joints, reach 0.902 m; its 2.5 cm map: the voxels of a 0.902 m ball, 200 x 12 each
+    vox = 4 / 3 * np.pi * 0.902**3 / 0.025**3
+    problems = vox * 2400
+    rows = []
+    for name, rate in RATES.items():
+        rows.append([name, rate, problems, problems / (rate * 20) / 3600])
+    print_table("On paper: 2.5 cm Kinova-size map (0.902 m ball, 200 x 12 poses) on 20 cores "
+                "(MoveIt-based fork: 14 h on 20 cores)",
+                ["per-core rate measured on", "problems/s/core", "IK problems", "hours on 20 cores"], rows)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sections", nargs="*", default=["fk", "dask", "panda", "paper"])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--out", default="/tmp/kinchain_puma560_capability.npz")
+    ap.add_argument("--panda", default="0.2,50,4", help="voxel,directions,rolls of the Panda map")
+    ap.add_argument("--rates", default=None, help="JSON file to read/write measured per-core rates")
+    a = ap.parse_args()
+    if a.rates and os.path.exists(a.rates):
+        with open(a.rates) as f:
+            RATES.update(json.load(f))
+    for s in a.sections:
+        if s == "fk":
+            bench_fk(a.repeat)
+        elif s == "dask":
+            bench_dask(a.repeat)
+        elif s == "puma":
+            bench_puma(a.out)
+        elif s == "panda":
+            v, d, r = a.panda.split(",")
+            bench_panda(float(v), int(d), int(r))
+        elif s == "paper":
+            bench_paper()
+        else:
+            raise SystemExit(f"unknown section {s!r}")
+        sys.stdout.flush()
+    if a.rates:
+        with open(a.rates, "w") as f:
+            json.dump(RATES, f)
+
+
+if __name__ == "__main__":
+    main()

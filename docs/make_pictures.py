@@ -7,6 +7,8 @@
 - ``docs/img/gallery_<model>.png``: one picture per robot of ``kinchain.models``
   at a named configuration (see GALLERY_CONFIG), shown in docs/gallery.md.
 - ``docs/img/lecture_arm_move.gif``: a short ``kinchain animate`` move.
+- ``docs/img/workspace_*.png``: the Puma 560's reachability and capability maps
+  (docs/workspace.md); ``python docs/make_pictures.py workspace`` makes only these.
 
 Pictures are drawn headless (Agg) and stored as palette PNGs to stay small.
 """
@@ -87,11 +89,38 @@ def gallery_picture(name: str) -> pathlib.Path:
     return out
 
 
+def workspace_pictures() -> list[pathlib.Path]:
+    """docs/workspace.md: the Puma 560's FK-sampled map (manipulability) and its capability map."""
+    import matplotlib.pyplot as plt
+
+    from kinchain import models, plot, workspace
+    puma = models.puma560()
+    maps = {
+        "workspace_puma560_reach.png": (workspace.reachability(puma, 2 * 10**6, 0.05), "manipulability"),
+        "workspace_puma560_capability.png": (workspace.capability(puma, 0.1, directions=50, rolls=6), None),
+    }
+    out = []
+    for name, (wmap, value) in maps.items():
+        fig = plt.figure(figsize=(11.0, 4.8))
+        plot.workspace(wmap, 0.0, ax=fig.add_subplot(1, 2, 1), value=value)
+        plot.workspace(wmap, ax=fig.add_subplot(1, 2, 2, projection="3d"), kind="3d", value=value)
+        fig.tight_layout()
+        fig.savefig(IMG / name, dpi=80)
+        plt.close(fig)
+        _shrink(IMG / name)
+        out.append(IMG / name)
+    return out
+
+
 def main() -> int:
     from kinchain import models
     IMG.mkdir(exist_ok=True)
-    written = [lecture_picture(), lecture_move()]
-    written += [gallery_picture(name) for name in models.names()]
+    if sys.argv[1:] == ["workspace"]:        # only the workspace pictures (they take a minute)
+        written = workspace_pictures()
+    else:
+        written = [lecture_picture(), lecture_move()]
+        written += [gallery_picture(name) for name in models.names()]
+        written += workspace_pictures()
     for path in written:
         print(f"{path.relative_to(IMG.parent.parent)}  {path.stat().st_size // 1024} KB")
     return 0

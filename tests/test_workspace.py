@@ -297,3 +297,17 @@ def test_capability_bad_input():
         workspace.capability(puma, 0.2, method="jacobian")
     with pytest.raises(ValueError, match="`ik_options` may not set rng"):
         workspace.capability(puma, 0.2, method="ik", ik_options={"rng": 1})
+
+
+def test_memory_is_bounded_by_the_chunk_not_the_samples(arm2r):
+    import tracemalloc
+
+    def peak(samples):
+        tracemalloc.start()
+        workspace.reachability(arm2r, samples, 0.1, chunk=2**16, manipulability=False, workers=1)
+        _, top = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        return top
+
+    small, large = peak(2**16), peak(2**19)        # 8 times the samples
+    assert large < 1.5 * small

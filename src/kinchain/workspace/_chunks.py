@@ -70,11 +70,15 @@ class Grid:
 
     def flat_index(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(flat voxel index, inside mask) of points (N, 3)."""
-        ijk = np.floor((points - self.origin) / self.voxel)
-        inside = np.all((ijk >= 0) & (ijk < np.asarray(self.shape)), axis=-1)
-        ijk = ijk[inside].astype(np.int64)
-        _, ny, nz = self.shape
-        return (ijk[:, 0] * ny + ijk[:, 1]) * nz + ijk[:, 2], inside
+        u = points - self.origin
+        u *= 1.0 / self.voxel
+        np.floor(u, out=u)
+        ijk = u.astype(np.int64)
+        nx, ny, nz = self.shape
+        # a negative index viewed as uint64 is huge: one comparison per axis checks both ends
+        inside = ((ijk[:, 0].view(np.uint64) < nx) & (ijk[:, 1].view(np.uint64) < ny)
+                  & (ijk[:, 2].view(np.uint64) < nz))
+        return ((ijk[:, 0] * ny + ijk[:, 1]) * nz + ijk[:, 2])[inside], inside
 
 
 def reach(robot, q_lo: np.ndarray, q_hi: np.ndarray) -> float:
@@ -192,8 +196,13 @@ def reach_chunk(i: int, task: ReachTask, robot, single_thread: bool = False) -> 
     mmax = np.full(grid.size, -np.inf) if task.manipulability else None
     dkeys = []
     block = _BLOCK if task.directions is None else _BLOCK_DIRECTIONS
+    span = task.q_hi - task.q_lo
+    buf = np.empty((min(block, n_total), robot.n))
     for start in range(0, n_total, block):
-        q = rng.uniform(task.q_lo, task.q_hi, size=(min(block, n_total - start), robot.n))
+        q = buf[:min(block, n_total - start)]
+        rng.random(out=q)          # in place, the same numbers as rng.uniform(q_lo, q_hi)
+        q *= span
+        q += task.q_lo
         T = robot.fk(q)
         flat, inside = grid.flat_index(T[:, :3, 3])
         counts += np.bincount(flat, minlength=grid.size)

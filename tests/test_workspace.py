@@ -311,3 +311,27 @@ def test_memory_is_bounded_by_the_chunk_not_the_samples(arm2r):
 
     small, large = peak(2**16), peak(2**19)        # 8 times the samples
     assert large < 1.5 * small
+
+
+def test_plot_slice_shows_the_map_layer(arm2r):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from kinchain import plot
+
+    m = workspace.reachability(arm2r, 20_000, 0.2, manipulability=False, workers=1)
+    ax = plot.workspace(m, z=0.0)
+    k = int(m.index_of([0.0, 0.0, 0.0])[2])
+    shown = np.ma.filled(ax.images[0].get_array(), np.nan)
+    expected = np.where(m.reachable[:, :, k], m.counts[:, :, k], np.nan).T
+    np.testing.assert_array_equal(shown, expected)
+    assert ax.images[0].get_extent() == pytest.approx([m.origin[0], m.origin[0] + m.shape[0] * 0.2,
+                                                       m.origin[1], m.origin[1] + m.shape[1] * 0.2])
+    ax3 = plot.workspace(m, kind="3d")
+    assert len(ax3.collections[0].get_offsets()) == int(m.reachable.sum())
+    with pytest.raises(ValueError, match="`z` = 5.0 is outside the map"):
+        plot.workspace(m, z=5.0)
+    with pytest.raises(ValueError, match="`kind` must be 'slice' or '3d'"):
+        plot.workspace(m, kind="top")
+    plt.close("all")

@@ -50,25 +50,33 @@ def _median(fn, repeat: int) -> float:
 
 def bench_fk(repeat: int) -> None:
     puma = models.puma560()
-    n = 2**22
-    q = puma.random_q(n, rng=0)
+    n, block = 2**24, 2**22
+    q = puma.random_q(block, rng=0)
     puma.fk(q[:1000])
-    t_fk = _median(lambda: puma.fk(q), repeat)
-    run: dict[str, Any] = {"samples": n, "voxel": 0.05, "chunk": 2**20, "progress": False}
+
+    def plain():                       # the same number of configurations, in batches of 2**22
+        for _ in range(n // block):
+            puma.fk(q)
+
+    t_fk = _median(plain, repeat)
+    run: dict[str, Any] = {"voxel": 0.05, "chunk": block, "progress": False}
     workspace.reachability(puma, 2**16, 0.05, manipulability=False, workers=1, progress=False)  # warm-up
-    t_in = _median(lambda: workspace.reachability(puma, manipulability=False, workers=1, **run), repeat)
-    t_pool = _median(lambda: workspace.reachability(puma, manipulability=False, workers=2, **run), repeat)
-    m = 2**18
-    t_man = _median(lambda: workspace.reachability(puma, m, 0.05, chunk=2**16, workers=2, progress=False), repeat)
-    t_dir = _median(lambda: workspace.reachability(puma, manipulability=False, directions=200, workers=2,
+    t_in = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=1, **run), repeat)
+    t_pool = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=2, **run), repeat)
+    nd = n // 4
+    t_dir = _median(lambda: workspace.reachability(puma, nd, manipulability=False, directions=200, workers=2,
                                                    **run), repeat)
-    rows = [["plain batched robot.fk (one call)", n, t_fk, n / t_fk / 1e6, 1.0],
-            ["reachability, counts, in-process (Numba threads)", n, t_in, n / t_in / 1e6, t_fk / t_in],
-            ["reachability, counts, pool of 2 processes", n, t_pool, n / t_pool / 1e6, t_fk / t_pool],
-            ["reachability, counts + 200 direction bins, pool of 2", n, t_dir, n / t_dir / 1e6, t_fk / t_dir],
-            ["reachability + manipulability_max, pool of 2", m, t_man, m / t_man / 1e6, (t_fk / n) / (t_man / m)]]
+    m = 2**20
+    t_man = _median(lambda: workspace.reachability(puma, m, 0.05, chunk=2**18, workers=2, progress=False), repeat)
+    per = t_fk / n
+    rows = [["plain batched robot.fk (4 calls of 2**22)", n, t_fk, n / t_fk / 1e6, 1.0],
+            ["reachability, counts, in-process (Numba threads)", n, t_in, n / t_in / 1e6, per * n / t_in],
+            ["reachability, counts, pool of 2 processes (start-up included)", n, t_pool, n / t_pool / 1e6,
+             per * n / t_pool],
+            ["reachability, counts + 200 direction bins, pool of 2", nd, t_dir, nd / t_dir / 1e6, per * nd / t_dir],
+            ["reachability + manipulability_max, pool of 2", m, t_man, m / t_man / 1e6, per * m / t_man]]
     print_table(f"FK mode vs plain robot.fk, Puma 560, 5 cm voxels (median of {repeat}; load {_load()})",
-                ["what", "configurations", "time s", "M configs/s", "x robot.fk"], rows)
+                ["what", "configurations", "time s", "M configs/s", "x robot.fk throughput"], rows)
 
 
 def _dask_map(client, puma):
@@ -132,6 +140,36 @@ def bench_panda(voxel: float, directions: int, rolls: int) -> None:
                 [[tried_5cm, full, full / (RATES["panda"] * cores) / 3600, full / (RATES["panda"] * 20) / 3600]])
 
 
+def _cpu_rate(robot, method: str, voxels: int, options: tuple = (), directions: int = 200,
+              rolls: int = 12) -> tuple[float, int]:
+    """IK problems per CPU second on one core (process time, one Numba thread): insensitive to the load."""
+    from kinchain.workspace import _chunks
+
+    env = workspace.reachability(robot, 10**6, 0.05, manipulability=False, workers=1, progress=False)
+    tried = np.flatnonzero(workspace._dilate(env.reachable))
+    pick = tried[np.linspace(0, len(tried) - 1, voxels).astype(int)]      # spread over the envelope
+    grid = _chunks.Grid(env.origin, 0.05, env.shape)
+    task = _chunks.CapabilityTask(grid, pick, voxels, 0, _chunks.fibonacci_sphere(directions), rolls, method,
+                                  options)
+    _chunks.capability_chunk(0, task, robot, True)                        # warm-up (JIT)
+    t0 = time.process_time()
+    res = _chunks.capability_chunk(0, task, robot, True)
+    return task.size(0) / (time.process_time() - t0), int(res["solved"].sum())
+
+
+def bench_rates() -> None:
+    rows = []
+    cases = (("puma", models.puma560(), "ik_all", 60, ()), ("panda", models.panda(), "ik", 3, ()),
+             ("panda_restarts20", models.panda(), "ik", 3, (("restarts", 20),)))
+    for name, robot, method, vox, options in cases:
+        rate, solved = _cpu_rate(robot, method, vox, options)
+        RATES[f"{name}_cpu"] = rate
+        rows.append([name, method, dict(options) or "defaults", vox * 2400, solved, rate, 1e6 / rate])
+    print_table(f"IK problems per CPU second on one core (process time; voxels spread over the 5 cm envelope, "
+                f"200 x 12 poses each; load {_load()})",
+                ["robot", "method", "ik options", "IK problems", "solved", "problems / CPU s", "us / problem"], rows)
+
+
 def bench_paper() -> None:
     # Kinova Gen3: 7 joints, reach 0.902 m; its 2.5 cm map: the voxels of a 0.902 m ball, 200 x 12 each
     vox = 4 / 3 * np.pi * 0.902**3 / 0.025**3
@@ -146,7 +184,7 @@ def bench_paper() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("sections", nargs="*", default=["fk", "dask", "panda", "paper"])
+    ap.add_argument("sections", nargs="*", default=["fk", "dask", "rates", "panda", "paper"])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--out", default="/tmp/kinchain_puma560_capability.npz")
     ap.add_argument("--panda", default="0.2,50,4", help="voxel,directions,rolls of the Panda map")
@@ -165,6 +203,8 @@ def main() -> None:
         elif s == "panda":
             v, d, r = a.panda.split(",")
             bench_panda(float(v), int(d), int(r))
+        elif s == "rates":
+            bench_rates()
         elif s == "paper":
             bench_paper()
         else:

@@ -17,7 +17,7 @@ distributed = pytest.importorskip("distributed")
 
 from kinchain import models, workspace
 
-MAP = {"samples": 32 * 2**14, "voxel": 0.1, "chunk": 2**14, "directions": 6, "seed": 3}   # 32 tasks, with manipulability
+MAP = {"samples": 32 * 2**13, "voxel": 0.1, "chunk": 2**13, "directions": 6, "seed": 3}   # 32 tasks, with manipulability
 CAP = {"voxel": 0.25, "directions": 10, "rolls": 3, "envelope": 50_000, "chunk": 600, "seed": 1}
 
 

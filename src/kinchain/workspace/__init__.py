@@ -145,7 +145,9 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
         Keep the largest `robot.manipulability(q)` per voxel (its SVD costs
         about 30 times the FK; False leaves `manipulability_max` NaN).
     workers : int, optional
-        Local processes (default every core; 1 runs in this process).
+        Local processes; 1 runs in this process. Default: every core, but this
+        process for counts only (no manipulability, no directions), where
+        Numba's FK threads already use every core.
     path : str or path-like, optional
         Output .npz, also written during the run (every 30 s) with the chunks done so far.
     resume : bool
@@ -183,6 +185,8 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     arrays: dict[str, Any] = {"counts": np.zeros(grid.shape, np.int64),
               "manipulability_max": np.full(grid.shape, -np.inf if manipulability else np.nan),
               "direction_counts": np.zeros(grid.shape + (k,), np.int64) if k else None}
+    if workers is None and not manipulability and not k:
+        workers = 1     # FK and binning only: Numba's FK threads already use every core, a pool only adds start-up
     run = _Run(WorkspaceMap, robot, params, task.nchunks, arrays, path, resume)
     counts, mmax, dcounts = arrays["counts"].reshape(-1), arrays["manipulability_max"].reshape(-1), None
     if k:

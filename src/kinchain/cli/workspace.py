@@ -34,7 +34,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--chunk", type=int, default=None, help="samples (or IK problems) per task")
     p.add_argument("--no-manipulability", action="store_true", help="FK mode: skip the per-voxel "
-                   "manipulability maximum (about 30x cheaper)")
+                   "manipulability maximum (its SVD per sample costs 30 to 50 times the FK)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDR", default=None,
                        help="Dask scheduler address, e.g. tcp://10.0.0.1:8786 (extra `dask`)")

@@ -143,7 +143,7 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
         tqdm bar; None shows one on a terminal for >= 10**6 samples.
     manipulability : bool, default True
         Keep the largest `robot.manipulability(q)` per voxel (its SVD costs
-        about 30 times the FK; False leaves `manipulability_max` NaN).
+        30 to 50 times the FK; False leaves `manipulability_max` NaN).
     workers : int, optional
         Local processes; 1 runs in this process. Default: every core, but this
         process for counts only (no manipulability, no directions), where

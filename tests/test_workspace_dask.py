@@ -56,24 +56,22 @@ def test_two_workers_and_one_worker_give_the_local_map(puma, reference, client2)
         _same(workspace.reachability(puma, client=cluster.scheduler_address, **MAP), ref)   # by address
 
 
-def test_a_killed_worker_leaves_the_map_unchanged(puma, reference, client2):
+def test_a_killed_worker_leaves_the_map_unchanged(puma, reference, client2, monkeypatch):
+    from kinchain.workspace import _engine
+
     ref, _ = reference
     before = client2.run(os.getpid)                 # {worker address: pid}
-    state = {"running": True}
+    real_done, seen = _engine._done, []
 
-    def kill_one():
-        while not any(client2.processing().values()):   # tasks handed out: the run is under way
-            threading.Event().wait(0.02)
-        threading.Event().wait(0.05)
-        state["killed_while_running"] = state["running"]
-        os.kill(next(iter(before.values())), signal.SIGKILL)
+    def done_then_kill(collect, bar, task, i, result):
+        seen.append(i)
+        if len(seen) == 1:                          # the first result is in: kill a worker mid-run
+            os.kill(next(iter(before.values())), signal.SIGKILL)
+        real_done(collect, bar, task, i, result)
 
-    killer = threading.Thread(target=kill_one, daemon=True)
-    killer.start()
+    monkeypatch.setattr(_engine, "_done", done_then_kill)
     m = workspace.reachability(puma, client=client2, **MAP)
-    state["running"] = False
-    killer.join(timeout=30)
-    assert state.get("killed_while_running") is True
+    assert sorted(seen) == list(range(32))          # every chunk reduced exactly once
     _same(m, ref)
     client2.wait_for_workers(2, timeout=60)          # the nanny restarts the killed worker
     assert set(client2.run(os.getpid).values()) != set(before.values())

@@ -154,7 +154,7 @@ def test_method_auto_uses_closed_form(puma):
 
 def test_progress_bar(puma, capsys):
     T = puma.fk(puma.random_q(20, rng=0))
-    puma.ik(T, rng=0, progress=True)
+    puma.ik(T, rng=0, progress=True, method="numerical")  # the bar belongs to the numerical solver
     assert "ik" in capsys.readouterr().err
 
 
@@ -196,7 +196,7 @@ def test_errors(puma):
         puma.ik(T, joint_limits="yes")
     with pytest.raises(ValueError, match=r"`q0` must have shape \(n,\) or broadcast to \(2, 6\); got \(3, 6\)"):
         puma.ik(np.stack([T, T]), q0=np.zeros((3, 6)))
-    with pytest.raises(ValueError, match=r"`method` must be 'numeric' or 'auto'; got 'fast'"):
+    with pytest.raises(ValueError, match=r"`method` must be 'auto', 'analytic' or 'numerical'; got 'fast'"):
         puma.ik(T, method="fast")
     with pytest.raises(ValueError, match=r"`damping` must be finite and > 0"):
         puma.ik(T, damping=0.0)
@@ -277,3 +277,167 @@ def test_lecture_arm_position_plus_one_tool_rotation(lecture_arm):
     assert np.all(np.linalg.norm(Tq[:, :3, 3] - T[res.success, :3, 3], axis=-1) < 1e-9)
     with pytest.raises(ValueError, match=r"`mask_frame` must be 'base' or 'tool'; got 'world'"):
         lecture_arm.ik(T[0], mask_frame="world")
+
+
+def test_active_set_lets_first_attempts_slide_along_limits(panda):
+    # Without the active set (plain clipping) 61% of these first attempts from mid-limits
+    # succeeded; NumPy and the kernel must take the same steps (same iteration counts).
+    rng = np.random.default_rng(2026)
+    T = panda.fk(panda.random_q(300, rng=rng))
+    a = panda.ik(T, method="numerical", restarts=0, backend="numba")
+    b = panda.ik(T, method="numerical", restarts=0, backend="numpy")
+    check_honest(panda, a, T)
+    check_honest(panda, b, T)
+    assert np.array_equal(a.iterations, b.iterations)
+    assert np.array_equal(a.success, b.success)
+    assert a.success.mean() >= 0.75
+
+
+def test_single_target_lean_path_matches_the_general_path(puma):
+    q_true = np.array([0.3, -0.6, 0.4, 0.2, 0.5, -0.1])
+    T = puma.fk(q_true)
+    q0 = q_true + 0.2
+    lean = puma.ik(T, q0, method="numerical", rng=3)                      # float64 (4, 4) target and (n,) start
+    general = puma.ik(T.tolist(), q0.tolist(), method="numerical", rng=3)  # lists take the validating path
+    assert np.array_equal(lean.q, general.q) and lean.iterations == general.iterations
+    check_honest(puma, lean, T[None])
+    assert lean.q.shape == (6,) and np.ndim(lean.success) == 0
+    with pytest.raises(ValueError, match=r"`q` must be finite; got 1 NaN or inf value"):
+        puma.ik(T, np.r_[np.nan, q0[1:]])
+    with pytest.raises(ValueError, match=r"`q` must be finite; got 1 NaN or inf value"):
+        puma.ik(T, np.r_[np.inf, q0[1:]])
+    with pytest.raises(ValueError, match=r"`q` must have shape \(\.\.\., 6\); got \(5,\)"):
+        puma.ik(T, q0[:5])
+
+
+def test_cli_single_pose_never_imports_numba():
+    import subprocess
+    import sys
+
+    code = ("import sys; from kinchain.cli import main; "
+            "rc = main(['ik', 'panda', '--xyz', '0.4', '0.1', '0.5', '--rpy', '180', '0', '0', '--deg']); "
+            "print(rc, 'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "0 False"
+
+
+def test_compile_command_fills_the_cache_and_first_compiles_are_announced(monkeypatch, capsys):
+    pytest.importorskip("numba")
+    from kinchain.cli import main
+    from kinchain.robot import _ik_kernels, _jit
+
+    assert main(["compile", "-q"]) == 0
+    assert capsys.readouterr().out == ""
+    K = _ik_kernels.kernels()
+    assert _jit.is_cached(K.ik_batch) and _jit.is_cached(K.ik_path)
+    # the notice: once per group, only when the cache is cold
+    monkeypatch.setattr(_jit, "_ANNOUNCED", set())
+    monkeypatch.setattr(_jit, "is_cached", lambda d: False)
+    _jit.announce_compile("IK", K.ik_batch, "about 5 s")
+    _jit.announce_compile("IK", K.ik_batch, "about 5 s")
+    err = capsys.readouterr().err
+    assert err.count("kinchain: compiling the Numba IK kernels once") == 1 and "kinchain compile" in err
+    monkeypatch.setattr(_jit, "is_cached", lambda d: True)
+    _jit.announce_compile("FK", K.ik_batch, "about 2 s")
+    assert capsys.readouterr().err == ""
+
+
+def test_batches_split_over_threads_give_the_same_answers(puma, monkeypatch):
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(21)
+    T = puma.fk(puma.random_q(40, rng=rng))
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")
+    one = puma.ik(T, method="numerical", rng=5)
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "3")
+    three = puma.ik(T, method="numerical", rng=5)
+    assert np.array_equal(one.q, three.q) and np.array_equal(one.iterations, three.iterations)
+    check_honest(puma, three, T)
+
+
+@pytest.mark.parametrize("fname, base, tip", [("xarm7.urdf", "link_base", "link7"),
+                                             ("kuka_iiwa.urdf", "lbr_iiwa_link_0", "lbr_iiwa_link_7")])
+def test_trac_ik_protocol_on_7r_urdf_arms(urdf_dir, fname, base, tip):
+    # bench/ik_trac.py's protocol on a sample: start at mid-limits, strict check by FK
+    from kinchain import load_robot
+
+    arm = load_robot(urdf_dir / fname, base=base, tip=tip)
+    assert arm.n == 7 and np.all(arm.revolute)
+    T = arm.fk(arm.random_q(60, rng=np.random.default_rng(4)))
+    mid = arm.qlim.mean(axis=1)
+    res = arm.ik(T, mid, method="numerical", rng=1)
+    check_honest(arm, res, T)
+    assert res.success.all()
+    dp, ang = pose_errors(arm, res.q, T)
+    assert np.all(dp < 1e-9) and np.all(ang < 1e-9)
+
+
+# -- closed form first (method="auto", the default) --------------------------------------------
+def _nearest_in_limits(robot, sol, q0):
+    """Independent statement of the rule: over every valid in-limit solution and every 2 pi turn of its
+    revolute joints that stays inside the limits, the smallest largest joint difference to q0."""
+    best = np.full(q0.shape[0], np.inf)
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    for i in range(q0.shape[0]):
+        for qk in sol.q[i][sol.within_limits[i]]:
+            d = np.abs(qk - q0[i])
+            for turn in (-2 * np.pi, 2 * np.pi):
+                alt = qk + turn
+                d = np.where(robot.revolute & (alt >= lo) & (alt <= hi), np.minimum(d, np.abs(alt - q0[i])), d)
+            best[i] = min(best[i], d.max())
+    return best
+
+
+def test_closed_form_first_gives_the_nearest_in_limit_solution(puma):
+    rng = np.random.default_rng(21)
+    q = puma.random_q(30, rng=rng)
+    T = puma.fk(q)
+    q0 = puma.random_q(30, rng=rng)
+    res = puma.ik(T, q0)
+    assert np.all(res.success) and np.all(res.iterations == 0)     # no LM step was needed
+    check_honest(puma, res, T)
+    got = np.abs(res.q - q0).max(axis=-1)
+    np.testing.assert_allclose(got, _nearest_in_limits(puma, puma.ik_all(T), q0), atol=1e-12)
+
+
+def test_numerical_method_can_be_forced(puma):
+    T = puma.fk(puma.random_q(10, rng=3))
+    res = puma.ik(T, method="numerical", rng=0)
+    assert np.all(res.success) and np.all(res.iterations > 0)
+    check_honest(puma, res, T)
+    np.testing.assert_array_equal(res.q, puma.ik(T, method="numeric", rng=0).q)   # the older spelling
+
+
+def test_seven_joint_arm_uses_the_closed_form_at_q0s_free_joint(panda):
+    rng = np.random.default_rng(22)
+    q = panda.random_q(50, rng=rng)
+    q = np.clip(q, panda.qlim[:, 0] + 0.05, panda.qlim[:, 1] - 0.05)
+    T = panda.fk(q)
+    q0 = q + rng.normal(0.0, 0.02, size=q.shape)
+    res = panda.ik(T, q0, rng=0)
+    assert res.success.mean() == 1.0
+    check_honest(panda, res, T)
+    closed = res.iterations == 0
+    # most in closed form; where q0's q7 lies outside the pose's self-motion range (no closed-form
+    # solution at that q7) the numerical solver took over, and still succeeded
+    assert closed.mean() > 0.75 and np.all(res.success[~closed])
+    np.testing.assert_allclose(res.q[closed, 6], q0[closed, 6], atol=1e-12)   # q7 held at q0's value
+    sol = panda.ik_all(T[closed], free=q0[closed, 6])
+    np.testing.assert_allclose(np.abs(res.q[closed] - q0[closed]).max(axis=-1),
+                               _nearest_in_limits(panda, sol, q0[closed]), atol=1e-12)
+
+
+def test_auto_falls_back_to_the_numerical_solver(puma):
+    far = se3.transl([3.0, 0.0, 0.5])                               # no closed-form solution: LM tries, fails
+    res = puma.ik(np.stack([puma.fk(puma.configs["ready"]), far]), rng=0, restarts=3)
+    assert res.success.tolist() == [True, False]
+    assert res.iterations[0] == 0 and res.iterations[1] > 0
+    check_honest(puma, res, np.stack([puma.fk(puma.configs["ready"]), far]))
+
+
+def test_analytic_method_errors(puma, lecture_arm):
+    with pytest.raises(NotImplementedError, match=r"it has 4 joints.*robot\.ik"):
+        lecture_arm.ik(lecture_arm.fk(np.zeros(4)), method="analytic")
+    with pytest.raises(ValueError, match=r"`method='analytic'` solves the full pose; it takes no `mask`"):
+        puma.ik(np.eye(4), method="analytic", mask=[1, 1, 1, 0, 0, 0])
+    out = puma.ik(se3.transl([3.0, 0.0, 0.5]), method="analytic")
+    assert not out.success and out.iterations == 0 and puma.within_limits(out.q)

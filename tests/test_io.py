@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import sys
-import types
 
 import numpy as np
 import pytest
@@ -125,7 +124,8 @@ def test_from_dh_table(lecture):
 
 
 def test_prismatic_offset_is_a_length_not_an_angle(tmp_path):
-    text = """name: p\nunit: m\nangles: deg\nlinks:\n  - {a: 0, alpha: 90, d: 0, theta: 0, joint: prismatic, offset: 0.5, qlim: [0, 1]}\n"""
+    text = ("name: p\nunit: m\nangles: deg\nlinks:\n"
+            "  - {a: 0, alpha: 90, d: 0, theta: 0, joint: prismatic, offset: 0.5, qlim: [0, 1]}\n")
     robot = io.load_robot(_write(tmp_path, "p.yaml", text))
     assert robot.links[0].offset == 0.5 and robot.links[0].qlim == (0.0, 1.0)
     np.testing.assert_allclose(robot.fk([0.25])[:3, 3], [0, 0, 0.75], atol=1e-12)
@@ -139,7 +139,8 @@ def test_name_defaults_to_file_stem(tmp_path):
 BAD = [
     ("links:\n  - {a: 1, alpha: 0, d: 0, joint: revolute}\n",
      r"^arm\.yaml: links\[0\]: missing `theta` \(every row needs a, alpha, d, theta, joint\)\.$"),
-    ("links:\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: revolute}\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: rev}\n",
+    ("links:\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: revolute}\n"
+     "  - {a: 1, alpha: 0, d: 0, theta: 0, joint: rev}\n",
      r"^arm\.yaml: links\[1\]: `joint` must be 'revolute' or 'prismatic'; got 'rev'\.$"),
     ("links:\n  - {a: one, alpha: 0, d: 0, theta: 0, joint: revolute}\n",
      r"^arm\.yaml: links\[0\]: `a` must be a number; got 'one'\.$"),
@@ -202,11 +203,12 @@ def test_malformed_json(tmp_path):
 
 
 def test_bad_paths_and_arguments(tmp_path):
-    with pytest.raises(ValueError, match=r"`path` must end in \.yaml, \.yml, \.json or \.urdf; got 'arm\.txt'"):
+    with pytest.raises(ValueError, match=r"`path` must end in \.yaml, \.yml, \.json, \.urdf or \.xacro; "
+                                         r"got 'arm\.txt'"):
         io.load_robot(tmp_path / "arm.txt")
     with pytest.raises(FileNotFoundError, match=r"missing\.yaml"):
         io.load_robot(tmp_path / "missing.yaml")
-    with pytest.raises(TypeError, match=r"keyword arguments \['tip'\] apply to \.urdf files only"):
+    with pytest.raises(TypeError, match=r"load_robot: tip apply to \.urdf and \.xacro files only"):
         io.load_robot(_write(tmp_path, "arm.yaml", LECTURE_YAML), tip="x")
     with pytest.raises(ValueError, match=r"`path` must end in \.yaml, \.yml or \.json; got 'arm\.urdf'"):
         io.save_robot(models.lecture_arm(), tmp_path / "arm.urdf")
@@ -232,16 +234,19 @@ def test_missing_pyyaml_names_the_extra(tmp_path, monkeypatch):
 
 def test_urdf_dispatch_passes_keywords(tmp_path, monkeypatch):
     seen = {}
-    fake = types.ModuleType("kinchain.urdf")
-    fake.load_urdf = lambda path, **kw: seen.update(path=path, **kw) or "robot"
-    monkeypatch.setitem(sys.modules, "kinchain.urdf", fake)
-    monkeypatch.setattr(kinchain, "urdf", fake, raising=False)
-    assert io.load_robot(tmp_path / "r.urdf", base="base_link", tip="tool0") == "robot"
-    assert seen == {"path": tmp_path / "r.urdf", "base": "base_link", "tip": "tool0"}
+    from kinchain.io import urdf as urdf_module
+    monkeypatch.setattr(urdf_module, "load_urdf", lambda path, **kw: seen.update(path=path, **kw) or "robot")
+    assert io.load_robot(tmp_path / "r.urdf", base="base_link", tip="tool0", package_dirs=["x"]) == "robot"
+    assert seen == {"path": tmp_path / "r.urdf", "base": "base_link", "tip": "tool0", "package_dirs": ["x"],
+                    "xacro_args": None, "_stacklevel": 3}
 
 
-def test_urdf_without_module_is_a_clear_error(tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "kinchain.urdf", None)
-    monkeypatch.delattr(kinchain, "urdf", raising=False)
-    with pytest.raises(NotImplementedError, match=r"r\.urdf: URDF import needs kinchain\.urdf"):
-        io.load_robot(tmp_path / "r.urdf")
+def test_urdf_options_on_a_dh_table_are_an_error(tmp_path):
+    path = _write(tmp_path, "arm.yaml", LECTURE_YAML)
+    with pytest.raises(TypeError, match=r"load_robot: tip, xacro_args apply to \.urdf and \.xacro files only"):
+        io.load_robot(path, tip="tool0", xacro_args={"a": "1"})
+
+
+def test_unknown_extension_lists_the_formats(tmp_path):
+    with pytest.raises(ValueError, match=r"must end in \.yaml, \.yml, \.json, \.urdf or \.xacro; got 'r\.sdf'"):
+        io.load_robot(tmp_path / "r.sdf")

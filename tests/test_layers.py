@@ -21,37 +21,39 @@ LAYERS = {
     "kinchain.robot.link": 3,
     "kinchain.robot.chain": 3,
     "kinchain.robot._jit": 3,
+    "kinchain.robot.visual": 3,
     "kinchain.robot.fk": 4,
+    "kinchain.robot.dh": 4,   # DH tables from a chain (works on Chain, returns Link rows)
     "kinchain.robot._kernels": 4,
     "kinchain.robot.jacobian": 5,
     "kinchain.robot.ik": 6,
-    "kinchain.robot.analytic": 6,
+    "kinchain.robot.analytic": 5,   # robot.ik (6) calls its closed form first
     "kinchain.robot._ik_kernels": 5,
     "kinchain.robot._analytic_solvers": 5,
     "kinchain.robot._analytic_kernels": 5,
     "kinchain.robot.symbolic": 4,
     "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name
     "kinchain.robot.serial": 7,
-    "kinchain.io": 8,
-    "kinchain.urdf": 8,
+    "kinchain.io": 8,         # file formats: io/tables.py (DH tables), io/urdf.py, private _xacro, _xml, ...
     "kinchain.models": 8,
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
     "kinchain.workspace": 9,
     "kinchain.plot": 10,
+    "kinchain.view": 10,
     "kinchain.cli": 11,
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
-# conveniences that API.md/issues ask for (robot.save -> io, robot.plot -> plot,
-# robot.to_urdf -> urdf, robot.ik_all -> analytic is downward anyway).
+# conveniences that API.md/issues ask for (robot.save / from_dh_table / to_urdf -> io,
+# robot.plot -> plot, robot.follow -> traj; robot.ik_all -> analytic and
+# from_chain_dh -> robot.dh are downward anyway).
 ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.io"),
-    ("kinchain.robot.serial", "kinchain.urdf"),
     ("kinchain.robot.serial", "kinchain.plot"),
     ("kinchain.robot.serial", "kinchain.traj"),
-    ("kinchain.io", "kinchain.urdf"),  # load_robot dispatches .urdf files at call time
 }
-HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "dask", "distributed")
+HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro", "meshcat", "playwright", "IPython",
+         "dask", "distributed")
 
 
 def _module_name(path: pathlib.Path) -> str:
@@ -105,7 +107,8 @@ def test_imports_point_down():
                 continue
             lay = _layer(target)
             pkg = mod.rsplit(".", 1)[0]
-            allowed = target.startswith(pkg + "._") or any(mod == a and (target == b or target.startswith(b + ".")) for a, b in ALLOWED_UPWARD)
+            allowed = target.startswith(pkg + "._") or any(
+                mod == a and (target == b or target.startswith(b + ".")) for a, b in ALLOWED_UPWARD)
             if lay is not None and lay >= own and not target.startswith(mod) and not allowed:
                 bad.append(f"{mod} (layer {own}) imports {target} (layer {lay})")
     assert not bad, "imports pointing up or sideways:\n" + "\n".join(bad)

@@ -164,7 +164,7 @@ def test_capability_index_agrees_with_direct_ik(puma_cmap, rng):
 def test_numerical_ik_map_is_bounded_by_the_closed_form(puma_cmap):
     puma = models.puma560()
     num = workspace.capability(puma, 0.25, directions=10, rolls=3, envelope=100_000, method="ik",
-                               ik_options={"restarts": 10}, workers=1)
+                               ik_options={"restarts": 10, "method": "numeric"}, workers=1)
     assert num.method == "ik"
     np.testing.assert_array_equal(num.tried, puma_cmap.tried)
     assert np.all(num.solved <= puma_cmap.solved)            # ik_all finds every solution there is

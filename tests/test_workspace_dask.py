@@ -15,9 +15,10 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-from kinchain import models, workspace
+from kinchain import models, workspace  # noqa: E402
 
-MAP = {"samples": 32 * 2**13, "voxel": 0.1, "chunk": 2**13, "directions": 6, "seed": 3}   # 32 tasks, with manipulability
+# 32 tasks, with manipulability
+MAP = {"samples": 32 * 2**13, "voxel": 0.1, "chunk": 2**13, "directions": 6, "seed": 3}
 CAP = {"voxel": 0.25, "directions": 10, "rolls": 3, "envelope": 50_000, "chunk": 600, "seed": 1}
 
 

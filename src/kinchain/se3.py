@@ -58,28 +58,61 @@ def from_rt(R: ArrayLike | None = None, p: ArrayLike | None = None) -> np.ndarra
 
 
 def to_rt(T: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Split T into ``(R, p)`` copies: R (..., 3, 3), p (..., 3)."""
+    """Split T into ``(R, p)`` copies: R (..., 3, 3), p (..., 3).
+
+    Examples
+    --------
+    >>> R, p = to_rt(from_rt(so3.rotz(0.5), [1.0, 2.0, 3.0]))
+    >>> bool(np.allclose(R, so3.rotz(0.5))), p
+    (True, array([1., 2., 3.]))
+    """
     T = as_batch(T, "T", (4, 4))
     return T[..., :3, :3].copy(), T[..., :3, 3].copy()
 
 
 def transl(p: ArrayLike) -> np.ndarray:
-    """Pure translation T_x/T_y/T_z of the lecture, for p of shape (..., 3)."""
+    """Pure translation T_x/T_y/T_z of the lecture, for p of shape (..., 3).
+
+    Examples
+    --------
+    >>> transl([1.0, 2.0, 3.0])[:3, 3]
+    array([1., 2., 3.])
+    >>> transl([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]).shape            # a batch of two
+    (2, 4, 4)
+    """
     return from_rt(p=p)
 
 
 def rotx(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
-    """4x4 rotation about x (see :func:`kinchain.so3.rotx`)."""
+    """4x4 rotation about x (see :func:`kinchain.so3.rotx`).
+
+    Examples
+    --------
+    >>> bool(np.allclose(rotx(90, degrees=True) @ [0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0]))
+    True
+    """
     return from_rt(so3.rotx(angle, degrees=degrees))
 
 
 def roty(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
-    """4x4 rotation about y (see :func:`kinchain.so3.roty`)."""
+    """4x4 rotation about y (see :func:`kinchain.so3.roty`).
+
+    Examples
+    --------
+    >>> bool(np.allclose(roty(90, degrees=True) @ [0.0, 0.0, 1.0, 1.0], [1.0, 0.0, 0.0, 1.0]))
+    True
+    """
     return from_rt(so3.roty(angle, degrees=degrees))
 
 
 def rotz(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
-    """4x4 rotation about z (see :func:`kinchain.so3.rotz`)."""
+    """4x4 rotation about z (see :func:`kinchain.so3.rotz`).
+
+    Examples
+    --------
+    >>> bool(np.allclose(rotz(90, degrees=True) @ [1.0, 0.0, 0.0, 1.0], [0.0, 1.0, 0.0, 1.0]))
+    True
+    """
     return from_rt(so3.rotz(angle, degrees=degrees))
 
 
@@ -109,6 +142,8 @@ def apply(T: ArrayLike, points: ArrayLike) -> np.ndarray:
 
     Batch shapes of `T` (...,4,4) and `points` (...,3) broadcast.
 
+    Examples
+    --------
     >>> apply(transl([1, 0, 0]), [[0, 0, 0], [1, 1, 1]])
     array([[1., 0., 0.],
            [2., 1., 1.]])
@@ -121,6 +156,8 @@ def apply(T: ArrayLike, points: ArrayLike) -> np.ndarray:
 def to_homogeneous(points: ArrayLike, h: ArrayLike = 1.0) -> np.ndarray:
     """(x, y, z) -> (h x, h y, h z, h); `h` must be non-zero (broadcasts over the batch).
 
+    Examples
+    --------
     >>> to_homogeneous([2, 5, 4], h=0.5)
     array([1. , 2.5, 2. , 0.5])
     """
@@ -135,6 +172,8 @@ def to_homogeneous(points: ArrayLike, h: ArrayLike = 1.0) -> np.ndarray:
 def from_homogeneous(points_h: ArrayLike) -> np.ndarray:
     """(hx, hy, hz, h) -> (x, y, z), dividing by h; h == 0 raises ValueError.
 
+    Examples
+    --------
     >>> from_homogeneous([[1, 2.5, 2, 0.5], [4, 10, 8, 2]])
     array([[2., 5., 4.],
            [2., 5., 4.]])
@@ -146,18 +185,38 @@ def from_homogeneous(points_h: ArrayLike) -> np.ndarray:
     return points_h[..., :3] / h
 
 
-def from_dh(*, theta: ArrayLike, d: ArrayLike, a: ArrayLike, alpha: ArrayLike) -> np.ndarray:
+def from_dh(*, theta: ArrayLike, d: ArrayLike, a: ArrayLike, alpha: ArrayLike,
+            degrees: bool = False) -> np.ndarray:
     """Standard DH link matrix A = Rz(theta) Tz(d) Tx(a) Rx(alpha) (the lecture's).
 
     Keyword-only, because the modified convention orders its parameters
-    differently. All four broadcast.
+    differently (docs/conventions.md). All four broadcast.
 
-    >>> A = from_dh(theta=0.0, d=100.0, a=20.0, alpha=-np.pi / 2)
+    Parameters
+    ----------
+    theta, alpha : array_like, shape (...)
+        Joint angle about z and link twist about x (rad, or deg with ``degrees=True``).
+    d, a : array_like, shape (...)
+        Offset along z and link length along x (model length unit).
+    degrees : bool, optional
+        Read `theta` and `alpha` in degrees.
+
+    Returns
+    -------
+    A : ndarray, shape (..., 4, 4)
+        ``T_{i-1}_i``, the pose of link frame i in frame i - 1.
+
+    Examples
+    --------
+    >>> A = from_dh(theta=0.0, d=100.0, a=20.0, alpha=-90.0, degrees=True)
     >>> A[:3, 3]
     array([ 20.,   0., 100.])
+    >>> bool(np.allclose(A, from_dh(theta=0.0, d=100.0, a=20.0, alpha=-np.pi / 2)))
+    True
     """
     theta, d, a, alpha = np.broadcast_arrays(*(as_float_array(v, n) for v, n in
                                               ((theta, "theta"), (d, "d"), (a, "a"), (alpha, "alpha"))))
+    theta, alpha = to_radians(theta, degrees), to_radians(alpha, degrees)
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
     A = np.zeros(theta.shape + (4, 4))
     A[..., 0, 0], A[..., 0, 1], A[..., 0, 2], A[..., 0, 3] = ct, -st * ca, st * sa, a * ct
@@ -167,15 +226,37 @@ def from_dh(*, theta: ArrayLike, d: ArrayLike, a: ArrayLike, alpha: ArrayLike) -
     return A
 
 
-def from_mdh(*, alpha: ArrayLike, a: ArrayLike, theta: ArrayLike, d: ArrayLike) -> np.ndarray:
+def from_mdh(*, alpha: ArrayLike, a: ArrayLike, theta: ArrayLike, d: ArrayLike,
+             degrees: bool = False) -> np.ndarray:
     """Modified (Craig) DH link matrix A = Rx(alpha) Tx(a) Rz(theta) Tz(d).
 
-    >>> A = from_mdh(alpha=0.0, a=1.0, theta=np.pi / 2, d=0.0)
+    Keyword-only like :func:`from_dh`; all four broadcast.
+
+    Parameters
+    ----------
+    alpha, theta : array_like, shape (...)
+        Twist about x_{i-1} and joint angle about z_i (rad, or deg with ``degrees=True``).
+    a, d : array_like, shape (...)
+        Length along x_{i-1} and offset along z_i (model length unit).
+    degrees : bool, optional
+        Read `alpha` and `theta` in degrees.
+
+    Returns
+    -------
+    A : ndarray, shape (..., 4, 4)
+        ``T_{i-1}_i`` in the modified convention.
+
+    Examples
+    --------
+    >>> A = from_mdh(alpha=0.0, a=1.0, theta=90.0, d=0.0, degrees=True)
     >>> A[:3, 3] + 0.0
     array([1., 0., 0.])
+    >>> bool(np.allclose(A, from_mdh(alpha=0.0, a=1.0, theta=np.pi / 2, d=0.0)))
+    True
     """
     alpha, a, theta, d = np.broadcast_arrays(*(as_float_array(v, n) for v, n in
                                               ((alpha, "alpha"), (a, "a"), (theta, "theta"), (d, "d"))))
+    alpha, theta = to_radians(alpha, degrees), to_radians(theta, degrees)
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
     A = np.zeros(theta.shape + (4, 4))
     A[..., 0, 0], A[..., 0, 1], A[..., 0, 3] = ct, -st, a
@@ -190,6 +271,13 @@ def is_transform(T: ArrayLike, tol: float = 1e-9) -> np.ndarray | bool:
 
     Returns a bool array of the batch shape (a plain bool for a single T).
     NaN or inf entries give False.
+
+    Examples
+    --------
+    >>> is_transform(from_rt(so3.rotx(0.3), [1.0, 2.0, 3.0]))
+    True
+    >>> is_transform(np.stack([np.eye(4), 2 * np.eye(4)]))          # scaled: not rigid
+    array([ True, False])
     """
     tol = check_positive(tol, "tol")
     T = as_batch(T, "T", (4, 4))
@@ -249,6 +337,8 @@ def distance(T0: ArrayLike, T1: ArrayLike, *, degrees: bool = False) -> tuple[np
     accurate for small angles (see :func:`kinchain.so3.angle_between`).
     Both have the broadcast batch shape of T0 and T1.
 
+    Examples
+    --------
     >>> d, angle = distance(np.eye(4), from_rt(so3.rotx(0.2), [3.0, 4.0, 0.0]))
     >>> float(d), float(angle.round(12))
     (5.0, 0.2)

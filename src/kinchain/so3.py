@@ -81,6 +81,8 @@ def rotx(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
 def roty(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
     """Rotation about the y axis, R_y(theta) of the lecture (+sin in row 1, column 3).
 
+    Examples
+    --------
     >>> roty(90, degrees=True).round(12) + 0.0
     array([[ 0.,  0.,  1.],
            [ 0.,  1.,  0.],
@@ -92,6 +94,8 @@ def roty(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
 def rotz(angle: ArrayLike, *, degrees: bool = False) -> np.ndarray:
     """Rotation about the z axis, R_z(phi) of the lecture.
 
+    Examples
+    --------
     >>> rotz(90, degrees=True).round(12) @ [1, 1, 0] + 0.0
     array([-1.,  1.,  0.])
     """
@@ -133,7 +137,7 @@ def _parse_seq(seq: str) -> tuple[tuple[int, int, int], bool, bool]:
     proper = axes[0] == axes[2]
     if proper:
         axes[2] = 3 - axes[0] - axes[1]
-    return tuple(axes), intrinsic, proper
+    return (axes[0], axes[1], axes[2]), intrinsic, proper
 
 
 def _seq(seq) -> tuple[tuple[int, int, int], bool, bool]:
@@ -308,6 +312,8 @@ def from_rpy(rpy: ArrayLike, *, degrees: bool = False) -> np.ndarray:
     The lecture's X-Y-Z RPY, i.e. ``from_euler("xyz", rpy)``; see
     docs/conventions.md#rpy.
 
+    Examples
+    --------
     >>> bool(np.allclose(from_rpy([0.1, 0.2, 0.3]), rotz(0.3) @ roty(0.2) @ rotx(0.1)))
     True
     """
@@ -319,6 +325,8 @@ def to_rpy(R: ArrayLike, *, degrees: bool = False, return_singular: bool = False
 
     At pitch = +-90 degrees yaw is set to 0 (see :func:`to_euler`).
 
+    Examples
+    --------
     >>> to_rpy(from_rpy([10, 20, 30], degrees=True), degrees=True)
     array([10., 20., 30.])
     """
@@ -376,28 +384,43 @@ def from_quat(quat: ArrayLike, *, scalar_first: bool = True) -> np.ndarray:
     """
     quat = as_batch(quat, "quat", (4,))
     _check_bool(scalar_first, "scalar_first")
-    qt = np.ascontiguousarray(quat.reshape(-1, 4).T)
-    w, x, y, z = qt if scalar_first else qt[[3, 0, 1, 2]]
-    s = np.einsum("ij,ij->j", qt, qt)
+    q = quat.reshape(-1, 4)
+    s = np.einsum("ij,ij->i", q, q)
     if np.any(s == 0):
         raise ValueError("`quat` must be non-zero; got a quaternion of norm 0.")
     s[~np.isfinite(s)] = np.nan   # NaN or inf anywhere: an all-NaN matrix
     np.divide(2.0, s, out=s)
-    xs, ys, zs = x * s, y * s, z * s
-    Rt = np.empty((9, s.size))
-    for plus, minus, u1, u2, v1, v2 in ((7, 5, y, zs, w, xs), (2, 6, x, zs, w, ys),
-                                        (3, 1, x, ys, w, zs)):
-        v = np.multiply(v1, v2, out=s)       # s is free now: scratch
-        u = np.multiply(u1, u2, out=Rt[minus])
-        np.add(u, v, out=Rt[plus])
-        np.subtract(u, v, out=u)
-    xs *= x
-    ys *= y
-    zs *= z
-    for row, u, v in ((0, ys, zs), (4, xs, zs), (8, xs, ys)):
-        np.add(u, v, out=Rt[row])
-        np.subtract(1.0, Rt[row], out=Rt[row])
-    return _matrices(Rt, quat.shape[:-1])
+    R = np.empty((q.shape[0], 9))
+    order = (0, 1, 2, 3) if scalar_first else (3, 0, 1, 2)
+    B = min(_QUAT_BLOCK, q.shape[0])
+    QT, RT, tmp = np.empty((4, B)), np.empty((9, B)), np.empty((5, B))
+    # cache-sized blocks, transposed so that every product runs on contiguous rows (SIMD),
+    # written back into R with one transposing copy per block
+    for a in range(0, q.shape[0], _QUAT_BLOCK):
+        b = min(q.shape[0], a + _QUAT_BLOCK)
+        qt, Rt, sb = QT[:, :b - a], RT[:, :b - a], s[a:b]
+        np.copyto(qt, q[a:b].T)
+        w, x, y, z = (qt[i] for i in order)
+        xs, ys, zs, u, v = (t[:b - a] for t in tmp)
+        np.multiply(x, sb, out=xs)
+        np.multiply(y, sb, out=ys)
+        np.multiply(z, sb, out=zs)
+        for plus, minus, u1, u2, v1, v2 in ((7, 5, y, zs, w, xs), (2, 6, x, zs, w, ys), (3, 1, x, ys, w, zs)):
+            np.multiply(v1, v2, out=v)
+            np.multiply(u1, u2, out=u)
+            np.add(u, v, out=Rt[plus])
+            np.subtract(u, v, out=Rt[minus])
+        xs *= x
+        ys *= y
+        zs *= z
+        for row, p1, p2 in ((0, ys, zs), (4, xs, zs), (8, xs, ys)):
+            np.add(p1, p2, out=u)
+            np.subtract(1.0, u, out=Rt[row])
+        np.copyto(R[a:b], Rt.T)
+    return R.reshape(quat.shape[:-1] + (3, 3))
+
+
+_QUAT_BLOCK = 4096  # quaternions per block of from_quat (fits L2 with its scratch rows)
 
 
 def _check_bool(value, name: str) -> None:
@@ -608,6 +631,8 @@ def is_rotation(R: ArrayLike, tol: float = 1e-9) -> np.ndarray | bool:
     Returns a bool array of the batch shape (a plain bool for one matrix);
     NaN or inf entries give False.
 
+    Examples
+    --------
     >>> is_rotation(rotz(0.3)), is_rotation(np.diag([1.0, 1.0, -1.0]))
     (True, False)
     """
@@ -627,6 +652,8 @@ def nearest_rotation(M: ArrayLike) -> np.ndarray:
     ``U diag(1, 1, det(U V^T)) V^T`` for ``M = U S V^T``. Items with NaN or
     inf give NaN matrices.
 
+    Examples
+    --------
     >>> R = nearest_rotation(rotz(0.3) + 1e-3)
     >>> bool(is_rotation(R)), bool(np.allclose(R, rotz(0.3), atol=2e-3))
     (True, True)
@@ -659,6 +686,8 @@ def angle_between(R1: ArrayLike, R2: ArrayLike, *, degrees: bool = False) -> np.
     Computed from the quaternion's vector norm, not ``arccos`` of the trace,
     so angles of 1e-8 rad come out with full relative accuracy.
 
+    Examples
+    --------
     >>> float(angle_between(rotz(0.1), rotz(0.1 + 1e-9)).round(20))
     1e-09
     """

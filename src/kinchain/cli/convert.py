@@ -1,8 +1,8 @@
-"""``kinchain convert IN OUT``: between DH table files (.yaml/.json) and URDF (.urdf).
+"""``kinchain convert IN OUT``: between DH table files (.yaml/.json) and URDF (.urdf; .xacro as input).
 
 Reading a URDF picks the chain with ``--base``/``--tip``; writing a DH table
 from a URDF finds the DH parameters (``--convention``) with
-`kinchain.urdf.chain_to_dh`. The maths lives in `kinchain.urdf` and
+`kinchain.io.urdf.chain_to_dh`. The maths lives in `kinchain.io.urdf` and
 `kinchain.io`; this module only parses and reports.
 """
 
@@ -20,10 +20,12 @@ _TABLES = (".yaml", ".yml", ".json")
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "convert", help="convert between DH table files (.yaml/.json) and URDF (.urdf)",
-        description="Read IN (a .yaml/.json DH table, a .urdf file or a model name) and write OUT "
+        description="Read IN (a .yaml/.json DH table, a .urdf or .xacro file, or a model name) and write OUT "
                     "(.yaml/.json/.urdf). URDF -> DH finds a DH table plus base and tool transforms "
                     "with the same forward kinematics.")
-    p.add_argument("input", metavar="IN", help="a .yaml/.json/.urdf file or a model name (see `kinchain robots`)")
+    p.add_argument("input", metavar="IN",
+                   help="a .yaml/.json/.urdf/.xacro file or a model name (see `kinchain robots`); xacro's "
+                        "$(find pkg) and package:// resolve through ROS_PACKAGE_PATH")
     p.add_argument("output", metavar="OUT", help="the .yaml/.yml/.json/.urdf file to write")
     p.add_argument("--base", metavar="LINK", help="URDF input: link to use as the base (default: the root)")
     p.add_argument("--tip", metavar="LINK", help="URDF input: link to use as the tool (default: the only leaf)")
@@ -52,8 +54,8 @@ def _load(args):
             raise ValueError(f"--base/--tip apply to URDF input only; {src!r} is a DH table.")
         from kinchain.io import load_robot
         return load_robot(src)
-    from kinchain.urdf import load_urdf
-    return load_urdf(src, **urdf_opts)
+    from kinchain.io import load_robot
+    return load_robot(src, **urdf_opts)
 
 
 def _convert(args) -> int:
@@ -63,13 +65,13 @@ def _convert(args) -> int:
     robot = _load(args)
     note = ""
     if out_ext == ".urdf":
-        from kinchain.urdf import to_urdf
+        from kinchain.io.urdf import to_urdf
         to_urdf(robot, args.output)
         kind = "URDF" + (f" (lengths converted from {robot.unit} to m)" if robot.unit != "m" else "")
     else:
         convention = args.convention or robot.convention or "standard"
         if robot.links is None or convention != robot.convention:
-            from kinchain.urdf import chain_to_dh
+            from kinchain.io.urdf import chain_to_dh
             robot = chain_to_dh(robot, convention)
             extra = [k for k in ("base", "tool") if not np.allclose(getattr(robot.chain, k), np.eye(4),
                                                                     rtol=0, atol=1e-12)]

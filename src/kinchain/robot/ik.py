@@ -17,14 +17,24 @@ every attempt monotone. The error is
 by the robot's length scale so metres and millimetres behave alike.
 
 Joint limits are hard: every trial ``q + dq`` is projected onto the limit box,
-so no iterate ever leaves it. An attempt that stalls (E not halved in 6
+so no iterate ever leaves it. A joint already at a limit that the step would push
+further out is held for that step (its column is dropped from the normal
+equations and the step recomputed for the other joints: an active set), so the
+arm slides along the limit instead of stalling against it; on the Panda this
+halved the attempts that end in a restart. An attempt that stalls (E not halved in 5
 iterations, or ``mu`` exploding) is abandoned and the solver restarts from a
-uniformly random in-limit q drawn from the seeded `rng`; the work is bounded by
-``(restarts + 1) * max_iter`` iterations per target.
+random in-limit q drawn from the seeded `rng` (the best of 12 uniform draws by
+the task error, an FK each: it cut the 99th percentile of iterations on
+TRAC-IK's protocol by about a quarter); the work is bounded by
+``(restarts + 1) * max_iter`` iterations per target, except that an attempt
+already close to the target (E < 1e-8) is given up only when E fell less than
+10% over a window and may run to ``4 * max_iter`` (slow, linear convergence
+next to a singularity: on TRAC-IK's protocol this rescued the one Panda target
+in 10,000 that 250 restarts of 60 iterations missed).
 
 Success is decided afterwards and independently of the solver's residual: the
 returned q (within limits, unlimited revolute joints wrapped to [-pi, pi)) is
-put through a fresh FK (plain 4x4 products: ``_ik_kernels.fk_ref`` or, without
+put through a fresh FK (every product done, no shortcuts: ``_ik_kernels.fk_ref`` or, without
 numba, `robot.fk.fk`), and ``success`` is True only if the position error is
 below `tol_pos` and the rotation error below `tol_rot` on the masked
 components and q is within limits. Unreachable targets return the best effort
@@ -33,6 +43,7 @@ with ``success=False``; they never raise.
 
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 import weakref
@@ -40,17 +51,22 @@ import weakref
 import numpy as np
 
 from .._checks import as_batch, as_float_array, check_choice, check_positive
+from . import analytic as _analytic
 from . import fk as _fk
 from . import _ik_kernels as _kern
 from . import jacobian as _jac
+from ._jit import run_split
 
 __all__ = ["IKResult", "ik", "ik_path", "STATUS"]
 
 STATUS = ("ok", "not_converged", "singular", "limit", "jump")
 PROGRESS_AUTO = 10_000  # batches this large get a progress bar when stderr is a terminal
 CHUNK = 1024
+THREAD_MIN = 8  # batches of at least twice this many targets are split over threads
 LIMIT_TOL = 1e-6  # ik_path: a joint this close to a limit (rad or length unit) counts as "at the limit"
-STALL = (6, 0.5)  # an attempt is abandoned when E did not halve over its last 6 iterations
+# (window, factor) tuned on the TRAC-IK protocol arms (bench/ik_trac.py): an attempt is abandoned
+# when E did not halve over its last 5 iterations
+STALL = (5, 0.5)
 
 
 class IKResult:
@@ -159,9 +175,13 @@ def _check_targets(Tf, batch, offset=0) -> None:
         _raise_bad_target(Tf, offset + int(np.argmin(good)), batch)
 
 
+_F64 = np.dtype(np.float64)
+_FRESH = itertools.count(int.from_bytes(os.urandom(8), "little") >> 2)  # rng=None: OS entropy once per process
+
+
 def _seed_base(rng) -> int:
     if rng is None:
-        return int.from_bytes(os.urandom(8), "little") >> 1
+        return (next(_FRESH) * 0xD1B54A32D192ED03 % 2 ** 64) >> 1  # a new, scrambled seed per call
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
         return ((int(rng) + 0x2545F4914F6CDD1D) * 0x9E3779B97F4A7C15 % 2 ** 64) >> 1
     if isinstance(rng, np.random.Generator):
@@ -182,7 +202,7 @@ def default_q0(robot) -> np.ndarray:
 
 
 _SETTINGS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_LAST = [None]  # (weakref to robot, options key, settings) of the previous call
+_LAST: list = [None]  # (weakref to robot, options key, settings) of the previous call
 
 
 def settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, damping, mask_frame="base") -> dict:
@@ -230,7 +250,7 @@ def _settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, d
     S.setflags(write=False)
     q0 = np.clip(default_q0(robot), lo, hi)[None]
     # (left writable like user starts: one compiled kernel variant instead of two; never written)
-    return dict(S=S, q0=q0, lo=lo, hi=hi, slo=slo, shi=shi, wrap=wrap, W=W, Wl=Wl, tool=tool, tol_pos=tol_pos,
+    return dict(S=S, q0=q0, n=n, lo=lo, hi=hi, slo=slo, shi=shi, wrap=wrap, W=W, Wl=Wl, tool=tool, tol_pos=tol_pos,
                 tol_rot=tol_rot, max_iter=max_iter, restarts=restarts, damping=damping)
 
 
@@ -257,46 +277,124 @@ def _start(robot, q0, s, batch):
     return np.ascontiguousarray(Q0.reshape(-1, robot.n))
 
 
-def ik(robot, T, q0=None, *, method="numeric", mask=None, tol_pos=1e-9, tol_rot=1e-9, max_iter=60,
+def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-9, max_iter=60,
        restarts=250, rng=None, joint_limits=True, progress=None, backend=None, damping=1e-9,
        degrees=False, mask_frame="base") -> IKResult:
-    """`SerialRobot.ik` (the module docstring describes the method).
+    """`SerialRobot.ik` (the module docstring describes the numerical method).
 
-    ``method="auto"`` (full 6-component task only) calls `robot.ik_all` first; for each
-    target the valid, in-limit analytic solution closest to `q0` becomes the start of the
-    numerical solve, which then converges at once and is verified like any other result.
-    Chains no closed form covers, and targets without an in-limit analytic solution, get
-    the plain numerical solve. ``degrees=True``: `q0` and the returned ``q`` have their
-    revolute entries in degrees (tolerances stay in rad).
+    ``method="auto"`` (default): chains with a closed form (`robot.ik_all`; 7-joint arms
+    with their free joint at q0's value) get, per target, the valid in-limit closed-form
+    solution nearest to `q0`, verified by FK against `tol_pos`/`tol_rot`; targets where that
+    gives nothing get the numerical solve, started from the closed-form solution when there
+    is one (else from `q0`). Masked tasks and chains without a closed form go straight to the
+    numerical solver. ``"analytic"``: the closed form only (NotImplementedError without one;
+    targets without an in-limit solution keep q0 with ``success=False``). ``"numerical"``
+    (or ``"numeric"``): the numerical solver only. ``degrees=True``: `q0` and the returned
+    ``q`` have their revolute entries in degrees (tolerances stay in rad).
     ``mask_frame="tool"``: error, Jacobian and `mask` in the tool frame, so
     ``mask=[1, 1, 1, 1, 1, 0]`` asks for the position and the tool z axis only.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> puma = models.puma560()
+    >>> T = puma.fk(puma.random_q(100, rng=0))
+    >>> res = ik(puma, T, rng=0)                                       # what puma.ik(T) calls
+    >>> bool(res.success.all()), bool(np.allclose(puma.fk(res.q), T, atol=1e-8))
+    (True, True)
     """
+    if (degrees is False and (method == "numerical" or method == "numeric") and backend is None and progress is None
+            and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4)):
+        res = _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame)
+        if res is not None:
+            return res
     if degrees is not False:
         return _to_degrees(robot, degrees, ik(
             robot, T, None if q0 is None else robot._q(q0, degrees), method=method, mask=mask, tol_pos=tol_pos,
             tol_rot=tol_rot, max_iter=max_iter, restarts=restarts, rng=rng, joint_limits=joint_limits,
             progress=progress, backend=backend, damping=damping, mask_frame=mask_frame))
-    if method != "numeric":
-        if method != "auto":
-            raise ValueError(f"`method` must be 'numeric' or 'auto'; got {method!r}.")
-        if mask is None or np.all(parse_mask(mask) > 0):
-            try:
-                sol = robot.ik_all(T)
-            except NotImplementedError:
-                pass
-            else:
-                q0 = _closest_analytic(robot, sol, q0)
     s = settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, damping, mask_frame)
+    if method != "numerical" and method != "numeric":
+        _check_rng_backend(rng, backend)     # validated even when the closed form answers
+        closed = _closed_form_first(robot, T, q0, method, mask, s["tol_pos"], s["tol_rot"], joint_limits)
+        if closed is not None:
+            out, batch, missing = closed
+            if method == "analytic" or not missing:
+                return IKResult(out, robot.n, batch)
+            rest = out[:, robot.n + 2] < 0.5      # the numerical solver, from the closed form's pick or q0
+            Tf = np.broadcast_to(_targets(T)[0], (out.shape[0], 4, 4))
+            one = batch == ()                    # one target keeps the numerical solver's latency path
+            res = ik(robot, Tf[0] if one else Tf[rest], out[0, :robot.n] if one else out[rest, :robot.n],
+                     method="numerical", mask=mask, tol_pos=tol_pos, tol_rot=tol_rot, max_iter=max_iter,
+                     restarts=restarts, rng=rng, joint_limits=joint_limits, progress=progress, backend=backend,
+                     damping=damping, mask_frame=mask_frame)
+            out[rest] = res._out
+            return IKResult(out, robot.n, batch)
     Tf, batch = _targets(T)
     Q0 = _start(robot, q0, s, batch)
     if backend is None and not batch and progress is None:  # one target, compiled: the latency path
         K, P = _jac.packed(robot.chain)
         if K is not None:
             Out = np.empty((1, robot.n + 5))
-            if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), Out) >= 0:
+            if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out) >= 0:
                 _raise_bad_target(Tf, 0, batch)
             return IKResult(Out, robot.n, batch)
     return _solve(robot, s, Tf, batch, Q0, rng, progress, backend)
+
+
+def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame):
+    """The latency path: one float64 (4, 4) target, compiled kernel; None when it does not apply.
+
+    Same checks as the general path, only cheaper: a float64 (n,) `q0` is passed as it is and the
+    kernel reports a NaN/inf in it (then the full validation raises the usual error).
+    """
+    K, P = _jac.packed(robot.chain)
+    if K is None:
+        return None
+    s = settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, damping, mask_frame)
+    n = s["n"]
+    if q0 is None:
+        Q0 = s["q0"]
+    elif (type(q0) is np.ndarray and q0.dtype is _F64 and q0.shape == (n,) and q0.flags.c_contiguous
+          and q0.flags.writeable):  # the kernel's one signature as a view (never written)
+        Q0 = q0.reshape(1, n)
+    else:
+        Q0 = _start(robot, q0, s, ())
+    Tf = T.reshape(1, 4, 4) if T.flags.c_contiguous else np.ascontiguousarray(T).reshape(1, 4, 4)
+    Out = np.empty((1, n + 5))
+    bad = K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out)
+    if bad != -1:
+        if bad >= 0:
+            _raise_bad_target(Tf, 0, ())
+        robot._q(q0)  # raises the usual "must be finite" error
+        raise ValueError("`q0` must be finite.")
+    return IKResult(Out, n, ())
+
+
+def _check_rng_backend(rng, backend):
+    if not (rng is None or isinstance(rng, np.random.Generator)
+            or (isinstance(rng, (int, np.integer)) and not isinstance(rng, bool))):
+        _seed_base(rng)                                       # raises its TypeError
+    if backend not in (None, "numba", "numpy"):
+        raise ValueError(f"`backend` must be None, 'numba' or 'numpy'; got {backend!r}.")
+
+
+def _closed_form_first(robot, T, q0, method, mask, tol_pos, tol_rot, joint_limits):
+    """`analytic.nearest` for method "auto"/"analytic" (None: use the numerical solver)."""
+    if method not in ("auto", "analytic"):
+        raise ValueError(f"`method` must be 'auto', 'analytic' or 'numerical'; got {method!r}.")
+    full = mask is None or (np.size(mask) == 6 and np.all(np.asarray(mask, dtype=float) > 0))
+    if method == "analytic" and not full:
+        raise ValueError("`method='analytic'` solves the full pose; it takes no `mask`.")
+    if not full:
+        return None
+    if method == "analytic":
+        return _analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
+    try:  # anything the closed form cannot take (no family, bad input) goes to the numerical path
+        return _analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits,
+                                 fill=False)
+    except (NotImplementedError, ValueError, TypeError):
+        return None
 
 
 def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
@@ -317,10 +415,13 @@ def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
         b = min(N, a + step)
         Qa = Q0 if Q0.shape[0] == 1 else Q0[a:b]
         if K is not None:
-            kern = K.ik_batch_par if b - a >= 8 else K.ik_batch
-            bad = kern(P, s["S"], Tf[a:b], Qa, (base + a) & (2 ** 63 - 1), Out[a:b])
-            if bad >= 0:
-                _raise_bad_target(Tf, a + bad, batch)
+            _check_targets_kernel(K, Tf[a:b], batch, a)
+            S = s["S"]
+
+            def block(i, j, a=a, Qa=Qa, S=S):
+                return K.ik_batch(P, S, Tf[a + i:a + j], Qa if Qa.shape[0] == 1 else Qa[i:j], base, a + i,
+                                  Out[a + i:a + j])
+            run_split(block, b - a, THREAD_MIN, blocks_per_thread=4)
         else:
             _check_targets(Tf[a:b], batch, a)
             _solve_numpy(robot, Tf[a:b], np.broadcast_to(Qa, (b - a, n)), s, base + a, Out[a:b])
@@ -331,15 +432,11 @@ def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
     return _result(Out, batch, n)
 
 
-def _closest_analytic(robot, sol, q0):
-    """Per target the usable analytic solution nearest to q0 (q0 itself where there is none)."""
-    start = default_q0(robot) if q0 is None else robot._q(q0)
-    usable = sol.valid & sol.within_limits
-    Q = np.where(usable[..., None], sol.q, np.inf)
-    d = np.abs(Q - start[..., None, :]).max(axis=-1)
-    best = np.argmin(d, axis=-1)
-    pick = np.take_along_axis(sol.q, best[..., None, None], axis=-2)[..., 0, :]
-    return np.where(usable.any(axis=-1)[..., None], pick, start)
+def _check_targets_kernel(K, Tf, batch, offset):
+    bad = K.first_bad_target(Tf)
+    if bad >= 0:
+        _raise_bad_target(Tf, offset + bad, batch)
+
 
 
 def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, tol_pos=1e-9, tol_rot=1e-9,
@@ -353,6 +450,15 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
     switch or a too coarse path), 3 "limit" (a joint within `LIMIT_TOL` = 1e-6 of its
     limit: the path is being bent by it), 2 "singular" (inverse condition of J below `singular_tol`, or, for
     6 joints, det J changed sign since the previous pose: a singularity was crossed).
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> puma = models.puma560()
+    >>> q_path = np.linspace([0.1, -0.6, 0.2, 0.3, 0.5, 0.1], [0.3, -0.4, 0.4, 0.2, 0.7, 0.3], 8)
+    >>> res = ik_path(puma, puma.fk(q_path), q_path[0])
+    >>> bool(res.success.all()), bool(np.allclose(res.q, q_path, atol=1e-6))
+    (True, True)
     """
     q0 = robot._q(q0, degrees)
     if q0.shape != (robot.n,):
@@ -499,13 +605,14 @@ def _solve_numpy(robot, Tt, Q0, s, seed, Out):
     J, e = _task_fkj(chain, q, Tt, s["tool"])
     E = 0.5 * np.sum(Wl * e * e, -1)
     mu, E_ref, age = np.full(N, _kern.MU0), E.copy(), np.zeros(N, np.int64)
-    for _ in range((s["restarts"] + 1) * s["max_iter"]):
+    cap = _kern.NEAR_ITER * s["max_iter"]  # attempts close to the target may run longer, as in the kernel
+    for _ in range((s["restarts"] + 1) * cap):
         ep, er = _task(e, W)
         conv = (ep < 0.5 * s["tol_pos"]) & (er < 0.5 * s["tol_rot"])
         better = ~done & (conv | (E < best_E))
         best_q[better], best_E[better] = q[better], E[better]
         done |= conv
-        a = np.flatnonzero(~done & (age < s["max_iter"]))
+        a = np.flatnonzero(~done & (age < np.where(E < _kern.NEAR_E, cap, s["max_iter"])))
         if a.size == 0:
             break
         iters[a] += 1
@@ -513,6 +620,12 @@ def _solve_numpy(robot, Tt, Q0, s, seed, Out):
         Jt = np.swapaxes(J[a], -1, -2)
         A = Jt @ (Wl[:, None] * J[a]) + (mu[a] * (E[a] + wn))[:, None, None] * np.eye(n)
         dq = np.linalg.solve(A, (Jt @ (Wl * e[a])[..., None]))[..., 0]
+        held = ((q[a] <= lo) & (dq < 0)) | ((q[a] >= hi) & (dq > 0))  # active set, as in the kernel
+        if held.any():
+            Jf = J[a] * (~held)[:, None, :]
+            Jt = np.swapaxes(Jf, -1, -2)
+            A = Jt @ (Wl[:, None] * Jf) + (mu[a] * (E[a] + wn))[:, None, None] * np.eye(n)
+            dq = np.linalg.solve(A, (Jt @ (Wl * e[a])[..., None]))[..., 0]
         qn = np.clip(q[a] + dq, lo, hi)
         Jn, en = _task_fkj(chain, qn, Tt[a], s["tool"])
         En = 0.5 * np.sum(Wl * en * en, -1)
@@ -522,16 +635,24 @@ def _solve_numpy(robot, Tt, Q0, s, seed, Out):
         mu[acc] = np.maximum(mu[acc] * 0.3, _kern.MU0)
         mu[a[~ok]] = np.minimum(mu[a[~ok]] * 10.0, 1e12)
         check = age[a] % STALL[0] == 0
-        stalled = (check & (E[a] > STALL[1] * E_ref[a])) | (mu[a] > 1e10) | (age[a] >= s["max_iter"])
+        near = E[a] < _kern.NEAR_E
+        stalled = ((check & (E[a] > np.where(near, _kern.NEAR_FAC, STALL[1]) * E_ref[a])) | (mu[a] > 1e10)
+                   | (age[a] >= np.where(near, cap, s["max_iter"])))
         E_ref[a[check]] = E[a[check]]
         r = a[stalled & (used[a] < s["restarts"])]
         if r.size:
             used[r] += 1
-            q[r] = s["slo"] + (s["shi"] - s["slo"]) * gen.random((r.size, n))
+            # the best of SEEDS draws by the task error, as the kernel does
+            cand = s["slo"] + (s["shi"] - s["slo"]) * gen.random((r.size, _kern.SEEDS, n))
+            Tc = _fk.fk(chain, cand)
+            ec, _ = _log_error(Tt[r][:, None], Tc)
+            if s["tool"]:
+                ec = _rotate_blocks(Tc, ec[..., None])[..., 0]
+            q[r] = cand[np.arange(r.size), np.argmin(np.sum(Wl * ec * ec, -1), axis=-1)]
             J[r], e[r] = _task_fkj(chain, q[r], Tt[r], s["tool"])
             E[r] = 0.5 * np.sum(Wl * e[r] * e[r], -1)
             mu[r], E_ref[r], age[r] = _kern.MU0, E[r], 0
-        age[a[stalled & (used[a] >= s["restarts"])]] = s["max_iter"]
+        age[a[stalled & (used[a] >= s["restarts"])]] = cap
     ep, er = _task(e, W)
     fresh = ~done & (E < best_E)
     best_q[fresh] = q[fresh]

@@ -16,11 +16,14 @@ from numpy.typing import ArrayLike
 
 from .._checks import as_batch, as_float_array, check_choice, check_finite, check_positive
 from .. import se3
+from . import analytic as _analytic
 from . import fk as _fk
 from . import ik as _ik
 from . import jacobian as _jacobian
 from .chain import Chain, chain_from_dh
+from .dh import dh_from_chain
 from .link import Link
+from .visual import Visual, check_visuals
 
 __all__ = ["SerialRobot", "JointLimitWarning"]
 
@@ -58,7 +61,20 @@ class SerialRobot:
     """
 
     __slots__ = ("_chain", "_links", "_convention", "_name", "_unit", "_qlim",
-                 "_joint_names", "_configs", "_frozen", "_packed", "_qshape", "__weakref__")
+                 "_joint_names", "_configs", "_visuals", "_frozen", "_packed", "_qshape", "__weakref__")
+    # the slots' types, for mypy (set once in _setup through object.__setattr__)
+    _chain: Chain
+    _links: tuple[Link, ...] | None
+    _convention: str | None
+    _name: str
+    _unit: str
+    _qlim: np.ndarray
+    _joint_names: tuple[str, ...]
+    _configs: Mapping[str, np.ndarray]
+    _visuals: tuple[Visual, ...]
+    _frozen: bool
+    _packed: np.ndarray
+    _qshape: tuple[int, ...]
 
     def __init__(self, links: Sequence[Link], convention: str = "standard", base: ArrayLike | None = None,
                  tool: ArrayLike | None = None, name: str = "", unit: str = "m",
@@ -79,8 +95,22 @@ class SerialRobot:
 
     @classmethod
     def from_chain(cls, chain: Chain, *, qlim: ArrayLike | None = None, joint_names: Sequence[str] | None = None,
-                   name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None) -> "SerialRobot":
-        """Build a robot directly from a compiled `Chain` (URDF import, conversions)."""
+                   name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None,
+                   visuals: Sequence[Visual] = ()) -> "SerialRobot":
+        """Build a robot directly from a compiled `Chain` (URDF import, conversions).
+
+        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`.
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> puma = models.puma560()
+        >>> copy = SerialRobot.from_chain(puma.chain, qlim=puma.qlim, name="puma copy")
+        >>> bool(np.allclose(copy.fk([0.1, 0.2, 0.3, 0.4, 0.5, 0.6]), puma.fk([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])))
+        True
+        >>> copy.links is None                                    # built from a chain, not from DH rows
+        True
+        """
         if not isinstance(chain, Chain):
             raise TypeError(f"`chain` must be a kinchain.robot.chain.Chain; got {type(chain).__name__}.")
         n = chain.n
@@ -89,7 +119,7 @@ class SerialRobot:
             raise ValueError(f"`qlim` must have shape ({n}, 2); got {qlim.shape}.")
         names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
         self = object.__new__(cls)
-        self._setup(chain, qlim, names, name, unit, configs, None, None)
+        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals)
         return self
 
     @classmethod
@@ -121,7 +151,7 @@ class SerialRobot:
         return robot_from_rows(rows, convention=convention, angles=angles, unit=unit, base=base,
                                tool=tool, name=name, configs=configs)
 
-    def _setup(self, chain, qlim, names, name, unit, configs, links, convention):
+    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=()):
         set_ = object.__setattr__
         if not isinstance(name, str):
             raise TypeError(f"`name` must be a str; got {type(name).__name__}.")
@@ -139,9 +169,11 @@ class SerialRobot:
             check_finite(v, f"configs[{key!r}]")
             v.setflags(write=False)
             cfg[str(key)] = v
+        visuals = check_visuals(visuals, chain.n_motions + 1)
         for attr, val in (("_chain", chain), ("_links", links), ("_convention", convention), ("_name", name),
                           ("_unit", unit), ("_qlim", qlim), ("_joint_names", names),
-                          ("_configs", types.MappingProxyType(cfg)), ("_packed", _fk.pack(chain, qlim)),
+                          ("_configs", types.MappingProxyType(cfg)), ("_visuals", visuals),
+                          ("_packed", _fk.pack(chain, qlim)),
                           ("_qshape", (n,)), ("_frozen", True)):
             set_(self, attr, val)
 
@@ -150,7 +182,7 @@ class SerialRobot:
 
     def __reduce__(self):  # pickle / copy / multiprocessing: rebuild through _setup
         return (_restore, (self._chain, self._qlim, self._joint_names, self._name, self._unit, dict(self._configs),
-                           self._links, self._convention))
+                           self._links, self._convention, self._visuals))
 
     # -- description -------------------------------------------------------
     @property
@@ -197,6 +229,14 @@ class SerialRobot:
         return self._configs
 
     @property
+    def visuals(self) -> tuple[Visual, ...]:
+        """Visual geometry for viewers (`kinchain.Visual`): one per URDF ``<visual>``; ``()`` for DH robots.
+
+        World pose at q: ``robot.fk_all(q)[..., v.frame, :, :] @ v.T_frame_visual`` (docs/urdf.md#visual-geometry).
+        """
+        return self._visuals
+
+    @property
     def revolute(self) -> np.ndarray:
         """(n,) bool: True where the independent variable drives a revolute joint."""
         ch = self._chain
@@ -211,7 +251,18 @@ class SerialRobot:
 
     # -- pictures ---------------------------------------------------------------
     def plot(self, q: ArrayLike, **kwargs):
-        """Draw the robot at `q` with matplotlib; returns the Axes (`kinchain.plot.robot`)."""
+        """Draw the robot at `q` with matplotlib; returns the Axes (`kinchain.plot.robot`).
+
+        Examples
+        --------
+        >>> import matplotlib
+        >>> matplotlib.use("Agg")
+        >>> import matplotlib.pyplot as plt
+        >>> ax = SerialRobot([Link(a=1.0), Link(a=1.0)]).plot([0.3, 0.6])
+        >>> ax.name
+        '3d'
+        >>> plt.close("all")
+        """
         from .. import plot as _plot
 
         return _plot.robot(self, q, **kwargs)
@@ -407,11 +458,25 @@ class SerialRobot:
         fewer. `mask` (6 bools / weights, nonzero = kept) selects task rows, e.g.
         ``[1, 1, 1, 0, 0, 0]`` for the translational measure (units of length^k: the
         rows mix length and angle otherwise). Shape (...).
+
+        Examples
+        --------
+        >>> arm = SerialRobot([Link(a=1.0), Link(a=1.0)])            # planar 2R: a1 a2 |sin q2| in the plane
+        >>> arm.manipulability([[0.3, np.pi / 2], [0.3, np.pi / 6]], mask=[1, 1, 0, 0, 0, 0]).round(12)
+        array([1. , 0.5])
         """
         return _jacobian.manipulability(self.jacobian(q, degrees=degrees), _task_rows(mask))
 
     def condition(self, q: ArrayLike, *, degrees: bool = False, mask: ArrayLike | None = None) -> np.ndarray:
-        """Condition number of J (largest / smallest singular value; inf when singular), (...)."""
+        """Condition number of J (largest / smallest singular value; inf when singular), (...).
+
+        Examples
+        --------
+        >>> arm = SerialRobot([Link(a=1.0), Link(a=1.0)])
+        >>> golden = (1 + np.sqrt(5)) / 2                          # J = [[-1, -1], [1, 0]] at q = (0, 90 deg)
+        >>> bool(np.isclose(arm.condition([0.0, np.pi / 2], mask=[1, 1, 0, 0, 0, 0]), golden**2))
+        True
+        """
         return _jacobian.condition(self.jacobian(q, degrees=degrees), _task_rows(mask))
 
     def is_singular(self, q: ArrayLike, *, tol: float = 1e-6, degrees: bool = False,
@@ -421,12 +486,24 @@ class SerialRobot:
         Robots with fewer than 6 joints use the singular values of their n columns, so the
         4-joint lecture arm is singular only where its own columns are dependent; `mask`
         restricts to task rows as in `manipulability`.
+
+        Examples
+        --------
+        >>> arm = SerialRobot([Link(a=1.0), Link(a=1.0)])
+        >>> arm.is_singular([[0.3, 0.0], [0.3, 1.0]], mask=[1, 1, 0, 0, 0, 0])   # stretched out / bent
+        array([ True, False])
         """
         tol = check_positive(tol, "tol")
         return _jacobian.is_singular(self.jacobian(q, degrees=degrees), tol, _task_rows(mask))
 
     def ik(self, T: ArrayLike, q0: ArrayLike | None = None, **options):
-        """Numerical IK with hard joint limits (`kinchain.robot.ik`); returns an `IKResult`.
+        """IK, closed form first, with hard joint limits (`kinchain.robot.ik`); returns an `IKResult`.
+
+        On chains with a closed form (see `ik_all`; 7-joint arms with their free joint
+        at q0's value) each target gets the valid in-limit closed-form solution nearest
+        to `q0`, verified by FK like every result; targets where that gives nothing, and
+        chains without a closed form, get the numerical solver (damped least squares,
+        started from the closed-form solution when there is one). See docs/ik.md.
 
         Parameters
         ----------
@@ -437,19 +514,22 @@ class SerialRobot:
         **options
             Keyword-only: ``mask`` (6 weights/bools for [vx vy vz wx wy wz]; default all 1),
             ``mask_frame="base"`` (or "tool": the masked error components are taken in the
-            tool frame, e.g. ``mask=[1, 1, 1, 1, 1, 0]`` = position plus approach axis), ``tol_pos=1e-9`` (length unit), ``tol_rot=1e-9`` (rad),
+            tool frame, e.g. ``mask=[1, 1, 1, 1, 1, 0]`` = position plus approach axis), ``tol_pos=1e-9``
+            (length unit), ``tol_rot=1e-9`` (rad),
             ``max_iter=60`` (per attempt), ``restarts=250`` (random in-limit restarts),
             ``rng=None``, ``joint_limits=True``, ``progress=None`` (tqdm bar: True,
             False, or None = only for >= 10,000 targets on a terminal),
             ``backend=None`` ("numba" / "numpy"), ``damping=1e-9`` (LM floor w_n),
-            ``method="numeric"`` ("auto" tries `ik_all` first for supported chains),
+            ``method="auto"`` ("analytic": the closed form only, NotImplementedError without
+            one; "numerical" or "numeric": the numerical solver only),
             ``degrees=False`` (True: `q0` and the returned ``q`` in deg for revolute joints).
 
         Returns
         -------
         IKResult
             ``q``, ``success``, ``iterations``, ``position_error``, ``rotation_error``,
-            ``restarts_used``, ``status``. ``success`` comes from a fresh FK of ``q``.
+            ``restarts_used``, ``status``. ``success`` comes from a fresh FK of ``q``;
+            ``iterations == 0`` where the closed form answered.
 
         Examples
         --------
@@ -468,6 +548,15 @@ class SerialRobot:
         that failed: "not_converged", "jump" (a joint moved more than ``max_step``, default
         0.5 rad), "limit", "singular" (``singular_tol=1e-3`` on the inverse condition, or
         det J changing sign). Other options as for `ik`.
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> puma = models.puma560()
+        >>> q_path = np.linspace([0.1, -0.6, 0.2, 0.3, 0.5, 0.1], [0.3, -0.4, 0.4, 0.2, 0.7, 0.3], 8)
+        >>> res = puma.ik_path(puma.fk(q_path), q_path[0])
+        >>> bool(res.success.all()), bool(np.allclose(res.q, q_path, atol=1e-6))   # stays on q0's branch
+        (True, True)
         """
         return _ik.ik_path(self, T_path, q0, **options)
 
@@ -476,25 +565,51 @@ class SerialRobot:
 
         `path` is a `kinchain.traj.CartesianTrajectory`; the result reports where the
         robot could not stay on q0's branch or within its limits.
+
+        Examples
+        --------
+        >>> from kinchain import models, traj
+        >>> puma = models.puma560()
+        >>> q0 = np.array([0.1, -0.6, 0.2, 0.3, 0.5, 0.1])
+        >>> path = traj.cartesian(puma.fk(q0), puma.fk(q0 + 0.05), 10)    # a straight line in space
+        >>> res = puma.follow(path, q0)
+        >>> res.ok, res.traj.q.shape
+        (True, (10, 6))
         """
         from .. import traj as _traj
 
         return _traj.follow(self, path, q0, **options)
 
-    def ik_all(self, T: ArrayLike, *, degrees: bool = False, tol: float = 1e-9,
-               position_only: bool = False):
+    def ik_all(self, T: ArrayLike, free: ArrayLike | None = None, free_joint: int | str | None = None, *,
+               degrees: bool = False, tol: float = 1e-9, position_only: bool = False):
         """Every closed-form IK solution for target poses T (`kinchain.robot.analytic`).
 
-        The family is detected from the chain: 6 joints with a spherical wrist
-        (Pieper: Puma 560, Stanford, ...), 6 revolute joints with axes 2-4
-        parallel and axes 5, 6 intersecting (UR family), planar 2R/3R.
+        The family is detected from the chain, never from the model's name: 6
+        joints with a spherical wrist (Pieper: Puma 560, Stanford, ...) or a
+        spherical shoulder (axes 1-3 through one point, solved through the
+        inverse chain), 6 revolute joints with axes 2-4 parallel and axes 5, 6
+        intersecting (UR family), planar 2R/3R, and 7 revolute joints of which
+        one, held fixed, leaves one of these (Franka Panda with q7 fixed, KUKA
+        iiwa and other SRS arms with q3 fixed). See docs/ik.md.
 
         Parameters
         ----------
         T : array_like, shape (..., 4, 4)
             Target poses T_base_tool (rigid transforms).
+        free : array_like, shape broadcastable with T's batch, optional
+            7-joint arms only: the value(s) of the fixed joint (rad, or deg with
+            ``degrees=True``; a sweep over the self-motion if an array). The batch
+            of the result is ``np.broadcast_shapes(T.shape[:-2], np.shape(free))``:
+            one pose and ``free`` of shape (F,) give ``q`` of shape (F, k, 7);
+            ``T[:, None]`` (N, 1, 4, 4) with (F,) gives (N, F, k, 7). Default: the
+            middle of the fixed joint's limits (0 where unlimited).
+        free_joint : int or str, optional
+            7-joint arms only: the joint held fixed, as an index into ``q``
+            (0-based: 6 is q7) or a name from `joint_names`. Default: the first of
+            q3, q7, q1, q2, q4, q5, q6 that leaves a closed-form six-joint chain
+            (q3 is the usual redundancy parameter of SRS arms, q7 that of the Panda).
         degrees : bool, default False
-            Return revolute joints in degrees.
+            Return revolute joints in degrees (and read `free` in degrees).
         tol : float, default 1e-9
             A candidate is valid when its FK position error is at most
             ``tol * length_scale`` and its rotation error at most ``tol`` rad.
@@ -507,7 +622,8 @@ class SerialRobot:
         IKSolutions
             ``q`` (..., k, n) NaN where not ``valid``, ``valid``,
             ``within_limits``, ``singular``, ``residual``, ``position_error``,
-            ``rotation_error`` (..., k) and ``branch`` (k labels).
+            ``rotation_error`` (..., k), ``branch`` (k labels); for 7-joint arms
+            ``free_joint`` and ``free`` (the fixed values, broadcast to the batch).
 
         Notes
         -----
@@ -516,18 +632,21 @@ class SerialRobot:
         Puma 560 these are Corke's ``ikine_a`` letters l/r, u/d, n/f;
         a prismatic joint 3 gives ``reach=far|near``, parallel axes 1, 2 give
         ``lift=a|b``, general axes 1-3 ``arm=1..4`` in increasing joint-3
-        angle); UR family ``"shoulder=left|right wrist=noflip|flip
-        elbow=up|down"``; planar ``"elbow=up|down"`` (up: the elbow joint turns
-        negatively about its axis, e.g. q2 < 0 for `models.planar`). Other
-        words name the first/second root of the subproblem that fixes that
-        joint (`kinchain.robot.analytic`).
+        angle); spherical-shoulder arms (and the Panda with q7 fixed)
+        ``"shoulder=noflip|flip elbow=up|down wrist=left|right"`` (the words of
+        the inverse chain, whose wrist is the arm's shoulder); UR family
+        ``"shoulder=left|right wrist=noflip|flip elbow=up|down"``; planar
+        ``"elbow=up|down"`` (up: the elbow joint turns negatively about its
+        axis, e.g. q2 < 0 for `models.planar`). Other words name the
+        first/second root of the subproblem that fixes that joint
+        (`kinchain.robot.analytic`).
 
         Revolute angles are wrapped to (-pi, pi]; when that is outside the
         joint's limits but the value +- 2 pi is inside, that one is returned.
         A joint the pose leaves undetermined (a singularity, e.g. the wrist
         with axes 4 and 6 aligned) is set to q = 0 and its solutions are
         flagged ``singular``. Chains of no supported family raise
-        NotImplementedError; use `ik` for them.
+        NotImplementedError naming the geometry found; use `ik` for them.
 
         Examples
         --------
@@ -538,49 +657,102 @@ class SerialRobot:
         >>> sol.q.round(6) + 0.0
         array([[ 1.1, -0.8],
                [ 0.3,  0.8]])
-        """
-        from . import analytic
 
-        return analytic.ik_all(self._chain, T, qlim=self._qlim, revolute=self.revolute, degrees=degrees,
-                               tol=tol, position_only=position_only)
+        A 7-joint arm with one joint held fixed, swept over three values:
+
+        >>> from kinchain import models
+        >>> panda = models.panda()
+        >>> q = panda.configs["ready"]
+        >>> sol = panda.ik_all(panda.fk(q), free=[q[6] - 0.2, q[6], q[6] + 0.2])
+        >>> sol.free_joint, sol.q.shape
+        (6, (3, 8, 7))
+        >>> bool(np.any(np.all(np.abs(sol.q[1] - q) < 1e-9, axis=-1)))
+        True
+        """
+        if isinstance(free_joint, str):
+            if free_joint not in self._joint_names:
+                raise ValueError(f"`free_joint` must be a joint index or one of {self._joint_names}; "
+                                 f"got {free_joint!r}.")
+            free_joint = self._joint_names.index(free_joint)
+        return _analytic.ik_all(self._chain, T, qlim=self._qlim, degrees=degrees, tol=tol,
+                               position_only=position_only, free=free, free_joint=free_joint)
 
     # -- files and symbolic form ---------------------------------------------
     def save(self, path, *, angles: str | None = None):
         """Write the DH table to a .yaml/.json file (`kinchain.io.save_robot`); returns the path.
 
         ``kinchain.load_robot(robot.save(path))`` rebuilds an identical robot.
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> from kinchain import load_robot, models
+        >>> arm = models.lecture_arm()
+        >>> path = arm.save(pathlib.Path(tempfile.mkdtemp()) / "arm.yaml")
+        >>> bool(np.allclose(load_robot(path).fk([0.1, 0.2, 0.3, 0.4]), arm.fk([0.1, 0.2, 0.3, 0.4])))
+        True
         """
         from ..io import save_robot
 
         return save_robot(self, path, angles=angles)
 
     def fk_symbolic(self, *, simplify: bool = True):
-        """T_base_tool as a sympy Matrix in q1..qn (`kinchain.symbolic.fk_symbolic`)."""
+        """T_base_tool as a sympy Matrix in q1..qn (`kinchain.symbolic.fk_symbolic`).
+
+        Examples
+        --------
+        >>> SerialRobot([Link(a=1.0), Link(a=1.0)]).fk_symbolic()[0, 3]
+        cos(q1) + cos(q1 + q2)
+        """
         from .symbolic import fk_symbolic
 
         return fk_symbolic(self, simplify=simplify)
 
     def to_urdf(self, path) -> None:
-        """Write the chain as a URDF file, lengths in m (`kinchain.urdf.to_urdf`)."""
-        from ..urdf import to_urdf
+        """Write the chain as a URDF file, lengths in m (`kinchain.io.urdf.to_urdf`).
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> from kinchain import load_robot, models
+        >>> puma = models.puma560()
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "puma.urdf"
+        >>> puma.to_urdf(path)
+        >>> q = puma.random_q(5, rng=0)
+        >>> bool(np.allclose(load_robot(path).fk(q), puma.fk(q)))
+        True
+        """
+        from ..io.urdf import to_urdf
 
         to_urdf(self, path)
 
     @classmethod
     def from_chain_dh(cls, robot: "SerialRobot", convention: str = "standard", *,
                       tol: float = 1e-9) -> "SerialRobot":
-        """A DH-table robot (plus base/tool) with `robot`'s FK (`kinchain.urdf.chain_to_dh`).
+        """A DH-table robot (plus base/tool) with `robot`'s FK (`kinchain.robot.dh.dh_from_chain`).
 
-        Raises ValueError naming the joints when a joint is coupled (mimic).
+        Names, limits, unit and configs carry over. Raises ValueError naming the joints when a
+        joint is coupled (mimic).
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> ur5 = models.ur5()
+        >>> from_chain = SerialRobot.from_chain(ur5.chain)                 # no DH table, e.g. from a URDF
+        >>> dh = SerialRobot.from_chain_dh(from_chain, "modified")
+        >>> q = ur5.random_q(5, rng=0)
+        >>> dh.convention, bool(np.allclose(dh.fk(q), ur5.fk(q)))
+        ('modified', True)
         """
-        from ..urdf import chain_to_dh
+        links, base, tool = dh_from_chain(robot.chain, convention, qlim=robot.qlim, joint_names=robot.joint_names,
+                                          tol=tol)
+        return cls(links, convention=convention, base=base, tool=tool, name=robot.name, unit=robot.unit,
+                   configs=robot.configs)
 
-        return chain_to_dh(robot, convention, tol=tol)
 
-
-def _restore(chain, qlim, names, name, unit, configs, links, convention) -> SerialRobot:
+def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=()) -> SerialRobot:
     robot = object.__new__(SerialRobot)
-    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention)
+    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention, visuals)
     return robot
 
 

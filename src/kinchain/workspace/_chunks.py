@@ -30,6 +30,13 @@ def fibonacci_sphere(k: int) -> np.ndarray:
 
     Point j has z = 1 - (2 j + 1) / k and azimuth j * pi * (3 - sqrt(5)); every
     point stands for the same area 4 pi / k of the sphere.
+
+    Examples
+    --------
+    >>> from kinchain import workspace
+    >>> d = workspace.fibonacci_sphere(200)
+    >>> d.shape, bool(np.allclose(np.linalg.norm(d, axis=1), 1.0)), float(d[0, 2])
+    ((200, 3), True, 0.995)
     """
     j = np.arange(k, dtype=np.float64)
     z = 1.0 - (2.0 * j + 1.0) / k

@@ -114,7 +114,7 @@ class _Map:
             for another robot, or is partial (without ``partial=True``).
         """
         try:
-            with np.load(str(path), allow_pickle=False) as z:
+            with open(path, "rb") as f, np.load(f, allow_pickle=False) as z:   # our handle: closed on any error
                 data = {k: z[k] for k in z.files}
             meta = json.loads(str(data.pop("meta")))
             kind, fmt = meta["kind"], meta["format"]

@@ -38,6 +38,7 @@ LAYERS = {
     "kinchain.models": 8,
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
+    "kinchain.workspace": 9,
     "kinchain.plot": 10,
     "kinchain.view": 10,
     "kinchain.cli": 11,
@@ -51,7 +52,8 @@ ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.plot"),
     ("kinchain.robot.serial", "kinchain.traj"),
 }
-HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro", "meshcat", "playwright", "IPython")
+HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro", "meshcat", "playwright", "IPython",
+         "dask", "distributed")
 
 
 def _module_name(path: pathlib.Path) -> str:

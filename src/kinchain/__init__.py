@@ -32,7 +32,7 @@ __version__ = "0.2.0.dev0"
 
 __all__ = ["so3", "se3", "FrameTree", "UnknownFrameError", "Link", "SerialRobot", "IKResult",
            "IKSolutions", "JointLimitWarning", "Visual", "load_robot", "models", "traj", "plot", "io", "symbolic",
-           "__version__"]
+           "view", "workspace", "__version__"]
 
 # Names re-exported from a submodule: name -> (module, attribute); resolved on first access.
 # Submodules themselves need no entry: any public `kinchain.<name>` module is found by name.

@@ -335,3 +335,28 @@ def test_plot_slice_shows_the_map_layer(arm2r):
     with pytest.raises(ValueError, match="`kind` must be 'slice' or '3d'"):
         plot.workspace(m, kind="top")
     plt.close("all")
+
+
+def test_seven_joint_capability_sweeps_the_free_joint(rng):
+    """Panda: method 'ik_all' holds q7 at `free_samples` values; the map equals that sweep done by hand,
+    every accepted pose has an FK-verified in-limit solution, and numerical IK agrees on nearly every pose."""
+    panda = models.panda()
+    c = workspace.capability(panda, 0.3, directions=8, rolls=2, envelope=20_000, free_samples=12, workers=1)
+    assert c.method == "ik_all" and c.params["free_samples"] == 12
+    free = np.linspace(*panda.qlim[6], 12)
+    tried = np.argwhere(c.tried)
+    agree = total = 0
+    for ijk in tried[rng.choice(len(tried), size=5, replace=False)]:
+        T = _documented_poses(c.origin + (ijk + 0.5) * c.voxel, c.directions, c.rolls).reshape(-1, 4, 4)
+        sol = panda.ik_all(T[:, None], free=free)                       # (P, 12, k, 7)
+        inl = sol.within_limits.reshape(len(T), -1)
+        ok = inl.any(axis=-1)
+        q = sol.q.reshape(len(T), -1, 7)[np.arange(len(T)), np.argmax(inl, axis=-1)][ok]
+        assert panda.within_limits(q).all()
+        np.testing.assert_allclose(panda.fk(q), T[ok], atol=1e-8)
+        np.testing.assert_array_equal(c.solved[tuple(ijk)], ok.reshape(len(c.directions), c.rolls).sum(axis=-1))
+        num = np.asarray(panda.ik(T, method="numerical", restarts=30, rng=0).success)
+        agree += int(np.sum(num == ok))
+        total += len(T)
+    assert total > 0 and agree >= 0.9 * total, (agree, total)     # 78 of 80 when written
+    assert 0 < c.ik_solved < c.ik_tried

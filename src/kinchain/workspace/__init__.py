@@ -227,7 +227,7 @@ def _method(robot, method):
         if method not in ("ik_all", "ik"):
             raise ValueError(f"`method` must be 'ik_all' or 'ik'; got {method!r}.")
         return method
-    if robot.n > 6:
+    if robot.n > 7:
         return "ik"
     try:
         with warnings.catch_warnings():
@@ -238,11 +238,24 @@ def _method(robot, method):
     return "ik_all"
 
 
+def _free_values(robot, method, count):
+    """The swept values of a 7-joint arm's free joint for method "ik_all" (None otherwise)."""
+    if method != "ik_all" or robot.n != 7:
+        return None
+    from ..robot import analytic
+
+    j = analytic.default_free_joint(robot.chain)
+    lo, hi = robot.qlim[j]
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return tuple(np.linspace(-np.pi, np.pi, count, endpoint=False).tolist())
+    return tuple(np.linspace(lo, hi, count).tolist())
+
+
 def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int = 12,
                bounds: ArrayLike | None = None, seed: int = 0, client=None, progress=None, chunk: int | None = None,
                envelope: int = 10**6, method: str | None = None, ik_options: dict | None = None,
                workers: int | None = None, path=None, resume: bool = False,
-               connect_timeout: float = 10.0) -> CapabilityMap:
+               connect_timeout: float = 10.0, free_samples: int = 32) -> CapabilityMap:
     """Zacharias' capability map: per voxel centre, the share of `directions` x `rolls` poses IK solves.
 
     Direction k is ``fibonacci_sphere(directions)[k]``; its poses have the tool
@@ -250,7 +263,11 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     (docs/workspace.md gives the frame). Chains with a closed form use
     `robot.ik_all` (a pose counts as solved when a solution is valid and within
     the limits), others batched `robot.ik` (FK-verified, within limits).
-    Voxels outside the FK envelope (`reachability` with `envelope` samples,
+    7-joint arms with a closed form (Panda, iiwa: `robot.ik_all(T, free=...)`)
+    sweep their free joint over `free_samples` evenly spread values within its
+    limits: a pose counts as solved when one of them gives a valid in-limit
+    solution (a lower bound, as numerical IK's map is, at a small fraction of
+    its cost). Voxels outside the FK envelope (`reachability` with `envelope` samples,
     dilated by one voxel) are not tried.
 
     Parameters
@@ -268,7 +285,13 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     envelope : int
         FK samples of the envelope (10**6).
     method : {"ik_all", "ik"}, optional
-        Default `ik_all` when the chain has a closed form (6 joints or fewer).
+        Default `ik_all` when the chain has a closed form (6 joints or fewer, or
+        7 joints with one held: swept, see `free_samples`).
+    free_samples : int
+        7-joint arms with ``method="ik_all"``: values of the free joint
+        (``robot.ik_all``'s default one) tried per pose, endpoints of its limits
+        included ([-pi, pi) when unlimited). One pose then costs `free_samples`
+        closed-form problems; ``ik_tried`` still counts poses.
     ik_options : dict, optional
         Keywords for `robot.ik` (e.g. ``{"restarts": 20}``); its random restarts
         draw from the chunk's seed.
@@ -297,7 +320,11 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     bad = sorted(set(opts) & {"rng", "progress", "degrees"})
     if bad:
         raise ValueError(f"`ik_options` may not set {', '.join(bad)} (the map seeds each chunk itself).")
-    chunk = (2**17 if method == "ik_all" else 2**12) if chunk is None else _count(chunk, "chunk")
+    free = _free_values(robot, method, _count(free_samples, "free_samples"))
+    if chunk is None:
+        chunk = 2**12 if method == "ik" else 2**17 if free is None else max(2**18 // len(free), 1)
+    else:
+        chunk = _count(chunk, "chunk")
     own = False
     if client is not None:
         client, own = _engine.connect(client, connect_timeout)
@@ -307,10 +334,12 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
         tried = _dilate(env.reachable)
         grid = _chunks.Grid(env.origin, voxel, env.shape)
         task = _chunks.CapabilityTask(grid, np.flatnonzero(tried), max(1, chunk // (k * r)), seed,
-                                      _chunks.fibonacci_sphere(k), r, method, tuple(sorted(opts.items())))
+                                      _chunks.fibonacci_sphere(k), r, method, tuple(sorted(opts.items())), free)
         params = {"kind": "capability", "unit": robot.unit, "voxel": voxel, "directions": k, "rolls": r,
                   "bounds": None if b is None else b.tolist(), "seed": seed, "chunk": chunk, "envelope": envelope,
                   "method": method, "ik_options": opts, "shape": list(grid.shape), "origin": grid.origin.tolist()}
+        if free is not None:
+            params["free_samples"] = len(free)
         arrays: dict[str, Any] = {"solved": np.zeros(grid.shape + (k,), np.int32)}
         run = _Run(CapabilityMap, robot, params, max(task.nchunks, 1), arrays, path, resume)
         if task.nchunks == 0:

@@ -170,6 +170,7 @@ class CapabilityTask:
     rolls: int
     method: str               # "ik_all" or "ik"
     ik_options: tuple         # sorted (key, value) pairs for robot.ik
+    free: tuple | None = None  # 7-joint arms with method "ik_all": the swept values of the free joint
 
     @property
     def nchunks(self) -> int:
@@ -247,7 +248,9 @@ def capability_chunk(i: int, task: CapabilityTask, robot, single_thread: bool = 
     T = capability_poses(task, flat)
     K, r = len(task.directions), task.rolls
     Tf = T.reshape(-1, 4, 4)
-    if task.method == "ik_all":
+    if task.method == "ik_all" and task.free is not None:   # 7 joints: a sweep over the self-motion
+        ok = np.any(robot.ik_all(Tf[:, None], free=np.asarray(task.free)).within_limits, axis=(-2, -1))
+    elif task.method == "ik_all":
         ok = np.any(robot.ik_all(Tf).within_limits, axis=-1)
     else:
         opts = dict(task.ik_options)

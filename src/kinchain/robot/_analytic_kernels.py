@@ -315,8 +315,10 @@ def _pieper(G, T, tol, Q, F, B, t, P, V8, C8, S8, Z8):
     P, status = _target_m(G[40:52], T, P)
     if status:
         return status
-    _pieper_core(_v(G, 4), _v(G, 7), _v(G, 10), _v(G, 13), _v(G, 16), _v(G, 19), _v(G, 28), _v(G, 64),
-                 _v(G, 67), _v(G, 94), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, C8, S8, Z8)
+    w1, w2, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
+        (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
+    _pieper_core(w1, w2, w3, w4, w5, w6, (G[28], G[29], G[30]), (G[64], G[65], G[66]), (G[67], G[68], G[69]),
+                 (G[94], G[95], G[96]), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, C8, S8, Z8)
     A3 = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
     for k in range(8):
         if k % 2 == 0:   # slots 2m and 2m + 1 differ in the wrist only: joints 1-3 (e_1 e_2 e_3) once per pair
@@ -327,11 +329,11 @@ def _pieper(G, T, tol, Q, F, B, t, P, V8, C8, S8, Z8):
 
 def _prefix3(G, V, C, S):
     """e_1 e_2 e_3 of a Pieper candidate (12 numbers), joint 3 prismatic when G[1] == 1."""
-    A = _motion_cs(_v(G, 4), _v(G, 22), C[0], S[0])
-    A = _compose(A, _motion_cs(_v(G, 7), _v(G, 25), C[1], S[1]))
+    A = _motion_cs((G[4], G[5], G[6]), (G[22], G[23], G[24]), C[0], S[0])
+    A = _compose(A, _motion_cs((G[7], G[8], G[9]), (G[25], G[26], G[27]), C[1], S[1]))
     if G[1] == 1.0:
-        return _compose(A, _motion(_v(G, 10), _v(G, 28), V[2], True))
-    return _compose(A, _motion_cs(_v(G, 10), _v(G, 28), C[2], S[2]))
+        return _compose(A, _motion((G[10], G[11], G[12]), (G[28], G[29], G[30]), V[2], True))
+    return _compose(A, _motion_cs((G[10], G[11], G[12]), (G[28], G[29], G[30]), C[2], S[2]))
 
 
 def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, C8, S8, Z8):
@@ -378,9 +380,11 @@ def _ur(G, T, tol, Q, F, B, t, P, V, C, Sn):
     P, status = _target_m(G[40:52], T, P)
     if status:
         return status
-    w1, wp, w3, w4, w5, w6 = _v(G, 4), _v(G, 7), _v(G, 10), _v(G, 13), _v(G, 16), _v(G, 19)
-    r1, r2, r3, r4, r5, r6 = _v(G, 22), _v(G, 25), _v(G, 28), _v(G, 31), _v(G, 34), _v(G, 37)
-    o, d, x4 = _v(G, 64), G[70:76], _v(G, 97)
+    w1, wp, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
+        (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
+    r1, r2, r3, r4, r5, r6 = (G[22], G[23], G[24]), (G[25], G[26], G[27]), (G[28], G[29], G[30]), \
+        (G[31], G[32], G[33]), (G[34], G[35], G[36]), (G[37], G[38], G[39])
+    o, d, x4 = (G[64], G[65], G[66]), G[70:76], (G[97], G[98], G[99])
     pt_o = _pt(P, o)
     th_a, th_b, f1 = _pk4(w1, _sub(pt_o, r1), wp, _dot(wp, _sub(o, r1)), -d[0])
     g6 = _mv(P, w6)
@@ -441,13 +445,14 @@ def _unit_perp(w):
     return _mul(x, 1.0 / math.sqrt(_dot(x, x)))
 
 
-def _free(G, T, fval, tol, Q, F, B, t, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn):
+def _free(G, T, fval, tol, Q, F, B, t, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn, prune):
     """Kernel 3: a 6- or 7-joint arm whose six (remaining) joints have a spherical wrist or shoulder.
 
     G (analytic._pack_free): 0 code 3, 1 n, 2 length scale, 3 fixed joint j (-1: none), 4 side
     (0: the axes after j move with joint j, 1: those before it), 5 inverse chain (spherical
     shoulder), 6:10 label slots, 10:31 axes w, 31:52 points r (n x 3), 52:64 inv(M), 64:76 M,
-    76:83 joint values meaning q = 0, 83:97 qlim rows, 97:104 revolute. fval: joint value of j."""
+    76:83 joint values meaning q = 0, 83:97 qlim rows, 97:104 revolute. fval: joint value of j.
+    prune: candidates outside the limits skip the FK re-check (see `_finish_n`)."""
     P, status = _target_m(G[52:64], T, P)
     if status:
         return status
@@ -489,17 +494,30 @@ def _free(G, T, fval, tol, Q, F, B, t, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn
             V[idx[i]] = -V8[k, i] if rev else V8[k, i]
             C[idx[i]] = C8[k, i]
             Sn[idx[i]] = -S8[k, i] if rev else S8[k, i]
-        status |= _finish_n(G, n, T, V, C, Sn, Z8[k], tol, Q, F, B, t, k)
+        status |= _finish_n(G, n, T, V, C, Sn, Z8[k], tol, Q, F, B, t, k, prune)
     return status
 
 
-def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k):
-    """_finish for kernel 3's layout and n revolute joints (FK of the whole chain, the fixed joint included)."""
+def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k, prune):
+    """_finish for kernel 3's layout and n revolute joints (FK of the whole chain, the fixed joint included).
+
+    prune (robot.ik's sweep, `_nearest_free`): a candidate outside the joint limits is not re-checked;
+    Q keeps its wrapped joint values (a seed for the numerical solver), F is +inf, B all False."""
     for i in range(n):
         if math.isnan(V[i]):          # no candidate in this slot (an unreachable root)
             for m in range(n):
                 Q[t, k, m] = math.nan
             F[t, k, 0], F[t, k, 1], F[t, k, 2] = math.nan, math.nan, math.nan
+            B[t, k, 0], B[t, k, 1], B[t, k, 2] = False, False, False
+            return 0
+    if prune:
+        inside = True
+        for i in range(n):
+            q = _wrap1(V[i] - G[76 + i], G[83 + 2 * i], G[84 + 2 * i], G[97 + i] == 1.0)
+            inside = inside and (G[83 + 2 * i] <= q <= G[84 + 2 * i])
+            Q[t, k, i] = q
+        if not inside:
+            F[t, k, 0], F[t, k, 1], F[t, k, 2] = math.inf, math.inf, math.inf
             B[t, k, 0], B[t, k, 1], B[t, k, 2] = False, False, False
             return 0
     A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
@@ -568,7 +586,7 @@ def _solve_free(G, T, fv, tol, Q, F, B):
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     for t in range(T.shape[0]):   # scratch arrays allocated once per call, not per target
         status |= _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t, P, W, R, D, idx,
-                        V8, C8, S8, Z8, V, C, Sn)
+                        V8, C8, S8, Z8, V, C, Sn, False)
     return status
 
 
@@ -578,7 +596,7 @@ def _solve_free1(G, T, fval, tol, Q, F, B):
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
     V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
-    return _free(G, T, fval, tol, Q, F, B, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn)
+    return _free(G, T, fval, tol, Q, F, B, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn, False)
 
 
 def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
@@ -627,6 +645,96 @@ def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
     return missing
 
 
+def _near_slot(Q, B, k, n, S, st, qlim, rev, limits, out, t):
+    """Distance (largest joint difference) of usable slot k of Q (1, 8, n) to start S[st], inf if not usable;
+    with `out`, also writes its joint values (turned by whole turns towards the start) to out[t, :n]."""
+    if not (B[0, k, 1] if limits else B[0, k, 0]):
+        return math.inf
+    d = 0.0
+    for i in range(n):
+        x = Q[0, k, i]
+        if rev[i]:
+            alt = x + 2.0 * math.pi * math.floor((S[st, i] - x) / (2.0 * math.pi) + 0.5)
+            if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
+                x = alt
+        if t >= 0:
+            out[t, i] = x
+        d = max(d, abs(x - S[st, i]))
+    return d
+
+
+def _nearest_free(G, T, S, grid, qlim, rev, limits, tol, tol_pos, tol_rot, out, seed):
+    """robot.ik's closed form on a 7-joint arm (analytic.nearest): per target T[t], the usable solution
+    nearest to its start S[t] (or S[0]) with the fixed joint at the start's value; if there is none, the
+    values `grid` (sorted joint values q of the fixed joint) are tried nearest to the start's value first,
+    and the first value with a usable solution gives the answer (its solution nearest to the start). out
+    (N, n + 5) in IKResult's layout as `_pick` fills it; for targets without a usable solution seed[t] gets
+    the candidate of least limit violation, clipped into the limits (NaN if there was none). Returns the
+    number of targets without success, or -1 - t for a target T[t] that is not a rigid transform."""
+    N, n, j, K = T.shape[0], int(G[1]), int(G[3]), grid.shape[0]
+    off = G[76 + j]
+    P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
+    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
+    Q1, F1, B1 = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
+    missing = 0
+    for t in range(N):
+        st = t if S.shape[0] > 1 else 0
+        f0 = S[st, j]
+        best, kb = math.inf, -1
+        worst = math.inf                 # least limit violation among the pruned candidates (the seed)
+        for i in range(n):
+            seed[t, i] = math.nan
+        hi = 0
+        while hi < K and grid[hi] < f0:
+            hi += 1
+        lo = hi - 1
+        m = -1                           # m = -1: the start's own value, then the grid nearest-first
+        while True:
+            if m == -1:
+                f = f0
+            elif hi >= K and lo < 0:
+                break
+            elif hi >= K or (lo >= 0 and f0 - grid[lo] <= grid[hi] - f0):
+                f = grid[lo]
+                lo -= 1
+            else:
+                f = grid[hi]
+                hi += 1
+            m += 1
+            if _free(G, T[t], f + off, tol, Q1, F1, B1, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn,
+                     limits) & 1:
+                return -1 - t
+            for k in range(8):
+                d = _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits, out, -1)
+                if d < best:
+                    best, kb = d, k
+                    _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits, out, t)
+                    out[t, n + 3], out[t, n + 4] = F1[0, k, 0], F1[0, k, 1]
+                elif d == math.inf and limits and not math.isnan(Q1[0, k, 0]) and F1[0, k, 2] == math.inf:
+                    v = 0.0
+                    for i in range(n):
+                        v += max(qlim[i, 0] - Q1[0, k, i], 0.0) + max(Q1[0, k, i] - qlim[i, 1], 0.0)
+                    if v < worst:
+                        worst = v
+                        for i in range(n):
+                            seed[t, i] = min(max(Q1[0, k, i], qlim[i, 0]), qlim[i, 1])
+            if kb >= 0:
+                break                    # the nearest value of the fixed joint that has a solution
+        out[t, n], out[t, n + 1] = 0.0, 0.0
+        if kb < 0:
+            for i in range(n):
+                out[t, i] = math.nan
+            out[t, n + 2], out[t, n + 3], out[t, n + 4] = 0.0, math.nan, math.nan
+            missing += 1
+            continue
+        ok = out[t, n + 3] <= tol_pos and out[t, n + 4] <= tol_rot
+        out[t, n + 2] = 1.0 if ok else 0.0
+        if not ok:
+            missing += 1
+    return missing
+
+
 def _solve_pieper(G, T, tol, Q, F, B):
     status = 0
     P = np.empty(12)
@@ -644,11 +752,14 @@ def _solve_ur(G, T, tol, Q, F, B):
     return status
 
 
-_INLINE = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt")
-_CALLED = ("_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2",
+# No Numba IR inlining (inline="always" compiled each helper again into every caller) and no helper
+# called with literal offsets (``_v(G, 4)`` compiled once per literal): first compile ~1 s shorter.
+_INLINE: tuple = ()
+_CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
+           "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2",
            "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur",
            "_inv12", "_closest", "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free",
-           "_solve_free", "_solve_free1", "_pick")
+           "_solve_free", "_solve_free1", "_pick", "_near_slot", "_nearest_free")
 
 
 def load():
@@ -666,5 +777,5 @@ def load():
         _state["kernels"] = False
         return None
     _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],
-                        "pick": g["_pick"]}
+                        "pick": g["_pick"], "nearest_free": g["_nearest_free"]}
     return _state["kernels"]

@@ -53,6 +53,7 @@ import numpy as np
 
 from .._checks import as_batch, as_float_array, check_finite
 from . import fk as _fk
+from ._jit import run_split
 from ._analytic_solvers import (_perp, _pieper_order, _rotmat, _solve_parallel3, _solve_pieper_general,
                                 _solve_pieper_intersect, _solve_pieper_parallel, _solve_planar, _unit_perp)
 from .chain import Chain
@@ -856,7 +857,14 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
     else:
         start = robot._q(q0)
     free: float | np.ndarray | None = None
+    seed = None
     if plan.family == "seven":
+        fast = _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits)
+        if fast is not None:
+            out, batch, missing, seed = fast
+            if missing:
+                _fill_missing(plan, robot, T, out, batch, start, seed, joint_limits, fill)
+            return out, batch, missing
         f = start[..., plan.data["default_free"]]
         free = float(f) if f.ndim == 0 else f
     sol = ik_all(chain, T, qlim=qlim, free=free)
@@ -876,16 +884,128 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
                                   float(tol_rot), out)
     else:
         missing = _pick_numpy(Q, F, B, S, qlim, rev, joint_limits, tol_pos, tol_rot, out)
+    if missing and plan.family == "seven":
+        missing, seed = _sweep_numpy(plan, robot, T, S, out, batch, sol.free_joint, tol_pos, tol_rot, joint_limits)
     if missing:
-        miss = np.isnan(out[:, 0])                   # no usable solution: q0 (clipped) and its own errors
-        if miss.any():
-            Sm = np.broadcast_to(S, (Q.shape[0], n))[miss]
-            q_miss = np.clip(Sm, qlim[:, 0], qlim[:, 1]) if joint_limits else Sm
-            out[miss, :n] = q_miss
-            if fill:
-                Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[miss]
-                out[miss, n + 3], out[miss, n + 4], _ = _recheck(chain, q_miss, Tm, plan.geo.scale, False)
+        _fill_missing(plan, robot, T, out, batch, S, seed, joint_limits, fill)
     return out, batch, int(missing)
+
+
+SWEEP = 32   # 7-joint arms: values of the fixed joint tried by robot.ik when q0's own value gives nothing
+
+
+def _sweep_grid(plan, qlim, j):
+    """The fixed joint's sweep values (sorted): the midpoints of SWEEP equal cells of its limits."""
+    last = plan.data.get("sweep_last")
+    if last is not None and last[0] is qlim:          # the same robot calling again
+        return last[1]
+    lo, hi = (float(x) for x in qlim[j])
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        lo, hi = max(lo, -math.pi), min(hi, math.pi)
+    grid = lo + (np.arange(SWEEP) + 0.5) * ((hi - lo) / SWEEP)
+    if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:
+        plan.data["sweep_last"] = (qlim, grid)
+    return grid
+
+
+def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
+    """`nearest` for a 7-joint arm in one compiled call (q0's value, then the sweep); None if it does not apply."""
+    kernels = _KERNELS[0]
+    if kernels is None:
+        return None
+    j = plan.data["default_free"]
+    sub = plan.data["free"][j]
+    if sub.data.get("kernel") != 3:
+        return None
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4):
+        batch, Tf = (), T.reshape(1, 4, 4)
+    else:
+        try:
+            T = as_batch(T, "T", (4, 4))
+        except (TypeError, ValueError):
+            return None
+        batch, Tf = T.shape[:-2], T.reshape(-1, 4, 4)
+    n, qlim = robot.n, robot.qlim
+    if start.ndim == 1:
+        S = start.reshape(1, n) if start.flags.c_contiguous else np.ascontiguousarray(start).reshape(1, n)
+    elif start.shape[:-1] == batch:
+        S = np.ascontiguousarray(start.reshape(-1, n))
+    else:
+        return None
+    Tf = Tf if Tf.flags.c_contiguous else np.ascontiguousarray(Tf)
+    rev = plan.data.get("revolute")
+    if rev is None:
+        rev = plan.data["revolute"] = ~plan.geo.prismatic
+    G, grid = _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j)
+    N = Tf.shape[0]
+    out, seed = np.empty((N, n + 5)), np.empty((N, n))
+    kernel, limits = kernels["nearest_free"], bool(joint_limits)
+    tp, tr = float(tol_pos), float(tol_rot)
+    if N == 1:                       # one target: no thread split
+        m = kernel(G, Tf, S, grid, qlim, rev, limits, 1e-9, tp, tr, out, seed)
+        return None if m < 0 else (out, batch, m, seed)
+
+    def block(a, b):
+        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, qlim, rev, limits, 1e-9, tp, tr,
+                   out[a:b], seed[a:b])
+        return m if m >= 0 else m - a
+
+    counts = run_split(block, N, 256)
+    if min(counts) < 0:
+        return None                  # a target that is not a rigid transform: the general path says which
+    return out, batch, int(sum(counts)), seed
+
+
+def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limits):
+    """The NumPy twin of the kernel's sweep for the targets `nearest` left without a solution (out updated)."""
+    n, qlim = robot.n, robot.qlim
+    miss = out[:, n + 2] < 0.5
+    idx = np.flatnonzero(miss)
+    Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[idx]
+    Sm = np.ascontiguousarray(np.broadcast_to(S, (out.shape[0], n))[idx])
+    grid = _sweep_grid(plan, qlim, j)
+    sol = ik_all(robot.chain, Tm[:, None], qlim=qlim, free=grid)
+    M = idx.size
+    Q, F, B = sol._Q.reshape(M, len(grid), -1, n), sol._F.reshape(M, len(grid), -1, 3), sol._B.reshape(
+        M, len(grid), -1, 3)
+    # the kernel's order: the fixed joint's values nearest to the start's first; the first with a usable solution
+    order = np.argsort(np.abs(grid - Sm[:, j:j + 1]), axis=-1, kind="stable")
+    usable = (B[..., 1] if joint_limits else B[..., 0]).any(axis=-1)
+    first = order[np.arange(M), np.argmax(np.take_along_axis(usable, order, axis=-1), axis=-1)]
+    rows = np.arange(M)
+    part = np.empty((M, n + 5))
+    _pick_numpy(Q[rows, first], F[rows, first], B[rows, first], Sm, qlim,
+                plan.data.get("revolute", ~plan.geo.prismatic), joint_limits, tol_pos, tol_rot, part)
+    Q, B = Q.reshape(M, -1, n), B.reshape(M, -1, 3)
+    found = ~np.isnan(part[:, 0])
+    out[idx[found]] = part[found]
+    seed = np.full((out.shape[0], n), np.nan)
+    if joint_limits:   # a seed for the numerical solver: the valid candidate of least limit violation, clipped
+        with np.errstate(invalid="ignore"):
+            v = (np.maximum(qlim[:, 0] - Q, 0.0) + np.maximum(Q - qlim[:, 1], 0.0)).sum(axis=-1)
+        v = np.where(B[..., 0], v, np.inf)
+        k = np.argmin(v, axis=-1)
+        has = np.isfinite(v[np.arange(M), k])
+        seed[idx[has]] = np.clip(Q[np.arange(M), k][has], qlim[:, 0], qlim[:, 1])
+    return int(np.count_nonzero(out[:, n + 2] < 0.5)), seed
+
+
+def _fill_missing(plan, robot, T, out, batch, S, seed, joint_limits, fill):
+    """Targets without a usable solution: q0 (clipped) and its own FK errors (fill), else the seed (for the
+    numerical solver: the sweep's candidate of least limit violation, clipped, where there is one) and NaN."""
+    chain, qlim, n = robot.chain, robot.qlim, robot.n
+    miss = np.isnan(out[:, 0])
+    if not miss.any():
+        return
+    Sm = np.broadcast_to(S, (out.shape[0], n))[miss]
+    q_miss = np.clip(Sm, qlim[:, 0], qlim[:, 1]) if joint_limits else Sm
+    if fill:
+        out[miss, :n] = q_miss
+        Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[miss]
+        out[miss, n + 3], out[miss, n + 4], _ = _recheck(chain, q_miss, Tm, plan.geo.scale, False)
+    else:
+        sd = None if seed is None else seed[miss]
+        out[miss, :n] = q_miss if sd is None else np.where(np.isnan(sd[:, :1]), q_miss, sd)
 
 
 def _pick_numpy(Q, F, B, S, qlim, rev, joint_limits, tol_pos, tol_rot, out):

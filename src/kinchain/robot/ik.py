@@ -324,6 +324,8 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
             rest = out[:, robot.n + 2] < 0.5      # the numerical solver, from the closed form's pick or q0
             Tf = np.broadcast_to(_targets(T)[0], (out.shape[0], 4, 4))
             one = batch == ()                    # one target keeps the numerical solver's latency path
+            if backend is None and not one and _jac._K[0] is None and np.count_nonzero(rest) <= NUMPY_REST:
+                backend = "numpy"                # a few left over: no first compile of the numerical kernels
             res = ik(robot, Tf[0] if one else Tf[rest], out[0, :robot.n] if one else out[rest, :robot.n],
                      method="numerical", mask=mask, tol_pos=tol_pos, tol_rot=tol_rot, max_iter=max_iter,
                      restarts=restarts, rng=rng, joint_limits=joint_limits, progress=progress, backend=backend,
@@ -340,6 +342,11 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
                 _raise_bad_target(Tf, 0, batch)
             return IKResult(Out, robot.n, batch)
     return _solve(robot, s, Tf, batch, Q0, rng, progress, backend)
+
+
+# A batch whose closed form leaves at most this many targets to the numerical solver solves them on NumPy
+# while the numerical kernels are not loaded in the process (their first compile takes seconds).
+NUMPY_REST = 64
 
 
 def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame):

@@ -241,3 +241,79 @@ def test_errors(panda):
         panda.ik_all(T, free=np.nan)
     with pytest.raises(TypeError, match=r"`free` must be array_like of numbers; got str"):
         panda.ik_all(T, free="q7")
+
+
+def _load_kernels(robot, T):
+    analytic.ik_all(robot.chain, T[:1], qlim=robot.qlim, backend="numba")
+
+
+def _numpy_only(monkeypatch):
+    from kinchain.robot import _analytic_kernels
+
+    monkeypatch.setattr(analytic, "_KERNELS", [None])
+    monkeypatch.setattr(_analytic_kernels, "load", lambda: None)
+
+
+def _outside_self_motion(robot, n_targets, seed):
+    """Targets from random in-limit q whose closed form at the mid-limits value of the free joint has no
+    in-limit solution (checked with ik_all itself, the independent part being FK of what robot.ik returns)."""
+    j = analytic.default_free_joint(robot.chain)
+    mid = robot.qlim.mean(axis=1)
+    q = robot.random_q(4 * n_targets, rng=np.random.default_rng(seed))
+    T = robot.fk(q)
+    at_mid = robot.ik_all(T, free=mid[j])
+    keep = ~at_mid.within_limits.any(axis=-1)
+    assert keep.sum() >= n_targets // 2, "the Panda's q7 = 0 should miss many random poses"
+    return T[keep][:n_targets], mid, j
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_ik_sweeps_the_free_joint_when_q0s_value_misses(panda_urdf, backend, monkeypatch):
+    """Poses whose self-motion excludes q0's q7 are solved by the closed form (iterations == 0), in limits."""
+    robot = panda_urdf
+    T, mid, j = _outside_self_motion(robot, 40, seed=11)
+    if backend == "numba":
+        pytest.importorskip("numba")
+        _load_kernels(robot, T)
+    else:
+        _numpy_only(monkeypatch)
+    res = robot.ik(T, mid)
+    solved = res.iterations == 0
+    assert solved.mean() > 0.9                                   # the sweep answers nearly all of them
+    assert res.success.all()
+    assert robot.within_limits(res.q).all()
+    np.testing.assert_allclose(robot.fk(res.q), T, atol=1e-9 * analytic._plan(robot.chain).geo.scale)
+    assert np.all(np.abs(res.q[solved, j] - mid[j]) > 1e-6)      # another value of q7 than q0's
+    for k in np.flatnonzero(solved)[:5]:                         # one target at a time: the same answer
+        one = robot.ik(T[k], mid)
+        assert int(one.iterations) == 0
+        np.testing.assert_allclose(one.q, res.q[k], atol=1e-12)
+
+
+def test_sweep_kernel_and_numpy_twin_pick_the_same(panda_urdf, monkeypatch):
+    pytest.importorskip("numba")
+    robot = panda_urdf
+    T, mid, _ = _outside_self_motion(robot, 60, seed=12)
+    _load_kernels(robot, T)
+    a, _, miss_a = analytic.nearest(robot, T, mid, fill=False)
+    _numpy_only(monkeypatch)
+    b, _, miss_b = analytic.nearest(robot, T, mid, fill=False)
+    n = robot.n
+    ok = a[:, n + 2] > 0.5
+    np.testing.assert_array_equal(ok, b[:, n + 2] > 0.5)
+    assert miss_a == miss_b
+    np.testing.assert_allclose(a[ok, :n], b[ok, :n], atol=1e-9)
+
+
+def test_nearest_free_value_first(panda_urdf):
+    """The sweep takes the free joint's values nearest to q0's first: no solution exists at a value of q7
+    strictly between q0's and the returned one (checked on the sweep's own grid with ik_all)."""
+    robot = panda_urdf
+    T, mid, j = _outside_self_motion(robot, 20, seed=13)
+    res = robot.ik(T, mid)
+    grid = analytic._sweep_grid(analytic._plan(robot.chain), robot.qlim, j)
+    inside = robot.ik_all(T[:, None], free=grid).within_limits.any(axis=-1)     # (targets, grid)
+    for k in np.flatnonzero(res.iterations == 0):
+        d = abs(res.q[k, j] - mid[j])
+        nearer = np.abs(grid - mid[j]) < d - 1e-9
+        assert not inside[k, nearer].any()

@@ -586,7 +586,7 @@ def _solve_free(G, T, fv, tol, Q, F, B):
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     for t in range(T.shape[0]):   # scratch arrays allocated once per call, not per target
         status |= _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t, P, W, R, D, idx,
-                        V8, C8, S8, Z8, V, C, Sn, False)
+                        V8, C8, S8, Z8, V, C, Sn, tol < 0.0)
     return status
 
 
@@ -596,7 +596,8 @@ def _solve_free1(G, T, fval, tol, Q, F, B):
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
     V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
-    return _free(G, T, fval, tol, Q, F, B, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn, False)
+    # prune is False, spelled as a run-time bool: a literal False would compile _free a second time
+    return _free(G, T, fval, tol, Q, F, B, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn, tol < 0.0)
 
 
 def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):

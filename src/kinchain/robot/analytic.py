@@ -964,7 +964,7 @@ def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limit
     Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[idx]
     Sm = np.ascontiguousarray(np.broadcast_to(S, (out.shape[0], n))[idx])
     grid = _sweep_grid(plan, qlim, j)
-    sol = ik_all(robot.chain, Tm[:, None], qlim=qlim, free=grid)
+    sol = ik_all(robot.chain, Tm[:, None], qlim=qlim, free=grid, backend="numpy")   # (no first compile)
     M = idx.size
     Q, F, B = sol._Q.reshape(M, len(grid), -1, n), sol._F.reshape(M, len(grid), -1, 3), sol._B.reshape(
         M, len(grid), -1, 3)

@@ -144,10 +144,14 @@ def bench_robot(name, n_single, n_slow, n_batch):
     # the same start for both (mid-limits), as the latency target is stated: median ratio
     q0 = default_q0(robot)
     t_kc, q = timed_loop(lambda Tk: robot.ik(Tk, q0).q, Ts)
-    rows.append(stats("kinchain ik, q0 = mid-limits (single target, loop)", t_kc, strict(robot, q, Ts)))
+    rows.append(stats("kinchain ik, q0 = mid-limits (single target, loop; method='auto')", t_kc,
+                      strict(robot, q, Ts)))
+    t_num, q = timed_loop(lambda Tk: robot.ik(Tk, q0, method="numerical").q, Ts)
+    rows.append(stats("kinchain ik, q0 = mid-limits, method='numerical'", t_num, strict(robot, q, Ts)))
     t_rtb, q = timed_loop(lambda Tk: ets.ik_LM(Tk, q0=q0, tol=1e-14, slimit=100, joint_limits=True).q, Ts)
     rows.append(stats("rtb ETS.ik_LM C++, q0 = mid-limits (tol 1e-14, restarts)", t_rtb, strict(robot, q, Ts),
-                      f"kinchain/rtb median {np.median(t_kc) / np.median(t_rtb):.2f} (target <= 0.25)"))
+                      f"kinchain/rtb median auto {np.median(t_kc) / np.median(t_rtb):.2f}, numerical "
+                      f"{np.median(t_num) / np.median(t_rtb):.2f} (target <= 0.25)"))
     claims = []
 
     def default_tol(Tk):

@@ -16,7 +16,10 @@ Arms, all from the URDF files in tests/data/urdf: UR5 (base_link -> tool0), Fran
 xArm7 (link_base -> link7). TRAC-IK's published figures (other hardware, its README) are
 printed beside them, labelled as published.
 
-Run: ``.venv/bin/python bench/ik_trac.py [--n 10000] [--arms ur5,panda] [--no-tracik]``.
+kinchain is timed with ``method="auto"`` (the default: the closed form first on the arms that have one,
+UR5, Panda with q7 free, iiwa with q3 free; the xArm7 has none) and ``method="numerical"``.
+
+Run: ``.venv/bin/python bench/ik_trac.py [--n 10000] [--arms ur5,panda] [--methods auto,numerical] [--no-tracik]``.
 """
 
 from __future__ import annotations
@@ -66,14 +69,15 @@ def summary(name, t, ok, cpu):
             float(np.median(t)), float(np.percentile(t, 99)), float(t.max())]
 
 
-def run_kinchain(robot, T, mid):
-    robot.ik(T[0], q0=mid)  # load the compiled kernels outside the timing
+def run_kinchain(robot, T, mid, method):
+    robot.ik(T[0], q0=mid, method=method)  # load the compiled kernels outside the timing
+    robot.ik(T[:2], q0=mid, method=method)
     times, Q = np.empty(len(T)), np.empty((len(T), robot.n))
     ik = robot.ik
     c0 = time.process_time()
     for k, Tk in enumerate(T):
         t0 = time.perf_counter()
-        Q[k] = ik(Tk, q0=mid, rng=k).q
+        Q[k] = ik(Tk, q0=mid, rng=k, method=method).q
         times[k] = time.perf_counter() - t0
     return times, Q, time.process_time() - c0
 
@@ -115,6 +119,8 @@ def main(argv=None):
     parser.add_argument("--arms", default=",".join(ARMS))
     parser.add_argument("--no-tracik", action="store_true")
     parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--methods", default="auto,numerical",
+                        help="robot.ik methods to time (auto: the default, closed form first where there is one)")
     args = parser.parse_args(argv)
     print(f"# bench/ik_trac.py: TRAC-IK protocol, {args.n} targets per arm ({machine_note()}, "
           f"load {open('/proc/loadavg').read().split()[:3]})")
@@ -128,8 +134,9 @@ def main(argv=None):
         robot = load_robot(path, base=base, tip=tip)
         mid = robot.qlim.mean(axis=1)
         T = robot.fk(robot.random_q(args.n, rng=np.random.default_rng(args.seed)))
-        t, Q, cpu = run_kinchain(robot, T, mid)
-        rows.append(summary(f"{name} kinchain ik", t, success(robot, Q, T), cpu))
+        for method in args.methods.split(","):
+            t, Q, cpu = run_kinchain(robot, T, mid, method)
+            rows.append(summary(f"{name} kinchain ik method={method}", t, success(robot, Q, T), cpu))
         if not args.no_tracik:
             try:
                 pytracik, solver = tracik_solver(path, base, tip, robot)

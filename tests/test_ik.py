@@ -417,13 +417,17 @@ def test_seven_joint_arm_uses_the_closed_form_at_q0s_free_joint(panda):
     assert res.success.mean() == 1.0
     check_honest(panda, res, T)
     closed = res.iterations == 0
-    # most in closed form; where q0's q7 lies outside the pose's self-motion range (no closed-form
-    # solution at that q7) the numerical solver took over, and still succeeded
-    assert closed.mean() > 0.75 and np.all(res.success[~closed])
-    np.testing.assert_allclose(res.q[closed, 6], q0[closed, 6], atol=1e-12)   # q7 held at q0's value
-    sol = panda.ik_all(T[closed], free=q0[closed, 6])
-    np.testing.assert_allclose(np.abs(res.q[closed] - q0[closed]).max(axis=-1),
-                               _nearest_in_limits(panda, sol, q0[closed]), atol=1e-12)
+    held = closed & (np.abs(res.q[:, 6] - q0[:, 6]) < 1e-12)             # q7 held at q0's value
+    # most with q7 at q0's value; where q0's q7 lies outside the pose's self-motion range (no in-limit
+    # closed-form solution at that q7) a sweep over q7 or the numerical solver took over, and succeeded
+    assert held.mean() > 0.75 and closed.mean() >= held.mean()
+    sol = panda.ik_all(T[held], free=q0[held, 6])
+    np.testing.assert_allclose(np.abs(res.q[held] - q0[held]).max(axis=-1),
+                               _nearest_in_limits(panda, sol, q0[held]), atol=1e-12)
+    other = ~held
+    if other.any():                     # only targets without an in-limit solution at q0's q7 moved it
+        at_q0 = panda.ik_all(T[other], free=q0[other, 6])
+        assert not at_q0.within_limits.any()
 
 
 def test_auto_falls_back_to_the_numerical_solver(puma):

@@ -646,22 +646,23 @@ def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
     return missing
 
 
-def _near_slot(Q, B, k, n, S, st, qlim, rev, limits, out, t):
-    """Distance (largest joint difference) of usable slot k of Q (1, 8, n) to start S[st], inf if not usable;
-    with `out`, also writes its joint values (turned by whole turns towards the start) to out[t, :n]."""
+def _near_slot(Q, B, k, n, S, st, qlim, rev, limits):
+    """Distance (largest joint difference) of usable slot k of Q (1, 8, n) to start S[st]; inf if not usable."""
     if not (B[0, k, 1] if limits else B[0, k, 0]):
         return math.inf
     d = 0.0
     for i in range(n):
-        x = Q[0, k, i]
-        if rev[i]:
-            alt = x + 2.0 * math.pi * math.floor((S[st, i] - x) / (2.0 * math.pi) + 0.5)
-            if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
-                x = alt
-        if t >= 0:
-            out[t, i] = x
-        d = max(d, abs(x - S[st, i]))
+        d = max(d, abs(_toward(Q[0, k, i], S[st, i], qlim, rev, limits, i) - S[st, i]))
     return d
+
+
+def _toward(x, s, qlim, rev, limits, i):
+    """Revolute joint i's value x turned by whole turns towards s, where that stays inside its limits."""
+    if rev[i]:
+        alt = x + 2.0 * math.pi * math.floor((s - x) / (2.0 * math.pi) + 0.5)
+        if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
+            return alt
+    return x
 
 
 def _nearest_free(G, T, S, grid, qlim, rev, limits, tol, tol_pos, tol_rot, out, seed):
@@ -707,10 +708,11 @@ def _nearest_free(G, T, S, grid, qlim, rev, limits, tol, tol_pos, tol_rot, out, 
                      limits) & 1:
                 return -1 - t
             for k in range(8):
-                d = _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits, out, -1)
+                d = _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits)
                 if d < best:
                     best, kb = d, k
-                    _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits, out, t)
+                    for i in range(n):
+                        out[t, i] = _toward(Q1[0, k, i], S[st, i], qlim, rev, limits, i)
                     out[t, n + 3], out[t, n + 4] = F1[0, k, 0], F1[0, k, 1]
                 elif d == math.inf and limits and not math.isnan(Q1[0, k, 0]) and F1[0, k, 2] == math.inf:
                     v = 0.0
@@ -760,7 +762,7 @@ _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_ro
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2",
            "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur",
            "_inv12", "_closest", "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free",
-           "_solve_free", "_solve_free1", "_pick", "_near_slot", "_nearest_free")
+           "_solve_free", "_solve_free1", "_pick", "_near_slot", "_toward", "_nearest_free")
 
 
 def load():

@@ -910,13 +910,20 @@ def _sweep_grid(plan, qlim, j):
 
 def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
     """`nearest` for a 7-joint arm in one compiled call (q0's value, then the sweep); None if it does not apply."""
-    kernels = _KERNELS[0]
-    if kernels is None:
-        return None
     j = plan.data["default_free"]
     sub = plan.data["free"][j]
     if sub.data.get("kernel") != 3:
         return None
+    kernels = _KERNELS[0]
+    if kernels is None:              # loaded here under ik_all's rule, so robot.ik compiles only what it calls
+        if not (_SPENT[0] > NUMBA_AFTER_SECONDS or "numba" in sys.modules
+                or (isinstance(T, np.ndarray) and T.size >= 16 * NUMBA_MIN_BATCH)):
+            return None
+        from . import _analytic_kernels
+
+        kernels = _KERNELS[0] = _analytic_kernels.load()
+        if kernels is None:
+            return None
     if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4):
         batch, Tf = (), T.reshape(1, 4, 4)
     else:

@@ -305,15 +305,21 @@ def test_sweep_kernel_and_numpy_twin_pick_the_same(panda_urdf, monkeypatch):
     np.testing.assert_allclose(a[ok, :n], b[ok, :n], atol=1e-9)
 
 
-def test_nearest_free_value_first(panda_urdf):
-    """The sweep takes the free joint's values nearest to q0's first: no solution exists at a value of q7
-    strictly between q0's and the returned one (checked on the sweep's own grid with ik_all)."""
+def test_sweep_takes_the_first_value_with_a_solution(panda_urdf):
+    """The sweep tries the free joint's values coarse to fine, nearest to q0's first at each level, and
+    answers with the first that has an in-limit solution: none exists at a value tried before the returned
+    one (checked on the sweep's own grid with ik_all), and the order visits every grid value once."""
     robot = panda_urdf
     T, mid, j = _outside_self_motion(robot, 20, seed=13)
     res = robot.ik(T, mid)
     grid = analytic._sweep_grid(analytic._plan(robot.chain), robot.qlim, j)
+    order = analytic._sweep_order(grid, np.full(len(T), mid[j]))
+    np.testing.assert_array_equal(np.sort(order, axis=-1), np.broadcast_to(np.arange(len(grid)), order.shape))
+    first4 = np.sort(grid[order[0, :4]])
+    np.testing.assert_allclose(np.diff(first4), (grid[-1] - grid[0] + grid[1] - grid[0]) / 4)   # spread first
     inside = robot.ik_all(T[:, None], free=grid).within_limits.any(axis=-1)     # (targets, grid)
-    for k in np.flatnonzero(res.iterations == 0):
-        d = abs(res.q[k, j] - mid[j])
-        nearer = np.abs(grid - mid[j]) < d - 1e-9
-        assert not inside[k, nearer].any()
+    swept = np.flatnonzero(res.iterations == 0)
+    assert swept.size > 0
+    for k in swept:
+        pos = int(np.flatnonzero(np.abs(grid[order[k]] - res.q[k, j]) < 1e-9)[0])
+        assert inside[k, order[k, pos]] and not inside[k, order[k, :pos]].any()

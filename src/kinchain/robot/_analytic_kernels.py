@@ -665,15 +665,19 @@ def _toward(x, s, qlim, rev, limits, i):
     return x
 
 
-def _nearest_free(G, T, S, grid, qlim, rev, limits, tol, tol_pos, tol_rot, out, seed):
+def _nearest_free(G, T, S, grid, level, qlim, rev, limits, tol, tol_pos, tol_rot, out, seed):
     """robot.ik's closed form on a 7-joint arm (analytic.nearest): per target T[t], the usable solution
     nearest to its start S[t] (or S[0]) with the fixed joint at the start's value; if there is none, the
-    values `grid` (sorted joint values q of the fixed joint) are tried nearest to the start's value first,
-    and the first value with a usable solution gives the answer (its solution nearest to the start). out
-    (N, n + 5) in IKResult's layout as `_pick` fills it; for targets without a usable solution seed[t] gets
-    the candidate of least limit violation, clipped into the limits (NaN if there was none). Returns the
-    number of targets without success, or -1 - t for a target T[t] that is not a rigid transform."""
+    values `grid` (sorted joint values q of the fixed joint) are tried coarse to fine (by `level`, 0 first)
+    and nearest to the start's value first within a level; the first value with a usable solution gives
+    the answer (its solution nearest to the start). out (N, n + 5) in IKResult's layout as `_pick` fills
+    it; for targets without a usable solution seed[t] gets the candidate of least limit violation, clipped
+    into the limits (NaN if there was none). Returns the number of targets without success, or -1 - t
+    for a target T[t] that is not a rigid transform."""
     N, n, j, K = T.shape[0], int(G[1]), int(G[3]), grid.shape[0]
+    nlev = 0
+    for i in range(K):
+        nlev = max(nlev, level[i] + 1)
     off = G[76 + j]
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
     V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
@@ -687,43 +691,48 @@ def _nearest_free(G, T, S, grid, qlim, rev, limits, tol, tol_pos, tol_rot, out, 
         worst = math.inf                 # least limit violation among the pruned candidates (the seed)
         for i in range(n):
             seed[t, i] = math.nan
-        hi = 0
-        while hi < K and grid[hi] < f0:
-            hi += 1
-        lo = hi - 1
-        m = -1                           # m = -1: the start's own value, then the grid nearest-first
-        while True:
-            if m == -1:
-                f = f0
-            elif hi >= K and lo < 0:
-                break
-            elif hi >= K or (lo >= 0 and f0 - grid[lo] <= grid[hi] - f0):
-                f = grid[lo]
-                lo -= 1
-            else:
-                f = grid[hi]
-                hi += 1
-            m += 1
-            if _free(G, T[t], f + off, tol, Q1, F1, B1, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn,
-                     limits) & 1:
-                return -1 - t
-            for k in range(8):
-                d = _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits)
-                if d < best:
-                    best, kb = d, k
-                    for i in range(n):
-                        out[t, i] = _toward(Q1[0, k, i], S[st, i], qlim, rev, limits, i)
-                    out[t, n + 3], out[t, n + 4] = F1[0, k, 0], F1[0, k, 1]
-                elif d == math.inf and limits and not math.isnan(Q1[0, k, 0]) and F1[0, k, 2] == math.inf:
-                    v = 0.0
-                    for i in range(n):
-                        v += max(qlim[i, 0] - Q1[0, k, i], 0.0) + max(Q1[0, k, i] - qlim[i, 1], 0.0)
-                    if v < worst:
-                        worst = v
+        start = 0
+        while start < K and grid[start] < f0:
+            start += 1
+        for lev in range(-1, nlev):      # level -1: the start's own value
+            lo, hi = start - 1, start
+            while True:
+                if lev == -1:
+                    f = f0
+                elif hi >= K and lo < 0:
+                    break
+                elif hi >= K or (lo >= 0 and f0 - grid[lo] <= grid[hi] - f0):
+                    lo -= 1
+                    if level[lo + 1] != lev:
+                        continue
+                    f = grid[lo + 1]
+                else:
+                    hi += 1
+                    if level[hi - 1] != lev:
+                        continue
+                    f = grid[hi - 1]
+                if _free(G, T[t], f + off, tol, Q1, F1, B1, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn,
+                         limits) & 1:
+                    return -1 - t
+                for k in range(8):
+                    d = _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits)
+                    if d < best:
+                        best, kb = d, k
                         for i in range(n):
-                            seed[t, i] = min(max(Q1[0, k, i], qlim[i, 0]), qlim[i, 1])
+                            out[t, i] = _toward(Q1[0, k, i], S[st, i], qlim, rev, limits, i)
+                        out[t, n + 3], out[t, n + 4] = F1[0, k, 0], F1[0, k, 1]
+                    elif d == math.inf and limits and not math.isnan(Q1[0, k, 0]) and F1[0, k, 2] == math.inf:
+                        v = 0.0
+                        for i in range(n):
+                            v += max(qlim[i, 0] - Q1[0, k, i], 0.0) + max(Q1[0, k, i] - qlim[i, 1], 0.0)
+                        if v < worst:
+                            worst = v
+                            for i in range(n):
+                                seed[t, i] = min(max(Q1[0, k, i], qlim[i, 0]), qlim[i, 1])
+                if kb >= 0 or lev == -1:
+                    break                # found (this value is the answer), or the start's value done
             if kb >= 0:
-                break                    # the nearest value of the fixed joint that has a solution
+                break
         out[t, n], out[t, n + 1] = 0.0, 0.0
         if kb < 0:
             for i in range(n):

@@ -892,6 +892,9 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
 
 
 SWEEP = 32   # 7-joint arms: values of the fixed joint tried by robot.ik when q0's own value gives nothing
+# their order, coarse to fine: 4 values spread over the range, then the 4 between them, then 8, then 16
+# (on the Panda's q7 from mid-limits starts: 3 values tried on average instead of 8 nearest-first)
+_LEVEL = np.array([0 if i % 8 == 4 else 1 if i % 8 == 0 else 2 if i % 4 == 2 else 3 for i in range(SWEEP)])
 
 
 def _sweep_grid(plan, qlim, j):
@@ -906,6 +909,12 @@ def _sweep_grid(plan, qlim, j):
     if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:
         plan.data["sweep_last"] = (qlim, grid)
     return grid
+
+
+def _sweep_order(grid, f0):
+    """Indices into `grid` in the order the sweep tries them for start values f0 (M,): (M, SWEEP)."""
+    d = np.abs(grid - np.asarray(f0)[..., None])
+    return np.lexsort((d, np.broadcast_to(_LEVEL, d.shape)), axis=-1)
 
 
 def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
@@ -949,11 +958,11 @@ def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
     kernel, limits = kernels["nearest_free"], bool(joint_limits)
     tp, tr = float(tol_pos), float(tol_rot)
     if N == 1:                       # one target: no thread split
-        m = kernel(G, Tf, S, grid, qlim, rev, limits, 1e-9, tp, tr, out, seed)
+        m = kernel(G, Tf, S, grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr, out, seed)
         return None if m < 0 else (out, batch, m, seed)
 
     def block(a, b):
-        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, qlim, rev, limits, 1e-9, tp, tr,
+        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr,
                    out[a:b], seed[a:b])
         return m if m >= 0 else m - a
 
@@ -975,8 +984,8 @@ def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limit
     M = idx.size
     Q, F, B = sol._Q.reshape(M, len(grid), -1, n), sol._F.reshape(M, len(grid), -1, 3), sol._B.reshape(
         M, len(grid), -1, 3)
-    # the kernel's order: the fixed joint's values nearest to the start's first; the first with a usable solution
-    order = np.argsort(np.abs(grid - Sm[:, j:j + 1]), axis=-1, kind="stable")
+    # the kernel's order (coarse to fine, nearest to the start's value first); the first with a usable solution
+    order = _sweep_order(grid, Sm[:, j])
     usable = (B[..., 1] if joint_limits else B[..., 0]).any(axis=-1)
     first = order[np.arange(M), np.argmax(np.take_along_axis(usable, order, axis=-1), axis=-1)]
     rows = np.arange(M)

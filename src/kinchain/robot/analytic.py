@@ -58,7 +58,7 @@ from ._analytic_solvers import (_perp, _pieper_order, _rotmat, _solve_parallel3,
                                 _solve_pieper_intersect, _solve_pieper_parallel, _solve_planar, _unit_perp)
 from .chain import Chain
 
-__all__ = ["IKSolutions", "default_free_joint", "family", "ik_all", "nearest"]
+__all__ = ["IKSolutions", "default_free_joint", "family", "ik_all", "nearest", "supported"]
 
 _GEOM_TOL = 1e-9       # relative tolerance of the structure tests (parallel, intersecting)
 _SUPPORTED = ("6 joints with a spherical wrist or a spherical shoulder (Pieper), 6 revolute joints with axes "
@@ -419,6 +419,26 @@ def _plan(chain: Chain) -> _Plan:
         raise NotImplementedError(str(plan))
     chain._cache["ik_all"] = plan
     return plan  # type: ignore[return-value]
+
+
+def supported(chain: Chain) -> bool:
+    """True when `chain` has a closed form here (what ``method="auto"`` asks first); cached, a dict lookup.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> supported(models.puma560().chain), supported(models.planar(4).chain)
+    (True, False)
+    """
+    known = chain._cache.get("ik_all_supported")
+    if known is None:
+        try:
+            _plan(chain)
+            known = True
+        except NotImplementedError:
+            known = False
+        chain._cache["ik_all_supported"] = known
+    return known
 
 
 def family(chain: Chain, free_joint: int | None = None) -> str:

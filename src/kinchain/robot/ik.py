@@ -303,6 +303,8 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
     >>> bool(res.success.all()), bool(np.allclose(puma.fk(res.q), T, atol=1e-8))
     (True, True)
     """
+    if method == "auto" and not _analytic.supported(robot.chain):
+        method = "numerical"                 # no closed form: straight to the numerical solver (and its lean path)
     if (degrees is False and (method == "numerical" or method == "numeric") and backend is None and progress is None
             and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4)):
         res = _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame)

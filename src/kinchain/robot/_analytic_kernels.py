@@ -767,11 +767,11 @@ def _solve_ur(G, T, tol, Q, F, B):
 # No Numba IR inlining (inline="always" compiled each helper again into every caller) and no helper
 # called with literal offsets (``_v(G, 4)`` compiled once per literal): first compile ~1 s shorter.
 _INLINE: tuple = ()
+_ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2",
-           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_solve_pieper", "_solve_ur",
-           "_inv12", "_closest", "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free",
-           "_solve_free", "_solve_free1", "_pick", "_near_slot", "_toward", "_nearest_free")
+           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_inv12", "_closest", "_unit_perp",
+           "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_near_slot", "_toward")
 
 
 def load():
@@ -785,7 +785,7 @@ def load():
     from ._jit import jit_into
 
     g = globals()
-    if not jit_into(g, inline=_INLINE, plain=_CALLED, error_model="numpy", fastmath={"contract"}):
+    if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"}):
         _state["kernels"] = False
         return None
     _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],

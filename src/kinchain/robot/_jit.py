@@ -26,18 +26,21 @@ __all__ = ["jit_into", "run_split", "threads"]
 _POOL: list = [None]
 
 
-def jit_into(g: dict, *, inline=(), plain=(), **options) -> bool:
+def jit_into(g: dict, *, inline=(), plain=(), internal=(), **options) -> bool:
     """Compile the named functions of module globals `g` in place; False without Numba.
 
     `inline` names are compiled with ``inline="always"`` (Numba IR inlining: only for
-    tiny helpers, it costs compile time in every caller); `options` go to every
-    ``numba.njit`` call (e.g. ``error_model="numpy"``). Every kernel is ``nogil``.
+    tiny helpers, it costs compile time in every caller); `internal` names are only ever
+    called from other kernels, so they get no CPython wrapper (``no_cpython_wrapper``:
+    less to build on a first compile); `options` go to every ``numba.njit`` call (e.g.
+    ``error_model="numpy"``). Every kernel is ``nogil``.
     """
     try:
         import numba
     except ImportError:
         return False
-    variants: tuple[tuple[tuple, dict], ...] = ((tuple(inline), {"inline": "always"}), (tuple(plain), {}))
+    variants: tuple[tuple[tuple, dict], ...] = ((tuple(inline), {"inline": "always"}), (tuple(plain), {}),
+                                                (tuple(internal), {"no_cpython_wrapper": True}))
     for names, flags in variants:
         for name in names:
             g[name] = numba.njit(cache=True, nogil=True, **flags, **options)(g[name])

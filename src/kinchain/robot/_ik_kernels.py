@@ -81,7 +81,7 @@ def kernels():
     if "k" not in _STATE:
         from ._jit import jit_into
 
-        ok = jit_into(globals(), plain=_HELPERS + _PLAIN)
+        ok = jit_into(globals(), plain=_ENTRY, internal=tuple(x for x in _HELPERS + _PLAIN if x not in _ENTRY))
         _STATE["k"] = sys.modules[__name__] if ok else None
         if ok:
             from ._jit import announce_compile
@@ -91,6 +91,7 @@ def kernels():
 
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
+_ENTRY = ('ik_batch', 'ik_path', 'first_bad_target', 'jac_one', 'jac_batch')   # called from Python
 _HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
            'normal_equations')
 _PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'fk_ref', 'pose_error',

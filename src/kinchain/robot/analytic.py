@@ -53,6 +53,7 @@ import numpy as np
 
 from .._checks import as_batch, as_float_array, check_finite
 from . import fk as _fk
+from ._jit import run_split
 from ._analytic_solvers import (_perp, _pieper_order, _rotmat, _solve_parallel3, _solve_pieper_general,
                                 _solve_pieper_intersect, _solve_pieper_parallel, _solve_planar, _unit_perp)
 from .chain import Chain
@@ -904,7 +905,7 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
     else:
         missing = _pick_numpy(Q, F, B, S, qlim, rev, joint_limits, tol_pos, tol_rot, out)
     if missing and plan.family == "seven":
-        missing, seed = _sweep_batch(plan, robot, T, S, out, batch, sol.free_joint, tol_pos, tol_rot, joint_limits)
+        missing, seed = _sweep_numpy(plan, robot, T, S, out, batch, sol.free_joint, tol_pos, tol_rot, joint_limits)
     if missing:
         _fill_missing(plan, robot, T, out, batch, S, seed, joint_limits, fill)
     return out, batch, int(missing)
@@ -937,38 +938,69 @@ def _sweep_order(grid, f0):
 
 
 def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
-    """`nearest` for one target on a 7-joint arm in one compiled call (q0's value, then the sweep); None if
-    it does not apply. Batches take ik_all's kernel and `_sweep_batch` instead: the same picks, and only the
-    kernels ik_all compiles anyway (the first compile of this one is seconds more)."""
-    if not (type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4)) or start.ndim != 1:
-        return None
+    """`nearest` for a 7-joint arm in one compiled call per block of targets (q0's value, then the sweep);
+    None if it does not apply (no kernels, other shapes: the general path, same picks)."""
     j = plan.data["default_free"]
     sub = plan.data["free"][j]
-    kernels = _KERNELS[0]
-    if kernels is None or sub.data.get("kernel") != 3:
+    if sub.data.get("kernel") != 3:
         return None
+    kernels = _KERNELS[0]
+    if kernels is None:              # loaded here under ik_all's rule, so robot.ik compiles only what it calls
+        if not (_SPENT[0] > NUMBA_AFTER_SECONDS or "numba" in sys.modules
+                or (isinstance(T, np.ndarray) and T.size >= 16 * NUMBA_MIN_BATCH)):
+            return None
+        from . import _analytic_kernels
+
+        kernels = _KERNELS[0] = _analytic_kernels.load()
+        if kernels is None:
+            return None
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4):
+        batch, Tf = (), T.reshape(1, 4, 4)
+    else:
+        try:
+            T = as_batch(T, "T", (4, 4))
+        except (TypeError, ValueError):
+            return None
+        batch, Tf = T.shape[:-2], T.reshape(-1, 4, 4)
     n, qlim = robot.n, robot.qlim
-    S = start.reshape(1, n) if start.flags.c_contiguous else np.ascontiguousarray(start).reshape(1, n)
-    Tf = T.reshape(1, 4, 4) if T.flags.c_contiguous else np.ascontiguousarray(T).reshape(1, 4, 4)
+    if start.ndim == 1:
+        S = start.reshape(1, n) if start.flags.c_contiguous else np.ascontiguousarray(start).reshape(1, n)
+    elif start.shape[:-1] == batch:
+        S = np.ascontiguousarray(start.reshape(-1, n))
+    else:
+        return None
+    Tf = Tf if Tf.flags.c_contiguous else np.ascontiguousarray(Tf)
     rev = plan.data.get("revolute")
     if rev is None:
         rev = plan.data["revolute"] = ~plan.geo.prismatic
-    out, seed = np.empty((1, n + 5)), np.empty((1, n))
-    m = kernels["nearest_free"](_kernel_params(sub, qlim, None), Tf, S, _sweep_grid(plan, qlim, j), _LEVEL, qlim,
-                                rev, bool(joint_limits), 1e-9, float(tol_pos), float(tol_rot), out, seed)
-    return None if m < 0 else (out, (), m, seed)
+    G, grid = _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j)
+    N = Tf.shape[0]
+    out, seed = np.empty((N, n + 5)), np.empty((N, n))
+    kernel, limits, tp, tr = kernels["nearest_free"], bool(joint_limits), float(tol_pos), float(tol_rot)
+    if N == 1:                       # one target: no thread split
+        m = kernel(G, Tf, S, grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr, out, seed)
+        return None if m < 0 else (out, batch, m, seed)
+
+    def block(a, b):
+        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr,
+                   out[a:b], seed[a:b])
+        return m if m >= 0 else m - a
+
+    counts = run_split(block, N, 256, blocks_per_thread=4)
+    if min(counts) < 0:
+        return None                  # a target that is not a rigid transform: the general path says which
+    return out, batch, int(sum(counts)), seed
 
 
-def _sweep_batch(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limits):
-    """The sweep for the targets `nearest` left without a solution (out updated): ik_all over the grid
-    (compiled when its kernels are loaded, never loading them), then the kernel's order and pick."""
+def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limits):
+    """The NumPy twin of the kernel's sweep for the targets `nearest` left without a solution (out updated)."""
     n, qlim = robot.n, robot.qlim
     miss = out[:, n + 2] < 0.5
     idx = np.flatnonzero(miss)
     Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[idx]
     Sm = np.ascontiguousarray(np.broadcast_to(S, (out.shape[0], n))[idx])
     grid = _sweep_grid(plan, qlim, j)
-    sol = ik_all(robot.chain, Tm[:, None], qlim=qlim, free=grid, backend="auto" if _KERNELS[0] else "numpy")
+    sol = ik_all(robot.chain, Tm[:, None], qlim=qlim, free=grid, backend="numpy")   # (no first compile here)
     M = idx.size
     Q, F, B = sol._Q.reshape(M, len(grid), -1, n), sol._F.reshape(M, len(grid), -1, 3), sol._B.reshape(
         M, len(grid), -1, 3)

@@ -36,7 +36,17 @@ def _steps():
         ("IK (ik, ik_path)", lambda: (arm.ik(T[0], backend="numba"), arm.ik(T, backend="numba"),
                                       arm.ik_path(T[:3], q[0]))),
         ("closed-form IK (ik_all)", lambda: arm.ik_all(T[:2])),
+        ("closed-form IK, 7 joints (ik_all, ik)", lambda: _seven()),
     ]
+
+
+def _seven():
+    from kinchain import models
+
+    arm = models.panda()
+    T = arm.fk(arm.random_q(2, rng=0))
+    arm.ik_all(T, free=0.0)
+    arm.ik(T)
 
 
 def _fk_all(arm, q):

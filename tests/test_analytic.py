@@ -468,3 +468,19 @@ def test_near_misses_are_polished_and_rechecked(backend, rng):
     assert np.all(np.isnan(sol.q[~sol.valid])) and not np.any(sol.singular & ~sol.valid)
     assert np.array_equal(sol.within_limits, sol.valid & np.all((sol.q >= puma.qlim[:, 0])
                                                                 & (sol.q <= puma.qlim[:, 1]), axis=-1))
+
+
+@pytest.mark.parametrize("name", ["puma560", "ur5"])
+def test_ik_one_pose_latency_path_equals_the_batch(name):
+    """robot.ik on one pose (straight through the kernels when loaded) picks what the batch picks."""
+    robot = getattr(models, name)()
+    rng = np.random.default_rng(5)
+    q = robot.random_q(20, rng=rng)
+    T = robot.fk(q)
+    q0 = np.clip(q + rng.normal(0.0, 0.05, q.shape), robot.qlim[:, 0], robot.qlim[:, 1])
+    batch = robot.ik(T, q0)
+    for k in range(len(q)):
+        one = robot.ik(T[k], q0[k])
+        assert bool(one.success) and int(one.iterations) == 0
+        np.testing.assert_allclose(one.q, batch.q[k], atol=1e-12)
+    np.testing.assert_allclose(robot.fk(batch.q), T, atol=1e-9)

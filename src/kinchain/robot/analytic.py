@@ -887,6 +887,12 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
             return out, batch, missing
         f = start[..., plan.data["default_free"]]
         free = float(f) if f.ndim == 0 else f
+    else:
+        one = _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, joint_limits)
+        if one is not None:
+            if one[2]:
+                _fill_missing(plan, robot, T, one[0], (), start, None, joint_limits, fill)
+            return one
     sol = ik_all(chain, T, qlim=qlim, free=free)
     Q, F, B = sol._Q, sol._F, sol._B
     batch = sol._shape[:-1]
@@ -990,6 +996,26 @@ def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
     if min(counts) < 0:
         return None                  # a target that is not a rigid transform: the general path says which
     return out, batch, int(sum(counts)), seed
+
+
+def _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
+    """`nearest` for one pose of a 6-joint Pieper or UR chain straight through the loaded kernels (the
+    latency path: no IKSolutions in between); None if it does not apply (then the general path)."""
+    kernels, code = _KERNELS[0], plan.data.get("kernel")
+    if (kernels is None or (code != 1 and code != 2) or type(T) is not np.ndarray or T.shape != (4, 4)
+            or T.dtype != np.float64 or not T.flags.c_contiguous or start.ndim != 1):
+        return None
+    n, qlim = robot.n, robot.qlim
+    Q, F, B = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
+    if kernels[code](_kernel_params(plan, qlim, None), T.reshape(1, 4, 4), 1e-9, Q, F, B):
+        return None                   # a near miss to polish or a bad target: the general path
+    rev = plan.data.get("revolute")
+    if rev is None:
+        rev = plan.data["revolute"] = ~plan.geo.prismatic
+    out = np.empty((1, n + 5))
+    S = start.reshape(1, n) if start.flags.c_contiguous else np.ascontiguousarray(start).reshape(1, n)
+    missing = kernels["pick"](Q, F, B, S, qlim, rev, bool(joint_limits), float(tol_pos), float(tol_rot), out)
+    return out, (), int(missing)
 
 
 def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limits):

@@ -303,6 +303,8 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
     >>> bool(res.success.all()), bool(np.allclose(puma.fk(res.q), T, atol=1e-8))
     (True, True)
     """
+    if method == "auto" and not _analytic.supported(robot.chain):
+        method = "numerical"                 # no closed form: straight to the numerical solver (and its lean path)
     if (degrees is False and (method == "numerical" or method == "numeric") and backend is None and progress is None
             and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4)):
         res = _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame)
@@ -324,6 +326,8 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
             rest = out[:, robot.n + 2] < 0.5      # the numerical solver, from the closed form's pick or q0
             Tf = np.broadcast_to(_targets(T)[0], (out.shape[0], 4, 4))
             one = batch == ()                    # one target keeps the numerical solver's latency path
+            if backend is None and not one and _jac._K[0] is None and np.count_nonzero(rest) <= NUMPY_REST:
+                backend = "numpy"                # a few left over: no first compile of the numerical kernels
             res = ik(robot, Tf[0] if one else Tf[rest], out[0, :robot.n] if one else out[rest, :robot.n],
                      method="numerical", mask=mask, tol_pos=tol_pos, tol_rot=tol_rot, max_iter=max_iter,
                      restarts=restarts, rng=rng, joint_limits=joint_limits, progress=progress, backend=backend,
@@ -340,6 +344,11 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
                 _raise_bad_target(Tf, 0, batch)
             return IKResult(Out, robot.n, batch)
     return _solve(robot, s, Tf, batch, Q0, rng, progress, backend)
+
+
+# A batch whose closed form leaves at most this many targets to the numerical solver solves them on NumPy
+# while the numerical kernels are not loaded in the process (their first compile takes seconds).
+NUMPY_REST = 64
 
 
 def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_limits, damping, mask_frame):

@@ -103,15 +103,7 @@ def _motion(w, r, v, prismatic):
     """Joint motion about/along the line (w, r) at v = 0 (product-of-exponentials factor) as 12 numbers."""
     if prismatic:
         return (1.0, 0.0, 0.0, w[0] * v, 0.0, 1.0, 0.0, w[1] * v, 0.0, 0.0, 1.0, w[2] * v)
-    x, y, z = w
-    c, s = math.cos(v), math.sin(v)
-    t = 1.0 - c
-    r00, r01, r02 = t * x * x + c, t * x * y - s * z, t * x * z + s * y
-    r10, r11, r12 = t * x * y + s * z, t * y * y + c, t * y * z - s * x
-    r20, r21, r22 = t * x * z - s * y, t * y * z + s * x, t * z * z + c
-    return (r00, r01, r02, r[0] - (r00 * r[0] + r01 * r[1] + r02 * r[2]),
-            r10, r11, r12, r[1] - (r10 * r[0] + r11 * r[1] + r12 * r[2]),
-            r20, r21, r22, r[2] - (r20 * r[0] + r21 * r[1] + r22 * r[2]))
+    return _motion_cs(w, r, math.cos(v), math.sin(v))
 
 
 def _pk1(w, u, v, default):

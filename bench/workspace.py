@@ -9,8 +9,10 @@ puma, which takes minutes). Prints Markdown tables of medians over repeats, with
   workers' first, compiling run excluded).
 - puma: the Zacharias-size capability map of the Puma 560 (5 cm voxels, 200 directions x 12 rolls),
   closed-form `ik_all`, on both cores; the map is written to ``--out`` (default /tmp).
-- panda: a smaller Panda map (numerical IK), its IK problems per second per core, and the time the
-  full 5 cm / 200 x 12 map would take here, extrapolated from the measured rate and voxel count.
+- panda: a smaller Panda map with the default method (the 7R closed form, q7 swept over `free_samples`
+  = 32 values per pose), its poses per second per core, and the time the full 5 cm / 200 x 12 map
+  would take here, extrapolated from the measured rate and voxel count (the numerical-IK rate is in
+  the rates section).
 - paper: the 2.5 cm Kinova-size map on 20 cores from the measured per-core rates.
 """
 
@@ -130,7 +132,8 @@ def bench_panda(voxel: float, directions: int, rolls: int) -> None:
     env = workspace.reachability(panda, 4 * 10**6, 0.05, manipulability=False, progress=False)
     tried_5cm = int(workspace._dilate(env.reachable).sum())
     full = tried_5cm * 2400
-    print_table(f"Panda capability map (numerical IK, robot.ik defaults; {voxel:g} m, {directions} x {rolls}; "
+    print_table(f"Panda capability map (default: 7R closed form, q7 swept over {c.params.get('free_samples')} values; "
+                f"{voxel:g} m, {directions} x {rolls}; "
                 f"both cores; load {_load()})",
                 ["voxels tried", "IK problems", "solved", "time s", "problems/s", "per core problems/s"],
                 [[int(c.tried.sum()), c.ik_tried, c.ik_solved, t, c.ik_tried / t, RATES["panda"]]])
@@ -141,7 +144,7 @@ def bench_panda(voxel: float, directions: int, rolls: int) -> None:
 
 
 def _cpu_rate(robot, method: str, voxels: int, options: tuple = (), directions: int = 200,
-              rolls: int = 12) -> tuple[float, int]:
+              rolls: int = 12, free: tuple | None = None) -> tuple[float, int]:
     """IK problems per CPU second on one core (process time, one Numba thread): insensitive to the load."""
     from kinchain.workspace import _chunks
 
@@ -150,7 +153,7 @@ def _cpu_rate(robot, method: str, voxels: int, options: tuple = (), directions: 
     pick = tried[np.linspace(0, len(tried) - 1, voxels).astype(int)]      # spread over the envelope
     grid = _chunks.Grid(env.origin, 0.05, env.shape)
     task = _chunks.CapabilityTask(grid, pick, voxels, 0, _chunks.fibonacci_sphere(directions), rolls, method,
-                                  options)
+                                  options, free)
     _chunks.capability_chunk(0, task, robot, True)                        # warm-up (JIT)
     t0 = time.process_time()
     res = _chunks.capability_chunk(0, task, robot, True)
@@ -159,10 +162,13 @@ def _cpu_rate(robot, method: str, voxels: int, options: tuple = (), directions: 
 
 def bench_rates() -> None:
     rows = []
-    cases = (("puma", models.puma560(), "ik_all", 60, ()), ("panda", models.panda(), "ik", 3, ()),
-             ("panda_restarts20", models.panda(), "ik", 3, (("restarts", 20),)))
-    for name, robot, method, vox, options in cases:
-        rate, solved = _cpu_rate(robot, method, vox, options)
+    panda = models.panda()
+    sweep = tuple(np.linspace(*panda.qlim[6], 32).tolist())       # capability()'s default for the Panda
+    cases = (("puma", models.puma560(), "ik_all", 60, (), None), ("panda", panda, "ik", 3, (), None),
+             ("panda_restarts20", panda, "ik", 3, (("restarts", 20),), None),
+             ("panda_q7_sweep32 (poses)", panda, "ik_all", 12, (), sweep))
+    for name, robot, method, vox, options, free in cases:
+        rate, solved = _cpu_rate(robot, method, vox, options, free=free)
         RATES[f"{name}_cpu"] = rate
         rows.append([name, method, dict(options) or "defaults", vox * 2400, solved, rate, 1e6 / rate])
     print_table(f"IK problems per CPU second on one core (process time; voxels spread over the 5 cm envelope, "

@@ -38,6 +38,11 @@ def test_ci_clones_into_an_empty_folder_and_fails_on_no_tests():
         assert step in text, step
 
 
+# the folder beside the checkout that a session has and a plain clone does not (spelled in two parts,
+# so that this file does not name it itself)
+OUTSIDE = "../" + "shared"
+
+
 def test_no_file_refers_outside_the_repository():
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
     if tracked.returncode:
@@ -46,11 +51,9 @@ def test_no_file_refers_outside_the_repository():
     for rel in tracked.stdout.split():
         path = ROOT / rel
         if path.suffix in (".py", ".md", ".toml", ".yml", ".yaml", ".json", ".cfg") or rel.startswith(".ci/"):
-            if rel == "tests/test_packaging.py":
-                continue
-            if "../shared" in path.read_text(errors="replace"):
+            if OUTSIDE in path.read_text(errors="replace"):
                 bad.append(rel)
-    assert not bad, f"files referring to ../shared: {bad}"
+    assert not bad, f"files referring to {OUTSIDE}: {bad}"
 
 
 def test_version_has_one_source():

@@ -139,22 +139,6 @@ def _pk4(w, u, a, h, default):
     return base + phi, base - phi, abs(ratio) >= 1.0 - 1e-12
 
 
-def _pk2(w1, w2, u, v, d1, d2, sign):
-    c12 = _dot(w1, w2)
-    n12 = _cross(w1, w2)
-    s2 = _dot(n12, n12)
-    alpha = (_dot(w1, v) - c12 * _dot(w2, u)) / s2
-    beta = (_dot(w2, u) - c12 * _dot(w1, v)) / s2
-    uu = _dot(u, u)
-    g2 = (uu - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / s2
-    scale = max(uu, 1e-300)
-    gamma = math.sqrt(max(g2, 0.0)) if g2 >= -1e-9 * scale else math.nan
-    z = _add(_add(_mul(w1, alpha), _mul(w2, beta)), _mul(n12, sign * gamma))
-    th2, f2 = _pk1(w2, u, z, d2)
-    th1, f1 = _pk1(w1, z, v, d1)
-    return th1, th2, f1 or f2 or abs(g2) <= 1e-12 * scale
-
-
 def _rotcs(w, c, s, u):
     """_rot with the cosine and sine of the angle given."""
     k = _dot(w, u) * (1.0 - c)
@@ -761,7 +745,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
-           "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4", "_pk2",
+           "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_inv12", "_closest", "_unit_perp",
            "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_near_slot", "_toward")
 

@@ -18,8 +18,8 @@ motion ``i``   at ``o = 27 + 29 i``: pre (12), post (12), axis (3), qoffset, fla
 coupling       at ``27 + 29 m``: (m, n) row-major
 =============  ==========================================================
 
-Kernels: ``fk_jac(P, q, c, Z, O, J, want_j)`` (tool pose ``c`` 3x4 plus the
-geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
+Kernels: ``fk_jac(P, q, c, Z, O)`` (tool pose ``c`` 3x4 plus the axes and pivots
+that ``jac_columns`` turns into the geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
 ``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, c)`` (every
 product done, no shortcuts: the verifier), ``solve_one(P, S, T, q0, seed, out)`` (one LM solve
 with restarts, then `verify`), ``ik_batch(P, S, T, Q0, seed, k0, Out)`` (run on
@@ -40,6 +40,8 @@ __all__ = ["pack_chain", "kernels"]
 HEAD = 27
 MU0 = 0.1  # LM multiplier start and floor (lambda = mu (E + w_n)); 0.1 beat 1 and 0.01 on the zoo
 REC = 29
+TOOL = 15  # offset of the tool (3x4) in P; kernels pass int(TOOL): a bare constant is a Literal type to Numba,
+# i.e. one more compiled specialisation of `compose` next to its int64 one
 SEEDS = 12  # random draws per restart, the one with the smallest task error starts the attempt
 NEAR_E, NEAR_FAC, NEAR_ITER = 1e-8, 0.9, 4  # an attempt this close (E) only stalls when E fell < 10% in a
 # window and may run NEAR_ITER * max_iter iterations: slow
@@ -141,8 +143,11 @@ def joint_values(P, q, v):
         v[i] = acc + P[HEAD + REC * i + 27]
 
 
-def fk_jac(P, q, c, Z, O, J, want_j):
-    """Tool pose c (12,) and, if want_j, the base-frame Jacobian J (6, n)."""
+def fk_jac(P, q, c, Z, O):
+    """Tool pose c (12,) and the motion axes Z / pivots O for `jac_columns` (the base-frame Jacobian).
+
+    No ``want_j`` flag: a constant flag made Numba compile one specialisation per value.
+    """
     m = int(P[0])
     for k in range(12):
         c[k] = P[3 + k]
@@ -177,9 +182,7 @@ def fk_jac(P, q, c, Z, O, J, want_j):
                 c[4 * k + 2] = a * r2 + b * r5 + d * r8
         if not f & 4:
             compose(c, P, o + 12)
-    compose(c, P, 15)
-    if want_j:
-        jac_columns(P, c, Z, O, J)
+    compose(c, P, int(TOOL))
 
 
 def jac_columns(P, c, Z, O, J):
@@ -231,7 +234,8 @@ def jac_one(P, q, tool):
             raise ValueError("`q` must be finite; got NaN or inf value(s).")
     c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
     J = np.empty((6, n))
-    fk_jac(P, q, c, Z, O, J, True)
+    fk_jac(P, q, c, Z, O)
+    jac_columns(P, c, Z, O, J)
     if tool:
         to_tool(c, J)
     return J
@@ -241,7 +245,8 @@ def jac_batch(P, Q, tool, out):
     m = int(P[0])
     for k in range(Q.shape[0]):
         c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
-        fk_jac(P, Q[k], c, Z, O, out[k], True)
+        fk_jac(P, Q[k], c, Z, O)
+        jac_columns(P, c, Z, O, out[k])
         if tool:
             to_tool(c, out[k])
 
@@ -253,7 +258,6 @@ def fk_ref(P, q, c):
     so it shares none of `fk_jac`'s fast paths; `compose` is the plain 3x4 product.
     """
     m = int(P[0])
-    M = np.empty(12)
     for k in range(12):
         c[k] = P[3 + k]
     for i in range(m):
@@ -261,16 +265,22 @@ def fk_ref(P, q, c):
         compose(c, P, o)
         ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
         v = joint_value(P, q, i)
+        # c <- c @ M(v), written out (a `compose` with a writable M would be a second compiled
+        # specialisation of it); prismatic M = [I | v a], revolute M = [Rodrigues | 0]
         if int(P[o + 28]) & 1:
-            M[0], M[1], M[2], M[3] = 1.0, 0.0, 0.0, v * ax
-            M[4], M[5], M[6], M[7] = 0.0, 1.0, 0.0, v * ay
-            M[8], M[9], M[10], M[11] = 0.0, 0.0, 1.0, v * az
+            tx, ty, tz = v * ax, v * ay, v * az
+            for k in range(3):
+                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
+                c[4 * k + 3] = a * tx + b * ty + d * tz + c[4 * k + 3]
         else:
-            M[0], M[1], M[2], M[4], M[5], M[6], M[8], M[9], M[10] = rodrigues(ax, ay, az, v)
-            M[3], M[7], M[11] = 0.0, 0.0, 0.0
-        compose(c, M, 0)
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = rodrigues(ax, ay, az, v)
+            for k in range(3):
+                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
+                c[4 * k] = a * r0 + b * r3 + d * r6
+                c[4 * k + 1] = a * r1 + b * r4 + d * r7
+                c[4 * k + 2] = a * r2 + b * r5 + d * r8
         compose(c, P, o + 12)
-    compose(c, P, 15)
+    compose(c, P, int(TOOL))
 
 
 def pose_error(Tt, c, e):
@@ -388,7 +398,8 @@ def cholesky_solve(A, g, x):
 
 def task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e):
     """Pose, Jacobian and error at q (in the tool frame with ``tool``); returns E = e^T W e / 2."""
-    fk_jac(P, q, c, Z, O, J, True)
+    fk_jac(P, q, c, Z, O)
+    jac_columns(P, c, Z, O, J)
     pose_error(Tt, c, e)
     if tool:
         to_tool(c, J)
@@ -438,7 +449,7 @@ def solve_one(P, S, Tt, q0, seed, out):
             for _ in range(SEEDS):
                 for a in range(n):
                     qn[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
-                fk_jac(P, qn, cn, Zn, On, Jn, False)
+                fk_jac(P, qn, cn, Zn, On)
                 pose_error(Tt, cn, en)
                 if tool:
                     to_tool_error(cn, en)

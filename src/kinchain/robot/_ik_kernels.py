@@ -21,10 +21,10 @@ coupling       at ``27 + 29 m``: (m, n) row-major
 Kernels: ``fk_jac(P, q, c, Z, O)`` (tool pose ``c`` 3x4 plus the axes and pivots
 that ``jac_columns`` turns into the geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
 ``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, c)`` (every
-product done, no shortcuts: the verifier), ``solve_one(P, S, T, q0, seed, out)`` (one LM solve
-with restarts, then `verify`), ``ik_batch(P, S, T, Q0, seed, k0, Out)`` (run on
-row blocks in threads by ``ik.py``, ``k0`` = the block's first index, so the
-seeds do not depend on the split) / ``ik_path`` (sequential, warm
+product done, no shortcuts: the verifier), ``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per
+target one LM solve with restarts, then `verify`), called through the plain-Python
+``ik_batch(P, S, T, Q0, base, k0, Out)`` (run on row blocks in threads by ``ik.py``, ``k0`` = the
+block's first index, so the seeds do not depend on the split) / ``ik_path`` (sequential, warm
 started); these two return the index of the first non-rigid target or -1.
 ``S`` packs the solver settings (see `solve_one`), built by ``ik.settings``.
 """
@@ -88,16 +88,16 @@ def kernels():
         if ok:
             from ._jit import announce_compile
 
-            announce_compile("IK", globals()["ik_batch"], "5-10 s")
+            announce_compile("IK", globals()["solve_many"], "5-10 s")
     return _STATE["k"]
 
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
-_ENTRY = ('ik_batch', 'ik_path', 'first_bad_target', 'jac_one', 'jac_batch')   # called from Python
+_ENTRY = ('solve_many', 'first_bad_target', 'jac_one', 'jac_batch')   # called from Python
 _HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
            'normal_equations')
 _PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'fk_ref', 'pose_error',
-          'cholesky_solve', 'task_setup', 'solve_one', 'verify', 'first_bad_target', 'ik_batch', 'ik_path', 'jac_batch')
+          'cholesky_solve', 'task_setup', 'verify', 'first_bad_target', 'solve_many', 'jac_batch')
 
 
 def compose(c, A, o):
@@ -410,17 +410,32 @@ def task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e):
     return E
 
 
-def solve_one(P, S, Tt, q0, seed, out):
-    """One target: LM from q0, then in-limit random restarts; verify the returned q.
+def solve_many(P, S, Ts, Q0, base, k0, Out, path):
+    """Each target Ts[t]: LM from its start, then in-limit random restarts; verify the returned q.
+
+    Starts Q0 (1 or N, n); target t gets the seed of global index k0 + t. With ``path`` the
+    targets are solved in order, each started from the last successful q (Q0[0] first).
+    Returns -1, the index of the first non-rigid target, or -2 - r for a non-finite row r of Q0
+    (not checked with ``path``). One kernel for batches and paths, with the per-target loop
+    inside: each level of compiled calls re-optimizes and re-emits its whole call tree, so a
+    separate solver function under ``ik_batch`` and ``ik_path`` compiled that tree three times.
 
     S = [lo, hi, slo, shi, wrap (n each), W (6), Wl (6), tolp, tolr, vtolp, vtolr, max_iter,
     restarts, wn, stall window, stall factor, task in the tool frame (0/1)];
-    out <- [q (n), iterations, restarts_used, success, pos_error, rot_error].
+    Out[t] <- [q (n), iterations, restarts_used, success, pos_error, rot_error].
     The LM attempts run inline here (one function, not a per-attempt kernel: every level of
     compiled calls re-optimizes its callees when Numba links them, which cost compile time).
     With ``tool`` the task (error, Jacobian rows, mask) is expressed in the tool frame.
     """
-    n = q0.shape[0]
+    bad = first_bad_target(Ts)
+    if bad >= 0:
+        return bad
+    n = Q0.shape[1]
+    if not path:
+        for k in range(Q0.shape[0]):
+            for a in range(n):
+                if not np.isfinite(Q0[k, a]):
+                    return -2 - k
     m = int(P[0])
     lo, hi, slo, shi, wrap = S[0:n], S[n:2 * n], S[2 * n:3 * n], S[3 * n:4 * n], S[4 * n:5 * n]
     W, Wl = S[5 * n:5 * n + 6], S[5 * n + 6:5 * n + 12]
@@ -437,100 +452,110 @@ def solve_one(P, S, Tt, q0, seed, out):
     Z, O, Zn, On = w[b:b + 3 * m], w[b + 3 * m:b + 6 * m], w[b + 6 * m:b + 9 * m], w[b + 9 * m:b + 12 * m]
     J, Jn, A = np.empty((6, n)), np.empty((6, n)), np.empty((n, n))
     state = np.empty(1, dtype=np.uint64)
-    state[0] = seed
-    for a in range(n):
-        q[a] = min(max(q0[a], lo[a]), hi[a])
-    total, used, Ebest, ok = 0, 0, np.inf, False
-    for attempt in range(restarts + 1):
-        if attempt > 0:
-            used += 1
-            # restart: the best of SEEDS random in-limit draws by the (cheap, FK-only) task error
-            Eseed = np.inf
-            for _ in range(SEEDS):
-                for a in range(n):
-                    qn[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
-                fk_jac(P, qn, cn, Zn, On)
-                pose_error(Tt, cn, en)
-                if tool:
-                    to_tool_error(cn, en)
-                Ec = 0.0
-                for k in range(6):
-                    Ec += Wl[k] * en[k] * en[k]
-                if Ec < Eseed:
-                    Eseed = Ec
+    qs = np.empty(n)  # the start shared by every target: Q0[0] (a path: the last successful q)
+    for a in range(n if Q0.shape[0] > 0 else 0):
+        qs[a] = Q0[0, a]
+    one = path or Q0.shape[0] == 1
+    for t in range(Ts.shape[0]):
+        Tt, out = Ts[t], Out[t]
+        state[0] = np.uint64(base) + np.uint64(k0 + t) * np.uint64(0x9E3779B97F4A7C15)
+        for a in range(n):
+            q[a] = min(max(qs[a] if one else Q0[t, a], lo[a]), hi[a])
+        total, used, Ebest, ok = 0, 0, np.inf, False
+        for attempt in range(restarts + 1):
+            if attempt > 0:
+                used += 1
+                # restart: the best of SEEDS random in-limit draws by the (cheap, FK-only) task error
+                Eseed = np.inf
+                for _ in range(SEEDS):
                     for a in range(n):
-                        q[a] = qn[a]
-        E = task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e)
-        mu = MU0
-        E_ref = E
-        it = 0
-        ok = False
-        while it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter):
-            ep, er = task_errors(e, W)
-            if ep < tolp and er < tolr:
-                ok = True
-                break
-            it += 1
-            for a in range(n):
-                fr[a] = 1.0
-            normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
-            if not cholesky_solve(A, g, dq):
-                mu *= 10.0
-                continue
-            # active set: a joint at a limit that the step pushes further out is held, and the
-            # step recomputed for the others (instead of only clipping it, which stalls the attempt)
-            held = False
-            for a in range(n):
-                if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
-                    fr[a] = 0.0
-                    held = True
-            if held:
+                        qn[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
+                    fk_jac(P, qn, cn, Zn, On)
+                    pose_error(Tt, cn, en)
+                    if tool:
+                        to_tool_error(cn, en)
+                    Ec = 0.0
+                    for k in range(6):
+                        Ec += Wl[k] * en[k] * en[k]
+                    if Ec < Eseed:
+                        Eseed = Ec
+                        for a in range(n):
+                            q[a] = qn[a]
+            E = task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e)
+            mu = MU0
+            E_ref = E
+            it = 0
+            ok = False
+            while it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter):
+                ep, er = task_errors(e, W)
+                if ep < tolp and er < tolr:
+                    ok = True
+                    break
+                it += 1
+                for a in range(n):
+                    fr[a] = 1.0
                 normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
                 if not cholesky_solve(A, g, dq):
                     mu *= 10.0
                     continue
-            for a in range(n):
-                x = q[a] + dq[a]
-                qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
-            En = task_setup(P, Tt, qn, tool, Wl, cn, Zn, On, Jn, en)
-            if En < E:
-                # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
-                # error-message (string) compilation per kernel
+                # active set: a joint at a limit that the step pushes further out is held, and the
+                # step recomputed for the others (instead of only clipping it, which stalls the attempt)
+                held = False
                 for a in range(n):
-                    q[a] = qn[a]
-                for k in range(12):
-                    c[k] = cn[k]
-                for k in range(6):
-                    e[k] = en[k]
+                    if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
+                        fr[a] = 0.0
+                        held = True
+                if held:
+                    normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
+                    if not cholesky_solve(A, g, dq):
+                        mu *= 10.0
+                        continue
+                for a in range(n):
+                    x = q[a] + dq[a]
+                    qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
+                En = task_setup(P, Tt, qn, tool, Wl, cn, Zn, On, Jn, en)
+                if En < E:
+                    # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
+                    # error-message (string) compilation per kernel
                     for a in range(n):
-                        J[k, a] = Jn[k, a]
-                E = En
-                mu = max(mu * 0.3, MU0)
-            else:
-                mu *= 10.0
-                if mu > 1e10:
-                    break
-            if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
-                if E > (NEAR_FAC if E < NEAR_E else fac) * E_ref:
-                    break
-                E_ref = E
-        if not ok:
-            ep, er = task_errors(e, W)
-            ok = ep < tolp and er < tolr
-        total += it
-        if ok or E < Ebest:
-            Ebest = E
+                        q[a] = qn[a]
+                    for k in range(12):
+                        c[k] = cn[k]
+                    for k in range(6):
+                        e[k] = en[k]
+                        for a in range(n):
+                            J[k, a] = Jn[k, a]
+                    E = En
+                    mu = max(mu * 0.3, MU0)
+                else:
+                    mu *= 10.0
+                    if mu > 1e10:
+                        break
+                if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
+                    if E > (NEAR_FAC if E < NEAR_E else fac) * E_ref:
+                        break
+                    E_ref = E
+            if not ok:
+                ep, er = task_errors(e, W)
+                ok = ep < tolp and er < tolr
+            total += it
+            if ok or E < Ebest:
+                Ebest = E
+                for a in range(n):
+                    qbest[a] = q[a]
+            if ok:
+                break
+        for a in range(n):
+            x = qbest[a]
+            if wrap[a] != 0.0:
+                x = x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
+            out[a] = x
+        verify(P, Tt, out[:n], lo, hi, W, vtolp, vtolr, tool, out[n + 2:n + 5])
+        out[n], out[n + 1] = total, used
+        if path and out[n + 2] > 0.5:
             for a in range(n):
-                qbest[a] = q[a]
-        if ok:
-            break
-    for a in range(n):
-        x = qbest[a]
-        if wrap[a] != 0.0:
-            x = x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
-        out[a] = x
-    verify(P, Tt, out[:n], lo, hi, W, vtolp, vtolr, tool, out[n + 2:n + 5])
-    out[n], out[n + 1] = total, used
+                qs[a] = out[a]
+    return -1
 
 
 def verify(P, Tt, q, lo, hi, W, vtolp, vtolr, tool, res):
@@ -575,31 +600,11 @@ def ik_batch(P, S, Tt, Q0, base, k0, Out):
     """Targets Tt (N, 4, 4), starts Q0 (1 or N, n); target k gets the seed of global index k0 + k.
 
     Returns -1, the index of the first non-rigid target, or -2 - r for a non-finite row r of Q0.
+    Plain Python (called from Python, on row blocks in threads): `solve_many` does the work.
     """
-    bad = first_bad_target(Tt)
-    if bad >= 0:
-        return bad
-    for k in range(Q0.shape[0]):
-        for a in range(Q0.shape[1]):
-            if not np.isfinite(Q0[k, a]):
-                return -2 - k
-    one = Q0.shape[0] == 1
-    for k in range(Tt.shape[0]):
-        solve_one(P, S, Tt[k], Q0[0] if one else Q0[k],
-                  np.uint64(base) + np.uint64(k0 + k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
-    return -1
+    return solve_many(P, S, Tt, Q0, base, k0, Out, False)
 
 
 def ik_path(P, S, Tt, q0, base, Out):
     """Sequential solves, each warm-started from the last successful q (q0 first)."""
-    bad = first_bad_target(Tt)
-    if bad >= 0:
-        return bad
-    n = q0.shape[0]
-    q = q0.copy()
-    for k in range(Tt.shape[0]):
-        solve_one(P, S, Tt[k], q, np.uint64(base) + np.uint64(k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
-        if Out[k, n + 2] > 0.5:
-            for a in range(n):
-                q[a] = Out[k, a]
-    return -1
+    return solve_many(P, S, Tt, q0.reshape(1, -1), base, 0, Out, True)

@@ -22,7 +22,7 @@ Kernels: ``fk_jac(P, q, c, Z, O)`` (tool pose ``c`` 3x4 plus the axes and pivots
 that ``jac_columns`` turns into the geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
 ``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, c)`` (every
 product done, no shortcuts: the verifier), ``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per
-target one LM solve with restarts, then `verify`), called through the plain-Python
+target one LM solve with restarts, then the check by `fk_ref`), called through the plain-Python
 ``ik_batch(P, S, T, Q0, base, k0, Out)`` (run on row blocks in threads by ``ik.py``, ``k0`` = the
 block's first index, so the seeds do not depend on the split) / ``ik_path`` (sequential, warm
 started); these two return the index of the first non-rigid target or -1.
@@ -97,7 +97,7 @@ _ENTRY = ('solve_many', 'first_bad_target', 'jac_one', 'jac_batch')   # called f
 _HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
            'normal_equations')
 _PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'fk_ref', 'pose_error',
-          'cholesky_solve', 'task_setup', 'verify', 'first_bad_target', 'solve_many', 'jac_batch')
+          'cholesky_solve', 'task_setup', 'first_bad_target', 'solve_many', 'jac_batch')
 
 
 def compose(c, A, o):
@@ -451,6 +451,7 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
     b += 36
     Z, O, Zn, On = w[b:b + 3 * m], w[b + 3 * m:b + 6 * m], w[b + 6 * m:b + 9 * m], w[b + 9 * m:b + 12 * m]
     J, Jn, A = np.empty((6, n)), np.empty((6, n)), np.empty((n, n))
+    cv, ev = np.empty(12), np.empty(6)
     state = np.empty(1, dtype=np.uint64)
     qs = np.empty(n)  # the start shared by every target: Q0[0] (a path: the last successful q)
     for a in range(n if Q0.shape[0] > 0 else 0):
@@ -550,30 +551,26 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
             if wrap[a] != 0.0:
                 x = x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
             out[a] = x
-        verify(P, Tt, out[:n], lo, hi, W, vtolp, vtolr, tool, out[n + 2:n + 5])
+        # verify: [success, position_error, rotation_error] from a fresh fk_ref of the returned q
+        # (written here, not a kernel of its own: one compiled level fewer)
+        fk_ref(P, out, cv)
+        theta = pose_error(Tt, cv, ev)
+        perr = np.sqrt(ev[0] * ev[0] + ev[1] * ev[1] + ev[2] * ev[2])
+        if tool:
+            to_tool_error(cv, ev)
+        ep, er = task_errors(ev, W)
+        inside = True
+        for a in range(n):
+            if not (lo[a] <= out[a] <= hi[a]):
+                inside = False
+        out[n + 2] = 1.0 if (inside and ep < vtolp and er < vtolr) else 0.0
+        out[n + 3] = perr
+        out[n + 4] = theta
         out[n], out[n + 1] = total, used
         if path and out[n + 2] > 0.5:
             for a in range(n):
                 qs[a] = out[a]
     return -1
-
-
-def verify(P, Tt, q, lo, hi, W, vtolp, vtolr, tool, res):
-    """res <- [success, position_error, rotation_error] from a fresh fk_ref of q."""
-    cv, e = np.empty(12), np.empty(6)
-    fk_ref(P, q, cv)
-    theta = pose_error(Tt, cv, e)
-    perr = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    if tool:
-        to_tool_error(cv, e)
-    ep, er = task_errors(e, W)
-    inside = True
-    for a in range(q.shape[0]):
-        if not (lo[a] <= q[a] <= hi[a]):
-            inside = False
-    res[0] = 1.0 if (inside and ep < vtolp and er < vtolr) else 0.0
-    res[1] = perr
-    res[2] = theta
 
 
 def first_bad_target(Tt):

@@ -97,7 +97,7 @@ _ENTRY = ('solve_many', 'first_bad_target', 'jac_one', 'jac_batch')   # called f
 _HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
            'normal_equations')
 _PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'fk_ref', 'pose_error',
-          'cholesky_solve', 'task_setup', 'first_bad_target', 'solve_many', 'jac_batch')
+          'cholesky_solve', 'first_bad_target', 'solve_many', 'jac_batch')
 
 
 def compose(c, A, o):
@@ -396,20 +396,6 @@ def cholesky_solve(A, g, x):
     return True
 
 
-def task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e):
-    """Pose, Jacobian and error at q (in the tool frame with ``tool``); returns E = e^T W e / 2."""
-    fk_jac(P, q, c, Z, O)
-    jac_columns(P, c, Z, O, J)
-    pose_error(Tt, c, e)
-    if tool:
-        to_tool(c, J)
-        to_tool_error(c, e)
-    E = 0.0
-    for k in range(6):
-        E += 0.5 * Wl[k] * e[k] * e[k]
-    return E
-
-
 def solve_many(P, S, Ts, Q0, base, k0, Out, path):
     """Each target Ts[t]: LM from its start, then in-limit random restarts; verify the returned q.
 
@@ -482,7 +468,17 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
                         Eseed = Ec
                         for a in range(n):
                             q[a] = qn[a]
-            E = task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e)
+            # pose, Jacobian and error at q (tool frame with `tool`), E = e^T W e / 2; written out at
+            # both places instead of a task_setup kernel: one compiled level fewer
+            fk_jac(P, q, c, Z, O)
+            jac_columns(P, c, Z, O, J)
+            pose_error(Tt, c, e)
+            if tool:
+                to_tool(c, J)
+                to_tool_error(c, e)
+            E = 0.0
+            for k in range(6):
+                E += 0.5 * Wl[k] * e[k] * e[k]
             mu = MU0
             E_ref = E
             it = 0
@@ -514,7 +510,15 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
                 for a in range(n):
                     x = q[a] + dq[a]
                     qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
-                En = task_setup(P, Tt, qn, tool, Wl, cn, Zn, On, Jn, en)
+                fk_jac(P, qn, cn, Zn, On)
+                jac_columns(P, cn, Zn, On, Jn)
+                pose_error(Tt, cn, en)
+                if tool:
+                    to_tool(cn, Jn)
+                    to_tool_error(cn, en)
+                En = 0.0
+                for k in range(6):
+                    En += 0.5 * Wl[k] * en[k] * en[k]
                 if En < E:
                     # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
                     # error-message (string) compilation per kernel

@@ -18,13 +18,13 @@ motion ``i``   at ``o = 27 + 29 i``: pre (12), post (12), axis (3), qoffset, fla
 coupling       at ``27 + 29 m``: (m, n) row-major
 =============  ==========================================================
 
-Kernels: ``fk_jac(P, q, c, Z, O, J, want_j)`` (tool pose ``c`` 3x4 plus the
-geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
+Kernels: ``fk_jac(P, q, c, Z, O)`` (tool pose ``c`` 3x4 plus the axes and pivots
+that ``jac_columns`` turns into the geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
 ``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, c)`` (every
-product done, no shortcuts: the verifier), ``solve_one(P, S, T, q0, seed, out)`` (one LM solve
-with restarts, then `verify`), ``ik_batch(P, S, T, Q0, seed, k0, Out)`` (run on
-row blocks in threads by ``ik.py``, ``k0`` = the block's first index, so the
-seeds do not depend on the split) / ``ik_path`` (sequential, warm
+product done, no shortcuts: the verifier), ``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per
+target one LM solve with restarts, then the check by `fk_ref`), called through the plain-Python
+``ik_batch(P, S, T, Q0, base, k0, Out)`` (run on row blocks in threads by ``ik.py``, ``k0`` = the
+block's first index, so the seeds do not depend on the split) / ``ik_path`` (sequential, warm
 started); these two return the index of the first non-rigid target or -1.
 ``S`` packs the solver settings (see `solve_one`), built by ``ik.settings``.
 """
@@ -40,6 +40,8 @@ __all__ = ["pack_chain", "kernels"]
 HEAD = 27
 MU0 = 0.1  # LM multiplier start and floor (lambda = mu (E + w_n)); 0.1 beat 1 and 0.01 on the zoo
 REC = 29
+TOOL = 15  # offset of the tool (3x4) in P; kernels pass int(TOOL): a bare constant is a Literal type to Numba,
+# i.e. one more compiled specialisation of `compose` next to its int64 one
 SEEDS = 12  # random draws per restart, the one with the smallest task error starts the attempt
 NEAR_E, NEAR_FAC, NEAR_ITER = 1e-8, 0.9, 4  # an attempt this close (E) only stalls when E fell < 10% in a
 # window and may run NEAR_ITER * max_iter iterations: slow
@@ -86,16 +88,16 @@ def kernels():
         if ok:
             from ._jit import announce_compile
 
-            announce_compile("IK", globals()["ik_batch"], "5-10 s")
+            announce_compile("IK", globals()["solve_many"], "5-10 s")
     return _STATE["k"]
 
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
-_ENTRY = ('ik_batch', 'ik_path', 'first_bad_target', 'jac_one', 'jac_batch')   # called from Python
+_ENTRY = ('solve_many', 'first_bad_target', 'jac_one', 'jac_batch')   # called from Python
 _HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
            'normal_equations')
 _PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'fk_ref', 'pose_error',
-          'cholesky_solve', 'task_setup', 'solve_one', 'verify', 'first_bad_target', 'ik_batch', 'ik_path', 'jac_batch')
+          'cholesky_solve', 'first_bad_target', 'solve_many', 'jac_batch')
 
 
 def compose(c, A, o):
@@ -141,8 +143,11 @@ def joint_values(P, q, v):
         v[i] = acc + P[HEAD + REC * i + 27]
 
 
-def fk_jac(P, q, c, Z, O, J, want_j):
-    """Tool pose c (12,) and, if want_j, the base-frame Jacobian J (6, n)."""
+def fk_jac(P, q, c, Z, O):
+    """Tool pose c (12,) and the motion axes Z / pivots O for `jac_columns` (the base-frame Jacobian).
+
+    No ``want_j`` flag: a constant flag made Numba compile one specialisation per value.
+    """
     m = int(P[0])
     for k in range(12):
         c[k] = P[3 + k]
@@ -177,9 +182,7 @@ def fk_jac(P, q, c, Z, O, J, want_j):
                 c[4 * k + 2] = a * r2 + b * r5 + d * r8
         if not f & 4:
             compose(c, P, o + 12)
-    compose(c, P, 15)
-    if want_j:
-        jac_columns(P, c, Z, O, J)
+    compose(c, P, int(TOOL))
 
 
 def jac_columns(P, c, Z, O, J):
@@ -231,7 +234,8 @@ def jac_one(P, q, tool):
             raise ValueError("`q` must be finite; got NaN or inf value(s).")
     c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
     J = np.empty((6, n))
-    fk_jac(P, q, c, Z, O, J, True)
+    fk_jac(P, q, c, Z, O)
+    jac_columns(P, c, Z, O, J)
     if tool:
         to_tool(c, J)
     return J
@@ -241,7 +245,8 @@ def jac_batch(P, Q, tool, out):
     m = int(P[0])
     for k in range(Q.shape[0]):
         c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
-        fk_jac(P, Q[k], c, Z, O, out[k], True)
+        fk_jac(P, Q[k], c, Z, O)
+        jac_columns(P, c, Z, O, out[k])
         if tool:
             to_tool(c, out[k])
 
@@ -253,7 +258,6 @@ def fk_ref(P, q, c):
     so it shares none of `fk_jac`'s fast paths; `compose` is the plain 3x4 product.
     """
     m = int(P[0])
-    M = np.empty(12)
     for k in range(12):
         c[k] = P[3 + k]
     for i in range(m):
@@ -261,16 +265,22 @@ def fk_ref(P, q, c):
         compose(c, P, o)
         ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
         v = joint_value(P, q, i)
+        # c <- c @ M(v), written out (a `compose` with a writable M would be a second compiled
+        # specialisation of it); prismatic M = [I | v a], revolute M = [Rodrigues | 0]
         if int(P[o + 28]) & 1:
-            M[0], M[1], M[2], M[3] = 1.0, 0.0, 0.0, v * ax
-            M[4], M[5], M[6], M[7] = 0.0, 1.0, 0.0, v * ay
-            M[8], M[9], M[10], M[11] = 0.0, 0.0, 1.0, v * az
+            tx, ty, tz = v * ax, v * ay, v * az
+            for k in range(3):
+                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
+                c[4 * k + 3] = a * tx + b * ty + d * tz + c[4 * k + 3]
         else:
-            M[0], M[1], M[2], M[4], M[5], M[6], M[8], M[9], M[10] = rodrigues(ax, ay, az, v)
-            M[3], M[7], M[11] = 0.0, 0.0, 0.0
-        compose(c, M, 0)
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = rodrigues(ax, ay, az, v)
+            for k in range(3):
+                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
+                c[4 * k] = a * r0 + b * r3 + d * r6
+                c[4 * k + 1] = a * r1 + b * r4 + d * r7
+                c[4 * k + 2] = a * r2 + b * r5 + d * r8
         compose(c, P, o + 12)
-    compose(c, P, 15)
+    compose(c, P, int(TOOL))
 
 
 def pose_error(Tt, c, e):
@@ -386,30 +396,32 @@ def cholesky_solve(A, g, x):
     return True
 
 
-def task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e):
-    """Pose, Jacobian and error at q (in the tool frame with ``tool``); returns E = e^T W e / 2."""
-    fk_jac(P, q, c, Z, O, J, True)
-    pose_error(Tt, c, e)
-    if tool:
-        to_tool(c, J)
-        to_tool_error(c, e)
-    E = 0.0
-    for k in range(6):
-        E += 0.5 * Wl[k] * e[k] * e[k]
-    return E
+def solve_many(P, S, Ts, Q0, base, k0, Out, path):
+    """Each target Ts[t]: LM from its start, then in-limit random restarts; verify the returned q.
 
-
-def solve_one(P, S, Tt, q0, seed, out):
-    """One target: LM from q0, then in-limit random restarts; verify the returned q.
+    Starts Q0 (1 or N, n); target t gets the seed of global index k0 + t. With ``path`` the
+    targets are solved in order, each started from the last successful q (Q0[0] first).
+    Returns -1, the index of the first non-rigid target, or -2 - r for a non-finite row r of Q0
+    (not checked with ``path``). One kernel for batches and paths, with the per-target loop
+    inside: each level of compiled calls re-optimizes and re-emits its whole call tree, so a
+    separate solver function under ``ik_batch`` and ``ik_path`` compiled that tree three times.
 
     S = [lo, hi, slo, shi, wrap (n each), W (6), Wl (6), tolp, tolr, vtolp, vtolr, max_iter,
     restarts, wn, stall window, stall factor, task in the tool frame (0/1)];
-    out <- [q (n), iterations, restarts_used, success, pos_error, rot_error].
+    Out[t] <- [q (n), iterations, restarts_used, success, pos_error, rot_error].
     The LM attempts run inline here (one function, not a per-attempt kernel: every level of
     compiled calls re-optimizes its callees when Numba links them, which cost compile time).
     With ``tool`` the task (error, Jacobian rows, mask) is expressed in the tool frame.
     """
-    n = q0.shape[0]
+    bad = first_bad_target(Ts)
+    if bad >= 0:
+        return bad
+    n = Q0.shape[1]
+    if not path:
+        for k in range(Q0.shape[0]):
+            for a in range(n):
+                if not np.isfinite(Q0[k, a]):
+                    return -2 - k
     m = int(P[0])
     lo, hi, slo, shi, wrap = S[0:n], S[n:2 * n], S[2 * n:3 * n], S[3 * n:4 * n], S[4 * n:5 * n]
     W, Wl = S[5 * n:5 * n + 6], S[5 * n + 6:5 * n + 12]
@@ -425,119 +437,144 @@ def solve_one(P, S, Tt, q0, seed, out):
     b += 36
     Z, O, Zn, On = w[b:b + 3 * m], w[b + 3 * m:b + 6 * m], w[b + 6 * m:b + 9 * m], w[b + 9 * m:b + 12 * m]
     J, Jn, A = np.empty((6, n)), np.empty((6, n)), np.empty((n, n))
+    cv, ev = np.empty(12), np.empty(6)
     state = np.empty(1, dtype=np.uint64)
-    state[0] = seed
-    for a in range(n):
-        q[a] = min(max(q0[a], lo[a]), hi[a])
-    total, used, Ebest, ok = 0, 0, np.inf, False
-    for attempt in range(restarts + 1):
-        if attempt > 0:
-            used += 1
-            # restart: the best of SEEDS random in-limit draws by the (cheap, FK-only) task error
-            Eseed = np.inf
-            for _ in range(SEEDS):
-                for a in range(n):
-                    qn[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
-                fk_jac(P, qn, cn, Zn, On, Jn, False)
-                pose_error(Tt, cn, en)
-                if tool:
-                    to_tool_error(cn, en)
-                Ec = 0.0
-                for k in range(6):
-                    Ec += Wl[k] * en[k] * en[k]
-                if Ec < Eseed:
-                    Eseed = Ec
+    qs = np.empty(n)  # the start shared by every target: Q0[0] (a path: the last successful q)
+    for a in range(n if Q0.shape[0] > 0 else 0):
+        qs[a] = Q0[0, a]
+    one = path or Q0.shape[0] == 1
+    for t in range(Ts.shape[0]):
+        Tt, out = Ts[t], Out[t]
+        state[0] = np.uint64(base) + np.uint64(k0 + t) * np.uint64(0x9E3779B97F4A7C15)
+        for a in range(n):
+            q[a] = min(max(qs[a] if one else Q0[t, a], lo[a]), hi[a])
+        total, used, Ebest, ok = 0, 0, np.inf, False
+        for attempt in range(restarts + 1):
+            if attempt > 0:
+                used += 1
+                # restart: the best of SEEDS random in-limit draws by the (cheap, FK-only) task error
+                Eseed = np.inf
+                for _ in range(SEEDS):
                     for a in range(n):
-                        q[a] = qn[a]
-        E = task_setup(P, Tt, q, tool, Wl, c, Z, O, J, e)
-        mu = MU0
-        E_ref = E
-        it = 0
-        ok = False
-        while it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter):
-            ep, er = task_errors(e, W)
-            if ep < tolp and er < tolr:
-                ok = True
-                break
-            it += 1
-            for a in range(n):
-                fr[a] = 1.0
-            normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
-            if not cholesky_solve(A, g, dq):
-                mu *= 10.0
-                continue
-            # active set: a joint at a limit that the step pushes further out is held, and the
-            # step recomputed for the others (instead of only clipping it, which stalls the attempt)
-            held = False
-            for a in range(n):
-                if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
-                    fr[a] = 0.0
-                    held = True
-            if held:
+                        qn[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
+                    fk_jac(P, qn, cn, Zn, On)
+                    pose_error(Tt, cn, en)
+                    if tool:
+                        to_tool_error(cn, en)
+                    Ec = 0.0
+                    for k in range(6):
+                        Ec += Wl[k] * en[k] * en[k]
+                    if Ec < Eseed:
+                        Eseed = Ec
+                        for a in range(n):
+                            q[a] = qn[a]
+            # pose, Jacobian and error at q (tool frame with `tool`), E = e^T W e / 2; written out at
+            # both places instead of a task_setup kernel: one compiled level fewer
+            fk_jac(P, q, c, Z, O)
+            jac_columns(P, c, Z, O, J)
+            pose_error(Tt, c, e)
+            if tool:
+                to_tool(c, J)
+                to_tool_error(c, e)
+            E = 0.0
+            for k in range(6):
+                E += 0.5 * Wl[k] * e[k] * e[k]
+            mu = MU0
+            E_ref = E
+            it = 0
+            ok = False
+            while it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter):
+                ep, er = task_errors(e, W)
+                if ep < tolp and er < tolr:
+                    ok = True
+                    break
+                it += 1
+                for a in range(n):
+                    fr[a] = 1.0
                 normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
                 if not cholesky_solve(A, g, dq):
                     mu *= 10.0
                     continue
-            for a in range(n):
-                x = q[a] + dq[a]
-                qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
-            En = task_setup(P, Tt, qn, tool, Wl, cn, Zn, On, Jn, en)
-            if En < E:
-                # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
-                # error-message (string) compilation per kernel
+                # active set: a joint at a limit that the step pushes further out is held, and the
+                # step recomputed for the others (instead of only clipping it, which stalls the attempt)
+                held = False
                 for a in range(n):
-                    q[a] = qn[a]
-                for k in range(12):
-                    c[k] = cn[k]
+                    if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
+                        fr[a] = 0.0
+                        held = True
+                if held:
+                    normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
+                    if not cholesky_solve(A, g, dq):
+                        mu *= 10.0
+                        continue
+                for a in range(n):
+                    x = q[a] + dq[a]
+                    qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
+                fk_jac(P, qn, cn, Zn, On)
+                jac_columns(P, cn, Zn, On, Jn)
+                pose_error(Tt, cn, en)
+                if tool:
+                    to_tool(cn, Jn)
+                    to_tool_error(cn, en)
+                En = 0.0
                 for k in range(6):
-                    e[k] = en[k]
+                    En += 0.5 * Wl[k] * en[k] * en[k]
+                if En < E:
+                    # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
+                    # error-message (string) compilation per kernel
                     for a in range(n):
-                        J[k, a] = Jn[k, a]
-                E = En
-                mu = max(mu * 0.3, MU0)
-            else:
-                mu *= 10.0
-                if mu > 1e10:
-                    break
-            if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
-                if E > (NEAR_FAC if E < NEAR_E else fac) * E_ref:
-                    break
-                E_ref = E
-        if not ok:
-            ep, er = task_errors(e, W)
-            ok = ep < tolp and er < tolr
-        total += it
-        if ok or E < Ebest:
-            Ebest = E
+                        q[a] = qn[a]
+                    for k in range(12):
+                        c[k] = cn[k]
+                    for k in range(6):
+                        e[k] = en[k]
+                        for a in range(n):
+                            J[k, a] = Jn[k, a]
+                    E = En
+                    mu = max(mu * 0.3, MU0)
+                else:
+                    mu *= 10.0
+                    if mu > 1e10:
+                        break
+                if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
+                    if E > (NEAR_FAC if E < NEAR_E else fac) * E_ref:
+                        break
+                    E_ref = E
+            if not ok:
+                ep, er = task_errors(e, W)
+                ok = ep < tolp and er < tolr
+            total += it
+            if ok or E < Ebest:
+                Ebest = E
+                for a in range(n):
+                    qbest[a] = q[a]
+            if ok:
+                break
+        for a in range(n):
+            x = qbest[a]
+            if wrap[a] != 0.0:
+                x = x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
+            out[a] = x
+        # verify: [success, position_error, rotation_error] from a fresh fk_ref of the returned q
+        # (written here, not a kernel of its own: one compiled level fewer)
+        fk_ref(P, out, cv)
+        theta = pose_error(Tt, cv, ev)
+        perr = np.sqrt(ev[0] * ev[0] + ev[1] * ev[1] + ev[2] * ev[2])
+        if tool:
+            to_tool_error(cv, ev)
+        ep, er = task_errors(ev, W)
+        inside = True
+        for a in range(n):
+            if not (lo[a] <= out[a] <= hi[a]):
+                inside = False
+        out[n + 2] = 1.0 if (inside and ep < vtolp and er < vtolr) else 0.0
+        out[n + 3] = perr
+        out[n + 4] = theta
+        out[n], out[n + 1] = total, used
+        if path and out[n + 2] > 0.5:
             for a in range(n):
-                qbest[a] = q[a]
-        if ok:
-            break
-    for a in range(n):
-        x = qbest[a]
-        if wrap[a] != 0.0:
-            x = x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
-        out[a] = x
-    verify(P, Tt, out[:n], lo, hi, W, vtolp, vtolr, tool, out[n + 2:n + 5])
-    out[n], out[n + 1] = total, used
-
-
-def verify(P, Tt, q, lo, hi, W, vtolp, vtolr, tool, res):
-    """res <- [success, position_error, rotation_error] from a fresh fk_ref of q."""
-    cv, e = np.empty(12), np.empty(6)
-    fk_ref(P, q, cv)
-    theta = pose_error(Tt, cv, e)
-    perr = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    if tool:
-        to_tool_error(cv, e)
-    ep, er = task_errors(e, W)
-    inside = True
-    for a in range(q.shape[0]):
-        if not (lo[a] <= q[a] <= hi[a]):
-            inside = False
-    res[0] = 1.0 if (inside and ep < vtolp and er < vtolr) else 0.0
-    res[1] = perr
-    res[2] = theta
+                qs[a] = out[a]
+    return -1
 
 
 def first_bad_target(Tt):
@@ -564,31 +601,11 @@ def ik_batch(P, S, Tt, Q0, base, k0, Out):
     """Targets Tt (N, 4, 4), starts Q0 (1 or N, n); target k gets the seed of global index k0 + k.
 
     Returns -1, the index of the first non-rigid target, or -2 - r for a non-finite row r of Q0.
+    Plain Python (called from Python, on row blocks in threads): `solve_many` does the work.
     """
-    bad = first_bad_target(Tt)
-    if bad >= 0:
-        return bad
-    for k in range(Q0.shape[0]):
-        for a in range(Q0.shape[1]):
-            if not np.isfinite(Q0[k, a]):
-                return -2 - k
-    one = Q0.shape[0] == 1
-    for k in range(Tt.shape[0]):
-        solve_one(P, S, Tt[k], Q0[0] if one else Q0[k],
-                  np.uint64(base) + np.uint64(k0 + k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
-    return -1
+    return solve_many(P, S, Tt, Q0, base, k0, Out, False)
 
 
 def ik_path(P, S, Tt, q0, base, Out):
     """Sequential solves, each warm-started from the last successful q (q0 first)."""
-    bad = first_bad_target(Tt)
-    if bad >= 0:
-        return bad
-    n = q0.shape[0]
-    q = q0.copy()
-    for k in range(Tt.shape[0]):
-        solve_one(P, S, Tt[k], q, np.uint64(base) + np.uint64(k) * np.uint64(0x9E3779B97F4A7C15), Out[k])
-        if Out[k, n + 2] > 0.5:
-            for a in range(n):
-                q[a] = Out[k, a]
-    return -1
+    return solve_many(P, S, Tt, q0.reshape(1, -1), base, 0, Out, True)

@@ -228,19 +228,7 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
         else:
             A = _compose(A, _motion_cs(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), C[j], S[j]))
     A = _compose(A, (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61], G[62], G[63]))
-    pos = math.sqrt((A[3] - T[0, 3]) ** 2 + (A[7] - T[1, 3]) ** 2 + (A[11] - T[2, 3]) ** 2)
-    # E = R_A^T R_T: its trace and vee(E - E^T)
-    tr = 0.0
-    for i in range(3):
-        tr += A[i] * T[0, i] + A[4 + i] * T[1, i] + A[8 + i] * T[2, i]
-    e01 = A[0] * T[0, 1] + A[4] * T[1, 1] + A[8] * T[2, 1]
-    e10 = A[1] * T[0, 0] + A[5] * T[1, 0] + A[9] * T[2, 0]
-    e02 = A[0] * T[0, 2] + A[4] * T[1, 2] + A[8] * T[2, 2]
-    e20 = A[2] * T[0, 0] + A[6] * T[1, 0] + A[10] * T[2, 0]
-    e12 = A[1] * T[0, 2] + A[5] * T[1, 2] + A[9] * T[2, 2]
-    e21 = A[2] * T[0, 1] + A[6] * T[1, 1] + A[10] * T[2, 1]
-    vx, vy, vz = e21 - e12, e02 - e20, e10 - e01
-    rot = math.atan2(0.5 * math.sqrt(vx * vx + vy * vy + vz * vz), 0.5 * (tr - 1.0))
+    pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
     valid = res <= tol
     near = res > 1e-3 * tol and res < 1e-5

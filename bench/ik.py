@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _util import machine_note, median_time, print_table  # noqa: E402
 
 from kinchain import models  # noqa: E402
-from kinchain.robot.ik import default_q0  # noqa: E402
+from kinchain.ik.numerical import default_q0  # noqa: E402
 
 TOL = 1e-6
 

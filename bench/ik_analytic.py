@@ -38,7 +38,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _util import median_time, print_table  # noqa: E402
 
 from kinchain import models, se3  # noqa: E402
-from kinchain.robot import analytic  # noqa: E402
+from kinchain.ik import analytic  # noqa: E402
 
 CONFIGS = {"lun": "shoulder=left elbow=up wrist=noflip", "luf": "shoulder=left elbow=up wrist=flip",
            "ldn": "shoulder=left elbow=down wrist=noflip", "ldf": "shoulder=left elbow=down wrist=flip",
@@ -95,7 +95,7 @@ def per_call_cpu(fn, *, number: int, repeat: int = 9) -> float:
 
 def _residual(robot, q, T):
     """max(position error / reach, rotation angle) of q (..., n) against T (..., 4, 4), with kinchain's FK."""
-    from kinchain.robot.analytic import _rotation_angle
+    from kinchain.ik.analytic import _rotation_angle
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # unfiltered solutions may lie outside the limits
@@ -125,7 +125,7 @@ def _ikgeo(robot, kind):
         import ik_geo
     except ImportError:
         return None, None
-    from kinchain.robot.analytic import _geometry, _plan
+    from kinchain.ik.analytic import _geometry, _plan
 
     g = _geometry(robot.chain)
     r = g.r.copy()
@@ -146,7 +146,7 @@ def _six_r(name, number, quick):
     T1 = np.ascontiguousarray(T[0])
     rows, notes = [], []
     # the batch first: 10,000 poses load the compiled kernels (a fresh process solving a few poses
-    # stays on NumPy, see kinchain.robot.analytic), so the single-pose timing below is the compiled path
+    # stays on NumPy, see kinchain.ik.analytic), so the single-pose timing below is the compiled path
     tb = per_call_cpu(lambda: robot.ik_all(T), number=1, repeat=3 if quick else 7) / len(T)
     t1 = per_call_cpu(lambda: robot.ik_all(T1), number=number)
     sol = robot.ik_all(T[:2000])

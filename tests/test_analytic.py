@@ -13,7 +13,7 @@ import pytest
 
 import kinchain
 from kinchain import Link, SerialRobot, models, se3
-from kinchain.robot import analytic
+from kinchain.ik import analytic
 from kinchain.robot.chain import Chain
 
 TOL = 1e-9
@@ -448,7 +448,7 @@ def test_urdf_chains_are_detected_from_their_structure(urdf_dir, rng):
 
 
 def test_length_scale_matches_numerical_ik():
-    from kinchain.robot import ik
+    from kinchain.ik import numerical as ik
 
     for robot in (models.puma560(), models.stanford(), models.ur5(), models.planar(2)):
         assert robot.ik_all(np.eye(4)).length_scale == pytest.approx(ik.length_scale(robot.chain), rel=1e-12)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from kinchain import Link, SerialRobot, load_robot, models, se3
-from kinchain.robot import analytic
+from kinchain.ik import analytic
 
 TOL = 1e-9
 pytestmark = pytest.mark.filterwarnings("ignore:`q` is outside the joint limits")
@@ -248,7 +248,7 @@ def _load_kernels(robot, T):
 
 
 def _numpy_only(monkeypatch):
-    from kinchain.robot import _analytic_kernels
+    from kinchain.ik import _analytic_kernels
 
     monkeypatch.setattr(analytic, "_KERNELS", [None])
     monkeypatch.setattr(_analytic_kernels, "load", lambda: None)

@@ -324,11 +324,12 @@ def test_cli_single_pose_never_imports_numba():
 def test_compile_command_fills_the_cache_and_first_compiles_are_announced(monkeypatch, capsys):
     pytest.importorskip("numba")
     from kinchain.cli import main
-    from kinchain.robot import _ik_kernels, _jit
+    from kinchain.ik import _lm_kernels
+    from kinchain.robot import _jit
 
     assert main(["compile", "-q"]) == 0
     assert capsys.readouterr().out == ""
-    K = _ik_kernels.kernels()
+    K = _lm_kernels.kernels()
     assert _jit.is_cached(K.ik_batch) and _jit.is_cached(K.ik_path)
     # the notice: once per group, only when the cache is cold
     monkeypatch.setattr(_jit, "_ANNOUNCED", set())

@@ -25,12 +25,16 @@ LAYERS = {
     "kinchain.robot.fk": 4,
     "kinchain.robot.dh": 4,   # DH tables from a chain (works on Chain, returns Link rows)
     "kinchain.robot._kernels": 4,
+    "kinchain.robot._jac_kernels": 4,   # Jacobian kernels; ik/_lm_kernels calls them (cache stamp: _jit depends)
     "kinchain.robot.jacobian": 5,
-    "kinchain.robot.ik": 6,
-    "kinchain.robot.analytic": 5,   # robot.ik (6) calls its closed form first
-    "kinchain.robot._ik_kernels": 5,
-    "kinchain.robot._analytic_solvers": 5,
-    "kinchain.robot._analytic_kernels": 5,
+    # the IK family above the model (robot/: chain, FK, Jacobian) and below the SerialRobot facade, which
+    # delegates its ik/ik_all/ik_path downward to it
+    "kinchain.ik._subproblems": 5,
+    "kinchain.ik._analytic_kernels": 5,
+    "kinchain.ik._lm_kernels": 5,
+    "kinchain.ik.analytic": 5,      # ik.numerical (6) calls its closed form first
+    "kinchain.ik.numerical": 6,
+    "kinchain.ik": 6,               # the package (__init__ re-exports its own modules)
     "kinchain.robot.symbolic": 4,
     "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name
     "kinchain.robot.serial": 7,
@@ -45,7 +49,7 @@ LAYERS = {
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
 # conveniences that API.md/issues ask for (robot.save / from_dh_table / to_urdf -> io,
-# robot.plot -> plot, robot.follow -> traj; robot.ik_all -> analytic and
+# robot.plot -> plot, robot.follow -> traj; robot.ik/ik_all/ik_path -> kinchain.ik and
 # from_chain_dh -> robot.dh are downward anyway).
 ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.io"),

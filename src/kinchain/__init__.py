@@ -31,7 +31,7 @@ from . import se3, so3
 __version__ = "0.2.0.dev0"
 
 __all__ = ["so3", "se3", "FrameTree", "UnknownFrameError", "Link", "SerialRobot", "IKResult",
-           "IKSolutions", "JointLimitWarning", "Visual", "load_robot", "models", "traj", "plot", "io", "symbolic",
+           "IKSolutions", "JointLimitWarning", "Visual", "load_robot", "models", "ik", "traj", "plot", "io", "symbolic",
            "view", "workspace", "__version__"]
 
 # Names re-exported from a submodule: name -> (module, attribute); resolved on first access.
@@ -42,8 +42,8 @@ _LAZY = {
     "Link": ("kinchain.robot.link", "Link"),
     "SerialRobot": ("kinchain.robot.serial", "SerialRobot"),
     "JointLimitWarning": ("kinchain.robot.serial", "JointLimitWarning"),
-    "IKResult": ("kinchain.robot.ik", "IKResult"),
-    "IKSolutions": ("kinchain.robot.analytic", "IKSolutions"),
+    "IKResult": ("kinchain.ik.numerical", "IKResult"),
+    "IKSolutions": ("kinchain.ik.analytic", "IKSolutions"),
     "Visual": ("kinchain.robot.visual", "Visual"),
     "load_robot": ("kinchain.io", "load_robot"),
 }

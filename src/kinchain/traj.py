@@ -702,7 +702,7 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         qd = np.asarray(np.gradient(q, t, axis=0, edge_order=2 if N > 2 else 1))
     qdd = np.gradient(qd, t, axis=0, edge_order=2 if N > 2 else 1)
     code = getattr(res, "code", None)
-    if code is not None:                 # ik_path's own verdict (robot/ik.py STATUS codes)
+    if code is not None:                 # ik_path's own verdict (ik/numerical.py STATUS codes)
         code = np.asarray(code).reshape(N)
         jump, singular = code == 4, code == 2
     else:

@@ -1,12 +1,15 @@
 """The compile-on-demand step shared by the Numba kernel modules, and the thread split of batches.
 
-Each kernel module (``_kernels``, ``_ik_kernels``, ``_analytic_kernels``) is
-plain Python at import; its loader calls :func:`jit_into` with its own
+Each kernel module (``robot/_kernels``, ``robot/_jac_kernels``,
+``ik/_lm_kernels``, ``ik/_analytic_kernels``) is plain Python at import; its loader calls :func:`jit_into` with its own
 ``globals()`` and the names to compile, which replaces each function in that
 module's namespace by a ``numba.njit(cache=True, nogil=True)`` dispatcher.
 Kernels then call each other by global name as compiled code, and the
 machine code is cached on disk next to the module (keyed by that module's
-source).
+source). A kernel module that calls compiled kernels of *another* file passes
+that file in ``depends``: Numba's cache checks only the caller's own file, so
+a hash of each dependency is folded into the caller's cache stamp and an edit
+of the callee recompiles the caller instead of loading a stale copy.
 
 Batches run on all cores without ``parallel=True``: the serial kernels
 release the GIL (``nogil``), and :func:`run_split` calls one on contiguous
@@ -26,14 +29,15 @@ __all__ = ["jit_into", "run_split", "threads"]
 _POOL: list = [None]
 
 
-def jit_into(g: dict, *, inline=(), plain=(), internal=(), **options) -> bool:
+def jit_into(g: dict, *, inline=(), plain=(), internal=(), depends=(), **options) -> bool:
     """Compile the named functions of module globals `g` in place; False without Numba.
 
     `inline` names are compiled with ``inline="always"`` (Numba IR inlining: only for
     tiny helpers, it costs compile time in every caller); `internal` names are only ever
     called from other kernels, so they get no CPython wrapper (``no_cpython_wrapper``:
     less to build on a first compile); `options` go to every ``numba.njit`` call (e.g.
-    ``error_model="numpy"``). Every kernel is ``nogil``.
+    ``error_model="numpy"``). Every kernel is ``nogil``. `depends`: source files whose
+    compiled kernels these call (their content hash joins each cache entry's freshness stamp).
     """
     try:
         import numba
@@ -44,7 +48,31 @@ def jit_into(g: dict, *, inline=(), plain=(), internal=(), **options) -> bool:
     for names, flags in variants:
         for name in names:
             g[name] = numba.njit(cache=True, nogil=True, **flags, **options)(g[name])
+            if depends:
+                _fold_stamp(g[name], depends)
     return True
+
+
+def _fold_stamp(dispatcher, depends) -> None:
+    """Make `dispatcher`'s disk-cache entries fresh only for the current content of `depends` too.
+
+    Numba compares the stamp stored in the cache index with the caller's own file stamp; the
+    stamp becomes (that stamp, hashes of the dependencies). Private API, checked defensively:
+    if it is not there, the dispatcher is compiled without the disk cache (slow, never stale).
+    """
+    import hashlib
+
+    digest = []
+    for path in depends:
+        with open(path, "rb") as f:
+            digest.append(hashlib.sha256(f.read()).hexdigest()[:16])
+    try:
+        cache_file = dispatcher._cache._cache_file
+        cache_file._source_stamp = (cache_file._source_stamp, tuple(digest))
+    except AttributeError:  # pragma: no cover - another Numba layout
+        from numba.core.caching import NullCache
+
+        dispatcher._cache = NullCache()
 
 
 def threads() -> int:

@@ -11,7 +11,7 @@ point ``o_i``: a revolute column is ``[z_i x (p_tool - o_i), z_i]``, a prismatic
 one ``[z_i, 0]``. With a `coupling` matrix C (mimic joints) the Jacobian with
 respect to the independent variables is ``J_motions @ C``.
 
-The compiled kernel (``_ik_kernels``, numba) is used when numba is installed;
+The compiled kernel (``_jac_kernels``, numba) is used when numba is installed;
 the NumPy path gives the same numbers and is the fallback.
 """
 
@@ -44,8 +44,8 @@ def packed(chain: Chain):
     """
     K = _K[0]
     if K is None:
-        from . import _ik_kernels
-        K = _K[0] = _ik_kernels.kernels() or False
+        from . import _jac_kernels
+        K = _K[0] = _jac_kernels.kernels() or False
     if K is False:
         return None, None
     P = _PACKED.get(chain)

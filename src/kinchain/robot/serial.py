@@ -16,9 +16,9 @@ from numpy.typing import ArrayLike
 
 from .._checks import as_batch, as_float_array, check_choice, check_finite, check_positive
 from .. import se3
-from . import analytic as _analytic
+from ..ik import analytic as _analytic
+from ..ik import numerical as _ik
 from . import fk as _fk
-from . import ik as _ik
 from . import jacobian as _jacobian
 from .chain import Chain, chain_from_dh
 from .dh import dh_from_chain
@@ -421,7 +421,7 @@ class SerialRobot:
         hi = np.where(np.isfinite(hi), hi, lo + 2 * np.pi)
         return np.random.default_rng(rng).uniform(lo, hi, size=shape + (self.n,))
 
-    # -- differential kinematics and numerical IK (robot/jacobian.py, robot/ik.py) ------------------
+    # -- differential kinematics and numerical IK (robot/jacobian.py, kinchain/ik/) ------------------
     def jacobian(self, q: ArrayLike, frame: str = "base", *, degrees: bool = False) -> np.ndarray:
         """Geometric Jacobian, rows [vx vy vz wx wy wz] (`kinchain.robot.jacobian`).
 
@@ -497,7 +497,7 @@ class SerialRobot:
         return _jacobian.is_singular(self.jacobian(q, degrees=degrees), tol, _task_rows(mask))
 
     def ik(self, T: ArrayLike, q0: ArrayLike | None = None, **options):
-        """IK, closed form first, with hard joint limits (`kinchain.robot.ik`); returns an `IKResult`.
+        """IK, closed form first, with hard joint limits (`kinchain.ik.numerical`); returns an `IKResult`.
 
         On chains with a closed form (see `ik_all`; 7-joint arms with their free joint
         at q0's value) each target gets the valid in-limit closed-form solution nearest
@@ -541,7 +541,7 @@ class SerialRobot:
         return _ik.ik(self, T, q0, **options)
 
     def ik_path(self, T_path: ArrayLike, q0: ArrayLike, **options):
-        """One IK solution per pose of a path, staying on q0's branch (`kinchain.robot.ik.ik_path`).
+        """One IK solution per pose of a path, staying on q0's branch (`kinchain.ik.numerical.ik_path`).
 
         Each pose is solved warm-started from the previous solution (no random restarts by
         default, so the solver cannot hop to another branch); `IKResult.status` names where
@@ -582,7 +582,7 @@ class SerialRobot:
 
     def ik_all(self, T: ArrayLike, free: ArrayLike | None = None, free_joint: int | str | None = None, *,
                degrees: bool = False, tol: float = 1e-9, position_only: bool = False):
-        """Every closed-form IK solution for target poses T (`kinchain.robot.analytic`).
+        """Every closed-form IK solution for target poses T (`kinchain.ik.analytic`).
 
         The family is detected from the chain, never from the model's name: 6
         joints with a spherical wrist (Pieper: Puma 560, Stanford, ...) or a
@@ -639,7 +639,7 @@ class SerialRobot:
         ``"elbow=up|down"`` (up: the elbow joint turns negatively about its
         axis, e.g. q2 < 0 for `models.planar`). Other words name the
         first/second root of the subproblem that fixes that joint
-        (`kinchain.robot.analytic`).
+        (`kinchain.ik.analytic`).
 
         Revolute angles are wrapped to (-pi, pi]; when that is outside the
         joint's limits but the value +- 2 pi is inside, that one is returned.

@@ -242,7 +242,7 @@ def _free_values(robot, method, count):
     """The swept values of a 7-joint arm's free joint for method "ik_all" (None otherwise)."""
     if method != "ik_all" or robot.n != 7:
         return None
-    from ..robot import analytic
+    from ..ik import analytic
 
     j = analytic.default_free_joint(robot.chain)
     lo, hi = robot.qlim[j]

@@ -1,11 +1,11 @@
-"""The NumPy closed-form solvers behind `ik_all` (robot/analytic.py): Paden-Kahan subproblems, families.
+"""The NumPy closed-form solvers behind `ik_all` (ik/analytic.py): Paden-Kahan subproblems, families.
 
 Everything here is batched over targets (no Python loop over the batch; loops run
 over the fixed number of branches only) and works on the zero-configuration screw
 geometry of a chain (`analytic._Geometry`): unit axes ``w_i`` and points ``r_i`` in
 the base frame. Each family solver takes ``(plan, R_P, p_P)`` with
 ``P = T @ inv(M) = e_1 ... e_n`` and returns joint values ``v`` (N, k, n) and
-singular flags (N, k); robot/analytic.py re-checks every candidate with FK.
+singular flags (N, k); ik/analytic.py re-checks every candidate with FK.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Numba kernels for `ik_all` (optional): the Pieper (axes 1, 2 intersecting) and UR families.
 
-Scalar re-statements of the batched NumPy solvers in ``robot/analytic.py`` (same
+Scalar re-statements of the batched NumPy solvers in ``ik/analytic.py`` (same
 subproblems, same root order, same choices at singularities), one target per
 loop iteration, so a single pose costs microseconds instead of the NumPy path's
 hundreds of small array operations. Nothing imports Numba at module import:
@@ -746,7 +746,7 @@ def load():
     """
     if _state["kernels"] is not None:
         return _state["kernels"] or None
-    from ._jit import jit_into
+    from ..robot._jit import jit_into
 
     g = globals()
     if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"}):

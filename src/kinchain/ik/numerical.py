@@ -34,7 +34,7 @@ in 10,000 that 250 restarts of 60 iterations missed).
 
 Success is decided afterwards and independently of the solver's residual: the
 returned q (within limits, unlimited revolute joints wrapped to [-pi, pi)) is
-put through a fresh FK (every product done, no shortcuts: ``_ik_kernels.fk_ref`` or, without
+put through a fresh FK (every product done, no shortcuts: ``_lm_kernels.fk_ref`` or, without
 numba, `robot.fk.fk`), and ``success`` is True only if the position error is
 below `tol_pos` and the rotation error below `tol_rot` on the masked
 components and q is within limits. Unreachable targets return the best effort
@@ -51,13 +51,35 @@ import weakref
 import numpy as np
 
 from .._checks import as_batch, as_float_array, check_choice, check_positive
+from ..robot import fk as _fk
+from ..robot import jacobian as _jac
+from ..robot._jit import run_split
+from . import _lm_kernels as _kern
 from . import analytic as _analytic
-from . import fk as _fk
-from . import _ik_kernels as _kern
-from . import jacobian as _jac
-from ._jit import run_split
 
 __all__ = ["IKResult", "ik", "ik_path", "STATUS"]
+
+_LM: list = [None]  # the compiled LM kernel module, False without numba
+
+
+def _packed(chain):
+    """(K, P): the compiled LM kernels (None without numba) and the chain packed for them.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> K, P = _packed(models.planar(2).chain)
+    >>> (K is None) == (P is None)                                     # both None without Numba
+    True
+    """
+    K = _LM[0]
+    if K is None:
+        K = _LM[0] = _kern.kernels() or False
+    P = _jac.packed(chain)[1]            # None where the Jacobian kernels are off (no numba)
+    if K is False or P is None:
+        return None, None
+    return K, P
+
 
 STATUS = ("ok", "not_converged", "singular", "limit", "jump")
 PROGRESS_AUTO = 10_000  # batches this large get a progress bar when stderr is a terminal
@@ -326,7 +348,7 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
             rest = out[:, robot.n + 2] < 0.5      # the numerical solver, from the closed form's pick or q0
             Tf = np.broadcast_to(_targets(T)[0], (out.shape[0], 4, 4))
             one = batch == ()                    # one target keeps the numerical solver's latency path
-            if backend is None and not one and _jac._K[0] is None and np.count_nonzero(rest) <= NUMPY_REST:
+            if backend is None and not one and _LM[0] is None and np.count_nonzero(rest) <= NUMPY_REST:
                 backend = "numpy"                # a few left over: no first compile of the numerical kernels
             res = ik(robot, Tf[0] if one else Tf[rest], out[0, :robot.n] if one else out[rest, :robot.n],
                      method="numerical", mask=mask, tol_pos=tol_pos, tol_rot=tol_rot, max_iter=max_iter,
@@ -337,7 +359,7 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
     Tf, batch = _targets(T)
     Q0 = _start(robot, q0, s, batch)
     if backend is None and not batch and progress is None:  # one target, compiled: the latency path
-        K, P = _jac.packed(robot.chain)
+        K, P = _packed(robot.chain)
         if K is not None:
             Out = np.empty((1, robot.n + 5))
             if K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out) >= 0:
@@ -357,7 +379,7 @@ def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_l
     Same checks as the general path, only cheaper: a float64 (n,) `q0` is passed as it is and the
     kernel reports a NaN/inf in it (then the full validation raises the usual error).
     """
-    K, P = _jac.packed(robot.chain)
+    K, P = _packed(robot.chain)
     if K is None:
         return None
     s = settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, damping, mask_frame)
@@ -408,7 +430,7 @@ def _closed_form_first(robot, T, q0, method, mask, tol_pos, tol_rot, joint_limit
 
 def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
     if backend is None or backend == "numba":
-        K, P = _jac.packed(robot.chain)
+        K, P = _packed(robot.chain)
         if K is None and backend == "numba":
             raise ImportError("`backend='numba'` needs numba (pip install kinchain[fast]).")
     elif backend == "numpy":
@@ -480,7 +502,7 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
     step = _max_step(robot, max_step)
     n, N = robot.n, Tf.shape[0]
     Out = np.empty((N, n + 5))
-    K, P = _jac.packed(robot.chain)
+    K, P = _packed(robot.chain)
     base = _seed_base(rng)
     if K is not None:
         bad = K.ik_path(P, s["S"], Tf, np.ascontiguousarray(np.clip(q0, s["lo"], s["hi"])), base, Out)

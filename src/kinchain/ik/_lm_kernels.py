@@ -1,32 +1,25 @@
-"""Numba kernels for Jacobians and numerical IK on a packed `Chain` (optional ``fast`` extra).
+"""Numba kernels of the numerical IK solver (damped least squares / LM) on a packed `Chain`.
 
 Nothing here imports numba at module level. The functions are plain Python
-until `kernels()` imports numba and replaces each, in this module's namespace,
-by its ``numba.njit(cache=True)`` dispatcher (the same pattern as
-``robot/_kernels.py``); it returns this module, or None when numba is missing
-(callers then use the NumPy paths in ``jacobian.py`` / ``ik.py``). Editing this
-file invalidates the on-disk cache: the next run recompiles (a few seconds).
+until `kernels()` imports numba, loads the Jacobian kernels
+(``kinchain/robot/_jac_kernels.py``: the chain packing ``P``, ``fk_jac``,
+``jac_columns``, ``to_tool``, ``compose``, ``rodrigues``, ``joint_value``) and
+replaces each function here by its ``numba.njit(cache=True, nogil=True)``
+dispatcher; it returns this module, or None when numba is missing (``numerical.py``
+then uses its NumPy path). Numba's disk cache keys a kernel on its own file
+only, and ``solve_many`` links the Jacobian kernels' machine code into its own:
+so the loader passes ``depends=`` (that file) to ``jit_into``, which folds a hash
+of it into the cache stamp of every kernel here. Editing either file recompiles
+these kernels on the next run; nothing runs against a stale copy.
 
-Packed chain ``P`` (one flat float64 array, so a call unboxes one argument):
-
-=============  ==========================================================
-``P[0:3]``     m (motions), n (variables), coupled (0/1)
-``P[3:15]``    base, rows 0-2 of the 4x4, row-major (3x4)
-``P[15:27]``   tool (3x4)
-motion ``i``   at ``o = 27 + 29 i``: pre (12), post (12), axis (3), qoffset, flags
-               (1 prismatic, 2 pre is identity, 4 post is identity, 8 axis is +z)
-coupling       at ``27 + 29 m``: (m, n) row-major
-=============  ==========================================================
-
-Kernels: ``fk_jac(P, q, c, Z, O)`` (tool pose ``c`` 3x4 plus the axes and pivots
-that ``jac_columns`` turns into the geometric Jacobian in the base frame), ``jac_one(P, q, tool)``,
-``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads), ``fk_ref(P, q, c)`` (every
-product done, no shortcuts: the verifier), ``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per
-target one LM solve with restarts, then the check by `fk_ref`), called through the plain-Python
-``ik_batch(P, S, T, Q0, base, k0, Out)`` (run on row blocks in threads by ``ik.py``, ``k0`` = the
-block's first index, so the seeds do not depend on the split) / ``ik_path`` (sequential, warm
-started); these two return the index of the first non-rigid target or -1.
-``S`` packs the solver settings (see `solve_one`), built by ``ik.settings``.
+Kernels: ``fk_ref(P, q, c)`` (every product done, no shortcuts: the verifier),
+``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per target one LM solve with
+restarts, then the check by `fk_ref`), called through the plain-Python
+``ik_batch(P, S, T, Q0, base, k0, Out)`` (run on row blocks in threads by
+``numerical.py``, ``k0`` = the block's first index, so the seeds do not depend on
+the split) / ``ik_path`` (sequential, warm started); these two return the index
+of the first non-rigid target or -1. ``S`` packs the solver settings (see
+`solve_many`), built by ``numerical.settings``.
 """
 
 from __future__ import annotations
@@ -35,42 +28,21 @@ import sys
 
 import numpy as np
 
-__all__ = ["pack_chain", "kernels"]
+from ..robot import _jac_kernels as _jk
 
-HEAD = 27
+__all__ = ["kernels"]
+
+HEAD, REC, TOOL = _jk.HEAD, _jk.REC, _jk.TOOL
 MU0 = 0.1  # LM multiplier start and floor (lambda = mu (E + w_n)); 0.1 beat 1 and 0.01 on the zoo
-REC = 29
-TOOL = 15  # offset of the tool (3x4) in P; kernels pass int(TOOL): a bare constant is a Literal type to Numba,
-# i.e. one more compiled specialisation of `compose` next to its int64 one
 SEEDS = 12  # random draws per restart, the one with the smallest task error starts the attempt
 NEAR_E, NEAR_FAC, NEAR_ITER = 1e-8, 0.9, 4  # an attempt this close (E) only stalls when E fell < 10% in a
 # window and may run NEAR_ITER * max_iter iterations: slow
 # (linear) convergence next to a singularity is kept going instead of restarted
 _STATE: dict = {}
-
-
-def pack_chain(chain) -> np.ndarray:
-    """Flat float64 array ``P`` describing `chain` (layout in the module docstring)."""
-    m, n = chain.n_motions, chain.n
-    P = np.zeros(HEAD + REC * m + (m * n if chain.coupling is not None else 0))
-    P[0], P[1], P[2] = m, n, chain.coupling is not None
-    P[3:15] = chain.base[:3].ravel()
-    P[15:27] = chain.tool[:3].ravel()
-    eye = np.eye(4)
-    for i in range(m):
-        o = HEAD + REC * i
-        P[o:o + 12] = chain.pre[i][:3].ravel()
-        P[o + 12:o + 24] = chain.post[i][:3].ravel()
-        P[o + 24:o + 27] = chain.axis[i]
-        P[o + 27] = chain.qoffset[i]
-        flags = (1 * bool(chain.prismatic[i]) + 2 * bool(np.array_equal(chain.pre[i], eye))
-                 + 4 * bool(np.array_equal(chain.post[i], eye))
-                 + 8 * bool(np.array_equal(chain.axis[i], [0.0, 0.0, 1.0])))
-        P[o + 28] = flags
-    if chain.coupling is not None:
-        P[HEAD + REC * m:] = chain.coupling.ravel()
-    P.setflags(write=False)
-    return P
+# compiled from robot/_jac_kernels.py, called here by global name
+_FROM_JAC = ('compose', 'rodrigues', 'joint_value', 'fk_jac', 'jac_columns', 'to_tool')
+compose, rodrigues, joint_value = _jk.compose, _jk.rodrigues, _jk.joint_value  # kernels() binds the
+fk_jac, jac_columns, to_tool = _jk.fk_jac, _jk.jac_columns, _jk.to_tool          # compiled ones
 
 
 def kernels():
@@ -81,174 +53,24 @@ def kernels():
     global name call compiled code, and the machine code is cached on disk.
     """
     if "k" not in _STATE:
-        from ._jit import jit_into
-
-        ok = jit_into(globals(), plain=_ENTRY, internal=tuple(x for x in _HELPERS + _PLAIN if x not in _ENTRY))
-        _STATE["k"] = sys.modules[__name__] if ok else None
+        jk = _jk.kernels()
+        ok = jk is not None
         if ok:
-            from ._jit import announce_compile
+            from ..robot._jit import announce_compile, jit_into
 
-            announce_compile("IK", globals()["solve_many"], "5-10 s")
+            g = globals()
+            for name in _FROM_JAC:
+                g[name] = getattr(jk, name)
+            jit_into(g, plain=_ENTRY, internal=_INTERNAL, depends=(_jk.__file__,))
+            announce_compile("IK", g["solve_many"], "5-10 s")
+        _STATE["k"] = sys.modules[__name__] if ok else None
     return _STATE["k"]
 
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
-_ENTRY = ('solve_many', 'first_bad_target', 'jac_one', 'jac_batch')   # called from Python
-_HELPERS = ('compose', 'rodrigues', 'joint_value', 'to_tool_error', 'task_errors', 'splitmix', 'jac_columns',
-           'normal_equations')
-_PLAIN = ('joint_values', 'fk_jac', 'to_tool', 'jac_one', 'fk_ref', 'pose_error',
-          'cholesky_solve', 'first_bad_target', 'solve_many', 'jac_batch')
-
-
-def compose(c, A, o):
-    # c (3x4 row-major) <- c @ A[o:o+12]
-    for k in range(3):
-        a, b, d, t = c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]
-        c[4 * k] = a * A[o] + b * A[o + 4] + d * A[o + 8]
-        c[4 * k + 1] = a * A[o + 1] + b * A[o + 5] + d * A[o + 9]
-        c[4 * k + 2] = a * A[o + 2] + b * A[o + 6] + d * A[o + 10]
-        c[4 * k + 3] = a * A[o + 3] + b * A[o + 7] + d * A[o + 11] + t
-
-
-def rodrigues(x, y, z, v):
-    c, s = np.cos(v), np.sin(v)
-    t = 1.0 - c
-    return (t * x * x + c, t * x * y - s * z, t * x * z + s * y,
-            t * x * y + s * z, t * y * y + c, t * y * z - s * x,
-            t * x * z - s * y, t * y * z + s * x, t * z * z + c)
-
-
-def joint_value(P, q, i):
-    m, n = int(P[0]), int(P[1])
-    if P[2] != 0.0:
-        oc = HEAD + REC * m
-        acc = 0.0
-        for j in range(n):
-            acc += P[oc + i * n + j] * q[j]
-    else:
-        acc = q[i]
-    return acc + P[HEAD + REC * i + 27]
-
-
-def joint_values(P, q, v):
-    m, n = int(P[0]), int(P[1])
-    oc = HEAD + REC * m
-    for i in range(m):
-        if P[2] != 0.0:
-            acc = 0.0
-            for j in range(n):
-                acc += P[oc + i * n + j] * q[j]
-        else:
-            acc = q[i]
-        v[i] = acc + P[HEAD + REC * i + 27]
-
-
-def fk_jac(P, q, c, Z, O):
-    """Tool pose c (12,) and the motion axes Z / pivots O for `jac_columns` (the base-frame Jacobian).
-
-    No ``want_j`` flag: a constant flag made Numba compile one specialisation per value.
-    """
-    m = int(P[0])
-    for k in range(12):
-        c[k] = P[3 + k]
-    for i in range(m):
-        o = HEAD + REC * i
-        f = int(P[o + 28])
-        if not f & 2:
-            compose(c, P, o)
-        ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
-        zx = c[0] * ax + c[1] * ay + c[2] * az
-        zy = c[4] * ax + c[5] * ay + c[6] * az
-        zz = c[8] * ax + c[9] * ay + c[10] * az
-        Z[3 * i], Z[3 * i + 1], Z[3 * i + 2] = zx, zy, zz
-        O[3 * i], O[3 * i + 1], O[3 * i + 2] = c[3], c[7], c[11]
-        vi = joint_value(P, q, i)
-        if f & 1:
-            c[3] += vi * zx
-            c[7] += vi * zy
-            c[11] += vi * zz
-        elif f & 8:
-            cv, sv = np.cos(vi), np.sin(vi)
-            for k in range(3):
-                a, b = c[4 * k], c[4 * k + 1]
-                c[4 * k] = cv * a + sv * b
-                c[4 * k + 1] = cv * b - sv * a
-        else:
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = rodrigues(ax, ay, az, vi)
-            for k in range(3):
-                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
-                c[4 * k] = a * r0 + b * r3 + d * r6
-                c[4 * k + 1] = a * r1 + b * r4 + d * r7
-                c[4 * k + 2] = a * r2 + b * r5 + d * r8
-        if not f & 4:
-            compose(c, P, o + 12)
-    compose(c, P, int(TOOL))
-
-
-def jac_columns(P, c, Z, O, J):
-    """J (6, n) from the axes Z and pivots O of the motions and the tool point (c)."""
-    m, n = int(P[0]), int(P[1])
-    px, py, pz = c[3], c[7], c[11]
-    coupled = P[2] != 0.0
-    if coupled:
-        for k in range(6):
-            for j in range(n):
-                J[k, j] = 0.0
-    oc = HEAD + REC * m
-    for i in range(m):
-        zx, zy, zz = Z[3 * i], Z[3 * i + 1], Z[3 * i + 2]
-        if int(P[HEAD + REC * i + 28]) & 1:
-            c0, c1, c2, c3, c4, c5 = zx, zy, zz, 0.0, 0.0, 0.0
-        else:
-            rx, ry, rz = px - O[3 * i], py - O[3 * i + 1], pz - O[3 * i + 2]
-            c0, c1, c2 = zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx
-            c3, c4, c5 = zx, zy, zz
-        if coupled:
-            for j in range(n):
-                w = P[oc + i * n + j]
-                if w != 0.0:
-                    J[0, j] += w * c0
-                    J[1, j] += w * c1
-                    J[2, j] += w * c2
-                    J[3, j] += w * c3
-                    J[4, j] += w * c4
-                    J[5, j] += w * c5
-        else:
-            J[0, i], J[1, i], J[2, i], J[3, i], J[4, i], J[5, i] = c0, c1, c2, c3, c4, c5
-
-
-def to_tool(c, J):
-    # rotate both 3-row blocks into the tool frame: R^T @ block
-    for j in range(J.shape[1]):
-        for b in range(0, 6, 3):
-            x, y, z = J[b, j], J[b + 1, j], J[b + 2, j]
-            J[b, j] = c[0] * x + c[4] * y + c[8] * z
-            J[b + 1, j] = c[1] * x + c[5] * y + c[9] * z
-            J[b + 2, j] = c[2] * x + c[6] * y + c[10] * z
-
-
-def jac_one(P, q, tool):
-    m, n = int(P[0]), int(P[1])
-    for j in range(n):
-        if not np.isfinite(q[j]):
-            raise ValueError("`q` must be finite; got NaN or inf value(s).")
-    c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
-    J = np.empty((6, n))
-    fk_jac(P, q, c, Z, O)
-    jac_columns(P, c, Z, O, J)
-    if tool:
-        to_tool(c, J)
-    return J
-
-
-def jac_batch(P, Q, tool, out):
-    m = int(P[0])
-    for k in range(Q.shape[0]):
-        c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
-        fk_jac(P, Q[k], c, Z, O)
-        jac_columns(P, c, Z, O, out[k])
-        if tool:
-            to_tool(c, out[k])
+_ENTRY = ('solve_many', 'first_bad_target')   # called from Python
+_INTERNAL = ('to_tool_error', 'task_errors', 'splitmix', 'normal_equations', 'fk_ref', 'pose_error',
+             'cholesky_solve')
 
 
 def fk_ref(P, q, c):

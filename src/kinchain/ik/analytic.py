@@ -52,11 +52,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import as_batch, as_float_array, check_finite
-from . import fk as _fk
-from ._jit import run_split
-from ._analytic_solvers import (_perp, _pieper_order, _rotmat, _solve_parallel3, _solve_pieper_general,
+from ..robot import fk as _fk
+from ..robot._jit import run_split
+from ._subproblems import (_perp, _pieper_order, _rotmat, _solve_parallel3, _solve_pieper_general,
                                 _solve_pieper_intersect, _solve_pieper_parallel, _solve_planar, _unit_perp)
-from .chain import Chain
+from ..robot.chain import Chain
 
 __all__ = ["IKSolutions", "default_free_joint", "family", "ik_all", "nearest", "supported"]
 
@@ -183,7 +183,7 @@ def _geometry(chain: Chain) -> _Geometry:
     Minv = np.eye(4)
     Minv[:3, :3] = M[:3, :3].T
     Minv[:3, 3] = -M[:3, :3].T @ M[:3, 3]
-    # the same length scale as robot/ik.py, so tolerances agree
+    # the same length scale as ik/numerical.py, so tolerances agree
     return _Geometry(w=np.array(w), r=np.array(r), M=M, Minv=Minv, prismatic=chain.prismatic.copy(),
                      default=chain.qoffset.copy(), scale=chain.length_scale)
 

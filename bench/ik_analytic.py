@@ -125,7 +125,7 @@ def _ikgeo(robot, kind):
         import ik_geo
     except ImportError:
         return None, None
-    from kinchain.ik.analytic import _geometry, _plan
+    from kinchain.ik._families import _geometry, _plan
 
     g = _geometry(robot.chain)
     r = g.r.copy()

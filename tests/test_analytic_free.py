@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from kinchain import Link, SerialRobot, load_robot, models, se3
-from kinchain.ik import analytic
+from kinchain.ik import _families, _nearest, _sweep, analytic
 
 TOL = 1e-9
 pytestmark = pytest.mark.filterwarnings("ignore:`q` is outside the joint limits")
@@ -282,7 +282,7 @@ def test_ik_sweeps_the_free_joint_when_q0s_value_misses(panda_urdf, backend, mon
     assert solved.mean() > 0.9                                   # the sweep answers nearly all of them
     assert res.success.all()
     assert robot.within_limits(res.q).all()
-    np.testing.assert_allclose(robot.fk(res.q), T, atol=1e-9 * analytic._plan(robot.chain).geo.scale)
+    np.testing.assert_allclose(robot.fk(res.q), T, atol=1e-9 * _families._plan(robot.chain).geo.scale)
     assert np.all(np.abs(res.q[solved, j] - mid[j]) > 1e-6)      # another value of q7 than q0's
     for k in np.flatnonzero(solved)[:5]:                         # one target at a time: the same answer
         one = robot.ik(T[k], mid)
@@ -295,9 +295,9 @@ def test_sweep_kernel_and_numpy_twin_pick_the_same(panda_urdf, monkeypatch):
     robot = panda_urdf
     T, mid, _ = _outside_self_motion(robot, 60, seed=12)
     _load_kernels(robot, T)
-    a, _, miss_a = analytic.nearest(robot, T, mid, fill=False)
+    a, _, miss_a = _nearest.nearest(robot, T, mid, fill=False)
     _numpy_only(monkeypatch)
-    b, _, miss_b = analytic.nearest(robot, T, mid, fill=False)
+    b, _, miss_b = _nearest.nearest(robot, T, mid, fill=False)
     n = robot.n
     ok = a[:, n + 2] > 0.5
     np.testing.assert_array_equal(ok, b[:, n + 2] > 0.5)
@@ -312,8 +312,8 @@ def test_sweep_takes_the_first_value_with_a_solution(panda_urdf):
     robot = panda_urdf
     T, mid, j = _outside_self_motion(robot, 20, seed=13)
     res = robot.ik(T, mid)
-    grid = analytic._sweep_grid(analytic._plan(robot.chain), robot.qlim, j)
-    order = analytic._sweep_order(grid, np.full(len(T), mid[j]))
+    grid = _sweep._sweep_grid(_families._plan(robot.chain), robot.qlim, j)
+    order = _sweep._sweep_order(grid, np.full(len(T), mid[j]))
     np.testing.assert_array_equal(np.sort(order, axis=-1), np.broadcast_to(np.arange(len(grid)), order.shape))
     first4 = np.sort(grid[order[0, :4]])
     np.testing.assert_allclose(np.diff(first4), (grid[-1] - grid[0] + grid[1] - grid[0]) / 4)   # spread first

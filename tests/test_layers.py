@@ -29,11 +29,16 @@ LAYERS = {
     "kinchain.robot.jacobian": 5,
     # the IK family above the model (robot/: chain, FK, Jacobian) and below the SerialRobot facade, which
     # delegates its ik/ik_all/ik_path downward to it
-    "kinchain.ik._subproblems": 5,
+    "kinchain.ik._subproblems": 5,  # closed forms by concern: NumPy subproblems,
+    "kinchain.ik._families": 5,     # family detection from the chain's screw geometry,
+    "kinchain.ik._plans": 5,        # plans packed for the kernels / solved on NumPy,
     "kinchain.ik._analytic_kernels": 5,
+    "kinchain.ik.analytic": 5,      # ik_all and IKSolutions,
+    "kinchain.ik._pick": 6,         # the nearest-solution pick, the 7-joint sweep and robot.ik's closed-form
+    "kinchain.ik._sweep": 6,        # half (all three call ik_all)
+    "kinchain.ik._nearest": 6,
     "kinchain.ik._lm_kernels": 5,
-    "kinchain.ik.analytic": 5,      # ik.numerical (6) calls its closed form first
-    "kinchain.ik.numerical": 6,
+    "kinchain.ik.numerical": 6,     # robot.ik: closed form first (_nearest), then the LM solver
     "kinchain.ik": 6,               # the package (__init__ re-exports its own modules)
     "kinchain.robot.symbolic": 4,
     "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name

@@ -23,7 +23,8 @@ True
 
 from __future__ import annotations
 
-from .analytic import IKSolutions, default_free_joint, family, ik_all, nearest, supported
+from ._nearest import nearest
+from .analytic import IKSolutions, default_free_joint, family, ik_all, supported
 from .numerical import IKResult, ik, ik_path
 
 __all__ = ["IKResult", "IKSolutions", "default_free_joint", "family", "ik", "ik_all", "ik_path", "nearest",

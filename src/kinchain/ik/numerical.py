@@ -55,6 +55,7 @@ from ..robot import fk as _fk
 from ..robot import jacobian as _jac
 from ..robot._jit import run_split
 from . import _lm_kernels as _kern
+from . import _nearest
 from . import analytic as _analytic
 
 __all__ = ["IKResult", "ik", "ik_path", "STATUS"]
@@ -420,9 +421,9 @@ def _closed_form_first(robot, T, q0, method, mask, tol_pos, tol_rot, joint_limit
     if not full:
         return None
     if method == "analytic":
-        return _analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
+        return _nearest.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits)
     try:  # anything the closed form cannot take (no family, bad input) goes to the numerical path
-        return _analytic.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits,
+        return _nearest.nearest(robot, T, q0, tol_pos=tol_pos, tol_rot=tol_rot, joint_limits=joint_limits,
                                  fill=False)
     except (NotImplementedError, ValueError, TypeError):
         return None

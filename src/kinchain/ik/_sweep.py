@@ -1,0 +1,131 @@
+"""7-joint arms in ``robot.ik``: sweep the free joint over its limits, coarse to fine, nearest to q0 first."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from .._checks import as_batch
+from ..robot._jit import run_split
+from . import analytic as _an
+from ._pick import _pick_numpy
+from ._plans import _kernel_params
+
+
+SWEEP = 32   # 7-joint arms: values of the fixed joint tried by robot.ik when q0's own value gives nothing
+# their order, coarse to fine: 4 values spread over the range, then the 4 between them, then 8, then 16
+# (on the Panda's q7 from mid-limits starts: 3 values tried on average instead of 8 nearest-first)
+
+
+_LEVEL = np.array([0 if i % 8 == 4 else 1 if i % 8 == 0 else 2 if i % 4 == 2 else 3 for i in range(SWEEP)])
+
+
+def _sweep_grid(plan, qlim, j):
+    """The fixed joint's sweep values (sorted): the midpoints of SWEEP equal cells of its limits."""
+    last = plan.data.get("sweep_last")
+    if last is not None and last[0] is qlim:          # the same robot calling again
+        return last[1]
+    lo, hi = (float(x) for x in qlim[j])
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        lo, hi = max(lo, -math.pi), min(hi, math.pi)
+    grid = lo + (np.arange(SWEEP) + 0.5) * ((hi - lo) / SWEEP)
+    if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:
+        plan.data["sweep_last"] = (qlim, grid)
+    return grid
+
+
+def _sweep_order(grid, f0):
+    """Indices into `grid` in the order the sweep tries them for start values f0 (M,): (M, SWEEP)."""
+    d = np.abs(grid - np.asarray(f0)[..., None])
+    return np.lexsort((d, np.broadcast_to(_LEVEL, d.shape)), axis=-1)
+
+
+def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
+    """`nearest` for a 7-joint arm in one compiled call per block of targets (q0's value, then the sweep);
+    None if it does not apply (no kernels, other shapes: the general path, same picks)."""
+    j = plan.data["default_free"]
+    sub = plan.data["free"][j]
+    if sub.data.get("kernel") != 3:
+        return None
+    kernels = _an._KERNELS[0]
+    if kernels is None:              # loaded here under ik_all's rule, so robot.ik compiles only what it calls
+        if not (_an._SPENT[0] > _an.NUMBA_AFTER_SECONDS or "numba" in sys.modules
+                or (isinstance(T, np.ndarray) and T.size >= 16 * _an.NUMBA_MIN_BATCH)):
+            return None
+        from . import _analytic_kernels
+
+        kernels = _an._KERNELS[0] = _analytic_kernels.load()
+        if kernels is None:
+            return None
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4):
+        batch, Tf = (), T.reshape(1, 4, 4)
+    else:
+        try:
+            T = as_batch(T, "T", (4, 4))
+        except (TypeError, ValueError):
+            return None
+        batch, Tf = T.shape[:-2], T.reshape(-1, 4, 4)
+    n, qlim = robot.n, robot.qlim
+    if start.ndim == 1:
+        S = start.reshape(1, n) if start.flags.c_contiguous else np.ascontiguousarray(start).reshape(1, n)
+    elif start.shape[:-1] == batch:
+        S = np.ascontiguousarray(start.reshape(-1, n))
+    else:
+        return None
+    Tf = Tf if Tf.flags.c_contiguous else np.ascontiguousarray(Tf)
+    rev = plan.data.get("revolute")
+    if rev is None:
+        rev = plan.data["revolute"] = ~plan.geo.prismatic
+    G, grid = _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j)
+    N = Tf.shape[0]
+    out, seed = np.empty((N, n + 5)), np.empty((N, n))
+    kernel, limits, tp, tr = kernels["nearest_free"], bool(joint_limits), float(tol_pos), float(tol_rot)
+    if N == 1:                       # one target: no thread split
+        m = kernel(G, Tf, S, grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr, out, seed)
+        return None if m < 0 else (out, batch, m, seed)
+
+    def block(a, b):
+        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr,
+                   out[a:b], seed[a:b])
+        return m if m >= 0 else m - a
+
+    counts = run_split(block, N, 256, blocks_per_thread=4)
+    if min(counts) < 0:
+        return None                  # a target that is not a rigid transform: the general path says which
+    return out, batch, int(sum(counts)), seed
+
+
+def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limits):
+    """The NumPy twin of the kernel's sweep for the targets `nearest` left without a solution (out updated)."""
+    n, qlim = robot.n, robot.qlim
+    miss = out[:, n + 2] < 0.5
+    idx = np.flatnonzero(miss)
+    Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[idx]
+    Sm = np.ascontiguousarray(np.broadcast_to(S, (out.shape[0], n))[idx])
+    grid = _sweep_grid(plan, qlim, j)
+    sol = _an.ik_all(robot.chain, Tm[:, None], qlim=qlim, free=grid, backend="numpy")   # (no first compile here)
+    M = idx.size
+    Q, F, B = sol._Q.reshape(M, len(grid), -1, n), sol._F.reshape(M, len(grid), -1, 3), sol._B.reshape(
+        M, len(grid), -1, 3)
+    # the kernel's order (coarse to fine, nearest to the start's value first); the first with a usable solution
+    order = _sweep_order(grid, Sm[:, j])
+    usable = (B[..., 1] if joint_limits else B[..., 0]).any(axis=-1)
+    first = order[np.arange(M), np.argmax(np.take_along_axis(usable, order, axis=-1), axis=-1)]
+    rows = np.arange(M)
+    part = np.empty((M, n + 5))
+    _pick_numpy(Q[rows, first], F[rows, first], B[rows, first], Sm, qlim,
+                plan.data.get("revolute", ~plan.geo.prismatic), joint_limits, tol_pos, tol_rot, part)
+    Q, B = Q.reshape(M, -1, n), B.reshape(M, -1, 3)
+    found = ~np.isnan(part[:, 0])
+    out[idx[found]] = part[found]
+    seed = np.full((out.shape[0], n), np.nan)
+    if joint_limits:   # a seed for the numerical solver: the valid candidate of least limit violation, clipped
+        with np.errstate(invalid="ignore"):
+            v = (np.maximum(qlim[:, 0] - Q, 0.0) + np.maximum(Q - qlim[:, 1], 0.0)).sum(axis=-1)
+        v = np.where(B[..., 0], v, np.inf)
+        k = np.argmin(v, axis=-1)
+        has = np.isfinite(v[np.arange(M), k])
+        seed[idx[has]] = np.clip(Q[np.arange(M), k][has], qlim[:, 0], qlim[:, 1])
+    return int(np.count_nonzero(out[:, n + 2] < 0.5)), seed

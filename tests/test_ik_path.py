@@ -36,7 +36,12 @@ def test_other_branch_start_is_kept(puma):
     steps = np.abs(np.diff(np.vstack([flip, res.q]), axis=0)).max(axis=-1)
     assert np.all(steps[ok] < 0.2)  # continuous wherever it reports "ok"
     assert np.all(res.success[ok])
-    assert np.all(~res.success == (res.status == "not_converged"))
+    # this branch runs into q1's limit (160 deg) before the end: said so, and the q there is at the limit
+    failed = ~res.success
+    assert failed.any() and set(res.status[failed]) == {"limit"}
+    q_fail = res.q[failed]
+    assert np.all(np.any(np.isclose(q_fail, puma.qlim[:, 0], atol=1e-6) | np.isclose(q_fail, puma.qlim[:, 1],
+                                                                                      atol=1e-6), axis=-1))
     np.testing.assert_allclose(puma.fk(res.q[res.success]), T_path[res.success], atol=1e-9)
 
 
@@ -67,11 +72,16 @@ def test_limit_and_unreachable_are_reported():
     q_path = np.vstack([q_path, q_path[-1:], joint_line([1.1, 0.3, -0.1], [1.4, 0.3, -0.1], 3)])
     with pytest.warns(Warning):
         T_path = arm.fk(q_path)
+    far = T_path[-1].copy()
+    far[:3, 3] = [2.5, 0.3, 0.0]          # beyond the reach (1 + 0.8 + 0.3 = 2.1)
+    T_path = np.concatenate([T_path, far[None]])
     res = arm.ik_path(T_path, q_path[0], mask=mask)
     assert np.all(res.success[:10])
     assert set(res.status[:8]) == {"ok"}
     assert res.status[8] == "limit" and res.status[9] == "limit"  # q1 exactly at its upper limit
-    assert not np.any(res.success[10:]) and set(res.status[10:]) == {"not_converged"}
+    # poses 10-12 need q1 > 1 (generated there): not reached, and said to be the joint limit's doing
+    assert not np.any(res.success[10:]) and set(res.status[10:13]) == {"limit"}
+    assert res.status[13] == "unreachable"
     assert np.all(arm.within_limits(res.q))
 
 

@@ -494,7 +494,8 @@ def test_follow_real_robot_stays_on_the_path():
                                np.concatenate([path.v, path.w], 1)[..., None], atol=1e-9)
     far = traj.cartesian(T0, se3.transl([5.0, 0, 0]) @ T0, 5)          # leaves the workspace
     bad = traj.follow(robot, far, q0)
-    assert not bad.ok and not bad.success[-1] and "IK did not converge" in bad.problems()[0]
+    assert not bad.ok and not bad.success[-1] and bad.problems()[0].startswith("unreachable (no IK solution)")
+    assert bad.ik.status[-1] == "unreachable"
 
 
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-5, 0.7, 2.0, np.pi - 1e-2, np.pi - 1e-4, np.pi - 1e-8, np.pi])

@@ -605,6 +605,9 @@ class FollowResult:
         solution left its branch.
     singular : ndarray of bool, shape (N,)
         ``ik_path`` found the arm at or across a singularity there.
+    at_limit : tuple of str, length N
+        For a sample IK did not reach: the names of the joints at a limit there
+        ("" where none, or where the sample was reached).
     """
 
     traj: Trajectory
@@ -613,6 +616,7 @@ class FollowResult:
     within_limits: np.ndarray
     jump: np.ndarray
     singular: np.ndarray
+    at_limit: tuple = ()
 
     @property
     def ok(self) -> bool:
@@ -632,16 +636,25 @@ class FollowResult:
         >>> res = follow(arm, cartesian(arm.fk([0.3, 0.6]), T_far, 4), [0.3, 0.6])
         >>> res.ok
         False
-        >>> res.problems()[0].startswith("IK did not converge")
-        True
+        >>> res.problems()[0]
+        'unreachable (no IK solution) at 3 sample(s): 1 (t=0.333333), 2 (t=0.666667), 3 (t=1)'
         """
+        status = getattr(self.ik, "status", None)
+        failed = ~self.success
+        why = np.broadcast_to(np.asarray(status), failed.shape) if status is not None else np.full(failed.shape, "")
+        limit = np.array(self.at_limit if len(self.at_limit) == failed.size else [""] * failed.size, dtype=object)
+        groups = [(failed & (why == "unreachable"), "unreachable (no IK solution)"),
+                  (failed & (why == "limit"), "stopped by a joint limit on the followed branch"),
+                  (failed & (why == "singular"), "stopped next to a singularity on the followed branch"),
+                  (failed & ~np.isin(why, ("unreachable", "limit", "singular")), "IK did not converge"),
+                  (~self.within_limits, "joint limits violated"), (self.jump, "left the branch (joint jump)"),
+                  (self.singular & self.success, "at or across a singularity")]
         out = []
-        for mask, what in ((~self.success, "IK did not converge"), (~self.within_limits, "joint limits violated"),
-                           (self.jump, "left the branch (joint jump)"),
-                           (self.singular, "at or across a singularity")):
+        for mask, what in groups:
             idx = np.flatnonzero(mask)
             if idx.size:
-                shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
+                shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" + (f": {limit[i]}" if limit[i] else "")
+                                  for i in idx[:5]) + (" ..." if idx.size > 5 else "")
                 out.append(f"{what} at {idx.size} sample(s): {shown}")
         return out
 
@@ -712,6 +725,10 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     within = np.all((q >= lo) & (q <= hi), axis=1)
     success = np.broadcast_to(np.asarray(res.success, dtype=bool), (N,)).copy()
-    return FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular)
+    names = getattr(robot, "joint_names", None) or tuple(f"q{i + 1}" for i in range(robot.n))
+    near = (np.abs(q - lo) <= 1e-6) | (np.abs(hi - q) <= 1e-6)
+    at_limit = tuple("" if ok else ", ".join(f"{names[j]} at its limit" for j in np.flatnonzero(row))
+                     for ok, row in zip(success, near))
+    return FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular, at_limit)
 
 

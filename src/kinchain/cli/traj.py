@@ -50,6 +50,8 @@ def register(subparsers) -> None:
                    help="Cartesian time scaling (default trapezoidal)")
     p.add_argument("--q0", nargs="+", metavar="Q", default=None,
                    help="Cartesian with ROBOT: start configuration for IK (default: the model's home)")
+    p.add_argument("--force", action="store_true",
+                   help="Cartesian with ROBOT: write the trajectory even where IK failed (exit status stays 1)")
     p.add_argument("-o", "--output", default=None, help="file to write (.csv or .json); stdout when omitted")
     p.add_argument("--json", action="store_true", help="JSON on stdout instead of CSV")
     p.set_defaults(func=_run)
@@ -120,10 +122,13 @@ def _run_cartesian(args, robot, traj) -> int:
     if not hasattr(robot, "ik_path"):
         raise NotImplementedError("following a Cartesian path needs robot.ik_path, which this build lacks.")
     res = traj.follow(robot, path, q0)
-    _emit_joint(args, res.traj, _angle_mask(robot, robot.n), robot, problems=res.problems())
-    for line in res.problems():
-        print(f"kinchain traj: warning: {line}", file=sys.stderr)
-    return 0 if res.ok else 1
+    if res.ok or args.force:
+        _emit_joint(args, res.traj, _angle_mask(robot, robot.n), robot, problems=res.problems())
+    if res.ok:
+        return 0
+    wrote = "; written anyway (--force)" if args.force else "; nothing written (--force writes it anyway)"
+    print(f"kinchain traj: error: the Cartesian path failed: {'; '.join(res.problems())}{wrote}", file=sys.stderr)
+    return 1
 
 
 def _emit_joint(args, tr, mask, robot, problems=None) -> None:

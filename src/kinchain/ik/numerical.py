@@ -56,6 +56,7 @@ from ..robot import jacobian as _jac
 from ..robot._jit import run_split
 from . import _lm_kernels as _kern
 from . import _nearest
+from ._pick import _pick_numpy
 from . import analytic as _analytic
 
 __all__ = ["IKResult", "ik", "ik_path", "STATUS"]
@@ -82,7 +83,7 @@ def _packed(chain):
     return K, P
 
 
-STATUS = ("ok", "not_converged", "singular", "limit", "jump")
+STATUS = ("ok", "not_converged", "singular", "limit", "jump", "unreachable")
 PROGRESS_AUTO = 10_000  # batches this large get a progress bar when stderr is a terminal
 CHUNK = 1024
 THREAD_MIN = 8  # batches of at least twice this many targets are split over threads
@@ -114,7 +115,8 @@ class IKResult:
     code : ndarray of int8, shape (...)
         Index into `STATUS`: 0 "ok", 1 "not_converged"; `ik_path` adds 2 "singular"
         (manipulability below its threshold), 3 "limit" (a joint at its limit), 4 "jump"
-        (a joint step above `max_step`). `status` gives the names.
+        (a joint step above `max_step`) and, on poses it did not reach, 5 "unreachable"
+        (see `ik_path` for what each means there). `status` gives the names.
     """
 
     __slots__ = ("_out", "_n", "_batch", "_code")
@@ -474,14 +476,26 @@ def _check_targets_kernel(K, Tf, batch, offset):
 def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, tol_pos=1e-9, tol_rot=1e-9,
             max_iter=60, restarts=0, rng=None, joint_limits=True, damping=1e-9, degrees=False,
             mask_frame="base") -> IKResult:
-    """`SerialRobot.ik_path`: one solve per pose, warm-started from the previous solution.
+    """`SerialRobot.ik_path`: the first pose solved as `ik` solves it, then that branch followed.
 
-    Codes (`IKResult.code`, most severe wins): 1 "not_converged" (the pose was not
-    reached from the warm start; the next pose starts again from the last good q),
-    4 "jump" (some joint moved more than `max_step` since the previous pose: a branch
-    switch or a too coarse path), 3 "limit" (a joint within `LIMIT_TOL` = 1e-6 of its
-    limit: the path is being bent by it), 2 "singular" (inverse condition of J below `singular_tol`, or, for
-    6 joints, det J changed sign since the previous pose: a singularity was crossed).
+    The first pose gets `ik` from `q0` (closed form first where the chain has one, then
+    the numerical solver with its random restarts), so a path starts wherever ``robot.ik``
+    would; every later pose is solved from the last successful one, so the solution stays
+    on the chosen branch: chains with a closed form (full pose, no `mask`) take the in-limit
+    closed-form solution nearest to it when no joint moves more than `max_step` (7-joint arms
+    with the free joint held at the first pose's value), every other pose gets the numerical
+    solver warm-started there with `restarts` (default 0) random restarts.
+
+    Codes (`IKResult.code`, most severe wins) on a pose that was reached: 4 "jump" (some
+    joint moved more than `max_step` since the previous pose: a branch switch or a too coarse
+    path), 3 "limit" (a joint within `LIMIT_TOL` = 1e-6 of its limit: the path is being bent
+    by it), 2 "singular" (inverse condition of J below `singular_tol`, or, for 6 joints,
+    det J changed sign since the previous pose: a singularity was crossed). On a pose that
+    was not reached (``success`` False; the next pose starts again from the last good q), why:
+    5 "unreachable" (`ik` with restarts finds no solution, within the joint limits or not),
+    3 "limit" (reachable only outside the limits, or the followed branch stopped at a joint
+    limit), 2 "singular" (the followed branch stopped next to a singularity), 1
+    "not_converged" (none of these: the branch was lost although the pose is reachable).
 
     Examples
     --------
@@ -503,20 +517,87 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
     step = _max_step(robot, max_step)
     n, N = robot.n, Tf.shape[0]
     Out = np.empty((N, n + 5))
-    K, P = _packed(robot.chain)
     base = _seed_base(rng)
-    if K is not None:
-        bad = K.ik_path(P, s["S"], Tf, np.ascontiguousarray(np.clip(q0, s["lo"], s["hi"])), base, Out)
-        if bad >= 0:
-            _raise_bad_target(Tf, bad, batch)
-    else:
-        _check_targets(Tf, batch)
-        q = q0
-        for k in range(N):
-            _solve_numpy(robot, Tf[k:k + 1], q[None], s, base + k, Out[k:k + 1])
-            q = Out[k, :n] if Out[k, n + 2] > 0.5 else q
+    if N:
+        _check_targets(Tf[:1], batch)
+        options = dict(mask=mask, tol_pos=tol_pos, tol_rot=tol_rot, max_iter=max_iter, rng=base,
+                       joint_limits=joint_limits, damping=damping, mask_frame=mask_frame)
+        Out[0] = ik(robot, Tf[0], q0, **options)._out[0]   # the first pose as robot.ik solves it
+        q_start = Out[0, :n] if Out[0, n + 2] > 0.5 else np.clip(q0, s["lo"], s["hi"])
+        closed = mask is None and _analytic.supported(robot.chain)
+        _follow(robot, s, Tf, batch, q_start, base, Out, step, closed)
     res = _result(Out, batch, n, _path_codes(robot, Out, q0, s, step, singular_tol))
+    if N and not res.success.all():
+        _why_failed(robot, Tf, Out, q0, s, res._code, singular_tol, options)
     return _to_degrees(robot, degrees, res) if degrees else res
+
+
+def _follow(robot, s, Tf, batch, q_start, base, Out, step, closed):
+    """Poses 1.. of a path, each from the last successful q (q_start first); Out[1:] written.
+
+    With `closed` (a chain with a closed form, full pose): per pose the in-limit closed-form
+    solution nearest to that q (whole turns allowed), taken when no joint moves more than
+    `step`, else the warm-started numerical solve; otherwise the numerical solve throughout."""
+    n, N = robot.n, Tf.shape[0]
+    if N < 2:
+        return
+    K, P = _packed(robot.chain)
+    if not closed:
+        if K is not None:
+            bad = K.ik_path(P, s["S"], Tf[1:], np.ascontiguousarray(q_start), base + 1, Out[1:])
+            if bad >= 0:
+                _raise_bad_target(Tf, bad + 1, batch)
+            return
+        _check_targets(Tf[1:], batch, 1)
+    j = _analytic.default_free_joint(robot.chain) if closed else None
+    if closed:   # every pose at once; 7-joint arms hold the free joint at the start's value
+        try:
+            sol = _analytic.ik_all(robot.chain, Tf[1:], qlim=robot.qlim, free=None if j is None else q_start[j])
+        except ValueError:
+            _check_targets(Tf[1:], batch, 1)            # says which pose is not a rigid transform
+            raise
+        rev = np.asarray(robot.revolute)
+        limits = bool(np.isfinite(s["lo"]).any() or np.isfinite(s["hi"]).any())
+    q = q_start
+    for k in range(1, N):
+        row = Out[k:k + 1]
+        if closed:
+            _pick_numpy(sol._Q[k - 1:k], sol._F[k - 1:k], sol._B[k - 1:k], q[None], robot.qlim, rev, limits,
+                        s["tol_pos"], s["tol_rot"], row)
+            if row[0, n + 2] > 0.5 and np.all(np.abs(row[0, :n] - q) <= step):
+                q = row[0, :n]
+                continue
+        if K is not None:
+            bad = K.ik_path(P, s["S"], Tf[k:k + 1], np.ascontiguousarray(q), base + k, row)
+            if bad >= 0:
+                _raise_bad_target(Tf, k, batch)
+        else:
+            _solve_numpy(robot, Tf[k:k + 1], q[None], s, base + k, row)
+        if row[0, n + 2] > 0.5:
+            q = row[0, :n]
+
+
+def _why_failed(robot, Tf, Out, q0, s, code, singular_tol, options):
+    """Codes of the poses `ik_path` did not reach (see `ik_path`): unreachable, limit, singular, not_converged."""
+    n = robot.n
+    ok = Out[:, n + 2] > 0.5
+    fail = np.flatnonzero(~ok)
+    last = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), -1))[np.maximum(fail - 1, 0)]
+    prev = np.where(((fail > 0) & (last >= 0))[:, None], Out[np.maximum(last, 0), :n], np.clip(q0, s["lo"], s["hi"]))
+    options = dict(options, method="auto")
+    within = ik(robot, Tf[fail], prev, **options).success
+    why = np.where(within, 1, 5).astype(np.int8)
+    rest = ~within
+    if rest.any() and options["joint_limits"]:
+        outside = ik(robot, Tf[fail[rest]], prev[rest], **dict(options, joint_limits=False)).success
+        why[np.flatnonzero(rest)[outside]] = 3
+    q = Out[fail, :n]
+    at_limit = np.any((np.abs(q - s["lo"]) <= LIMIT_TOL) | (np.abs(s["hi"] - q) <= LIMIT_TOL), axis=-1)
+    singular = _jac.is_singular(_jac.jacobian(robot.chain, np.concatenate([q, prev])), singular_tol)
+    singular = singular[:len(fail)] | singular[len(fail):]
+    why[within & at_limit] = 3
+    why[within & ~at_limit & singular] = 2
+    code[fail] = why
 
 
 def _to_degrees(robot, degrees, res):
@@ -542,12 +623,13 @@ def _max_step(robot, max_step):
 def _path_codes(robot, Out, q0, s, step, singular_tol):
     n = robot.n
     q, ok = Out[:, :n], Out[:, n + 2] > 0.5
-    # compare with the last successful q before each pose
+    # compare with the last successful q before each pose; the first pose with itself (robot.ik chose its
+    # branch, which may be far from q0: that is no jump)
     last = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), -1))
-    prev = np.where((np.r_[-1, last[:-1]] >= 0)[:, None], q[np.maximum(np.r_[-1, last[:-1]], 0)], q0)
+    prev = np.where((np.r_[-1, last[:-1]] >= 0)[:, None], q[np.maximum(np.r_[-1, last[:-1]], 0)], q[:1])
     jump = np.any(np.abs(q - prev) > step, axis=-1)
     at_limit = np.any((np.abs(q - s["lo"]) <= LIMIT_TOL) | (np.abs(s["hi"] - q) <= LIMIT_TOL), axis=-1)
-    J = _jac.jacobian(robot.chain, np.vstack([q0[None], q]))
+    J = _jac.jacobian(robot.chain, np.vstack([q[:1], q]))
     singular = _jac.is_singular(J[1:], singular_tol)
     if n == 6:
         det = np.linalg.det(J)

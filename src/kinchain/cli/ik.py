@@ -37,6 +37,12 @@ def register(subparsers) -> None:
                    help="tool orientation, fixed-axis roll pitch yaw (default 0 0 0)")
     p.add_argument("--deg", action="store_true", help="angles (rpy, q0, printed q) in degrees")
     p.add_argument("--all", action="store_true", help="every closed-form solution (robot.ik_all)")
+    p.add_argument("--free", type=float, metavar="VALUE", default=None,
+                   help="--all on a 7-joint arm: the value held by the free joint (rad, deg with --deg; "
+                   "default: its value in --q0, else the middle of its limits)")
+    p.add_argument("--free-joint", metavar="J", default=None,
+                   help="--all on a 7-joint arm: the joint held fixed, a name or number 1..7 "
+                   "(default: the arm's own, q7 on the Panda, q3 on SRS arms like the iiwa)")
     p.add_argument("--q0", nargs="+", type=float, metavar="Q", help="start configuration")
     p.add_argument("--position-only", action="store_true",
                    help="solve the position only (e.g. the 4-joint lecture arm)")
@@ -104,25 +110,80 @@ def _ik(args) -> int:
     return 0 if res.success else 1
 
 
+def _free_joint(robot, token) -> int:
+    """The --free-joint J as an index: a joint name, or a number 1..n."""
+    if token in robot.joint_names:
+        return robot.joint_names.index(token)
+    if token.isdigit() and 1 <= int(token) <= robot.n:
+        return int(token) - 1
+    raise ValueError(f"--free-joint must be a joint name ({', '.join(robot.joint_names)}) or a number "
+                     f"1..{robot.n}; got {token!r}.")
+
+
 def _all(robot, T, args) -> int:
     if not hasattr(robot, "ik_all"):
         raise NotImplementedError("--all needs the closed-form solver (robot.ik_all), not available here.")
-    sol = robot.ik_all(T)
+    from ..ik import analytic
+
+    options = {}
+    j = None
+    if robot.n == 7:
+        j = _free_joint(robot, args.free_joint) if args.free_joint is not None else \
+            analytic.default_free_joint(robot.chain)
+        opts = _options(robot, args)
+        q0 = opts.get("q0")
+        if args.free is not None:
+            value = float(np.deg2rad(args.free) if args.deg and robot.revolute[j] else args.free)
+        else:   # the start the single-pose command uses: --q0, else the middle of the limits
+            from ..ik.numerical import default_q0
+
+            value = float((default_q0(robot) if q0 is None else q0)[j])
+        options = {"free": value, "free_joint": j}
+    elif args.free is not None or args.free_joint is not None:
+        raise ValueError(f"--free and --free-joint are for 7-joint arms; {robot.name or 'this robot'} has "
+                         f"{robot.n} joints.")
+    sol = robot.ik_all(T, **options)
     q = _angles_out(robot, sol.q, args.deg)
+    lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
+    with np.errstate(invalid="ignore"):
+        outside = [[robot.joint_names[i] for i in np.flatnonzero((sol.q[k] < lo) | (sol.q[k] > hi))]
+                   for k in range(len(sol.branch))]
     rows = [{"branch": b, "q": q[k], "valid": sol.valid[k], "within_limits": sol.within_limits[k],
+             "outside_limits": outside[k] if sol.valid[k] else [],
              "position_error": sol.position_error[k], "rotation_error": sol.rotation_error[k]}
             for k, b in enumerate(sol.branch)]
+    unit = "deg" if args.deg else "rad"
+    held = None
+    if j is not None:
+        shown_value = np.rad2deg(options["free"]) if args.deg and robot.revolute[j] else options["free"]
+        held = f"{robot.joint_names[j]} = {shown_value:.6g} {unit if robot.revolute[j] else robot.unit} held"
     if args.json:
-        print_json({"robot": robot.name, "unit": robot.unit, "degrees": args.deg, "solutions": rows})
+        doc = {"robot": robot.name, "unit": robot.unit, "degrees": args.deg, "solutions": rows}
+        if j is not None:
+            doc.update(free_joint=robot.joint_names[j], free=shown_value)
+        print_json(doc)
         return 0 if np.any(sol.valid) else 1
     shown = [r for r in rows if r["valid"]]
-    print(f"{robot.name or 'robot'}: {len(shown)} closed-form solution(s)"
-          f" ({'deg' if args.deg else 'rad'})")
-    for r in shown:
-        vals = " ".join(f"{v: .5f}" for v in r["q"])
-        lim = "" if r["within_limits"] else "  OUTSIDE LIMITS"
-        print(f"  [{vals}]  {r['branch']}  pos err {r['position_error']:.2g}{lim}")
-    return 0 if shown else 1
+    inside = sum(bool(r["within_limits"]) for r in shown)
+    print(f"{robot.name or 'robot'}: {len(shown)} closed-form solution(s), {inside} within the joint limits "
+          f"(q in {unit}{'' if held is None else '; ' + held})")
+    if not shown:
+        if held is not None:
+            print(f"  none with {held.removesuffix(' held')}: another --free VALUE may reach the pose")
+        return 1
+    names = list(robot.joint_names)
+    cells = [[f"{v:.5f}" for v in r["q"]] for r in shown]
+    width = [max(len(names[i]), *(len(c[i]) for c in cells)) for i in range(robot.n)]
+    bw = max(len("branch"), *(len(r["branch"]) for r in shown))
+    head = [f"pos err [{robot.unit}]", "rot err [rad]"]
+    print("  " + "  ".join([f"{'branch':<{bw}}"] + [f"{nm:>{w}}" for nm, w in zip(names, width)]
+                           + [f"{h:>{len(h)}}" for h in head] + ["limits"]))
+    for r, c in zip(shown, cells):
+        lim = "ok" if r["within_limits"] else "outside: " + ", ".join(r["outside_limits"])
+        print("  " + "  ".join([f"{r['branch']:<{bw}}"] + [f"{v:>{w}}" for v, w in zip(c, width)]
+                               + [f"{r['position_error']:>{len(head[0])}.2g}",
+                                  f"{r['rotation_error']:>{len(head[1])}.2g}", lim]))
+    return 0
 
 
 def _read_poses(path) -> np.ndarray:

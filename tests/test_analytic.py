@@ -484,3 +484,20 @@ def test_ik_one_pose_latency_path_equals_the_batch(name):
         assert bool(one.success) and int(one.iterations) == 0
         np.testing.assert_allclose(one.q, batch.q[k], atol=1e-12)
     np.testing.assert_allclose(robot.fk(batch.q), T, atol=1e-9)
+
+
+@pytest.mark.filterwarnings("ignore::kinchain.robot.serial.JointLimitWarning")
+@pytest.mark.parametrize("eps", [3e-5, 1e-6])
+def test_near_singular_wrist_keeps_every_branch(eps):
+    """Within ~1e-5 rad of the wrist singularity a subproblem root can miss by 1e-5..1e-4: polished (wider
+    window, more Gauss-Newton steps), not dropped. Checked by FK of every reported solution."""
+    puma = models.puma560()
+    rng = np.random.default_rng(3)
+    q = puma.random_q(200, rng=rng)
+    q[:, 4] = eps * rng.choice([-1.0, 1.0], len(q))
+    T = puma.fk(q)
+    for backend in ("numpy", "auto"):
+        sol = analytic.ik_all(puma.chain, T, qlim=puma.qlim, backend=backend)
+        assert np.all(sol.valid.sum(axis=-1) == 8)           # was 6 of 8 (both generating-branch wrists dropped)
+        Tq = puma.fk(sol.q[sol.valid])
+        np.testing.assert_allclose(Tq, np.broadcast_to(T[:, None], sol.q.shape[:2] + (4, 4))[sol.valid], atol=1e-9)

@@ -35,6 +35,7 @@ import numpy as np
 __all__ = ["load"]
 
 _TINY = 1e-18
+POLISH_MAX = 1e-3   # candidates missing by less (residual, and more than 1e-3 tol) get Gauss-Newton steps in Python
 _state = {"kernels": None}
 
 
@@ -231,7 +232,7 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
     pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
     valid = res <= tol
-    near = res > 1e-3 * tol and res < 1e-5
+    near = res > 1e-3 * tol and res < POLISH_MAX
     inside = True
     for j in range(6):
         q = V[j] - G[70 + j]
@@ -491,7 +492,7 @@ def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k, prune):
     pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
     valid = res <= tol
-    near = res > 1e-3 * tol and res < 1e-5
+    near = res > 1e-3 * tol and res < POLISH_MAX
     inside = True
     for i in range(n):
         q = _wrap1(V[i] - G[76 + i], G[83 + 2 * i], G[84 + 2 * i], G[97 + i] == 1.0)

@@ -20,13 +20,20 @@ _TINY = 1e-18          # relative squared projection below which an angle is und
 # vectors u, v are relative to a point on the axis and broadcast over batches.
 # ---------------------------------------------------------------------------
 def _dot(a, b):
-    return np.einsum("...i,...i->...", a, b)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]   # 3-vectors; einsum costs more
+
+
+def _cross(a, b):
+    """a x b over the last axis (np.cross costs ~10x more on small arrays: axis moves and checks)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _rot(w, theta, u):
     """Rotate vectors u (..., 3) about the unit axis w by theta (...) (Rodrigues)."""
     c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
-    return u * c + np.cross(w, u) * s + w * (_dot(u, w)[..., None] * (1.0 - c))
+    return u * c + _cross(w, u) * s + w * (_dot(u, w)[..., None] * (1.0 - c))
 
 
 def _perp(w, u):
@@ -37,7 +44,7 @@ def _pk1(w, u, v, default):
     """theta with rot(w, theta) u parallel to v in the plane normal to w; (theta, undetermined)."""
     up, vp = _perp(w, u), _perp(w, v)
     free = _dot(up, up) * _dot(vp, vp) <= _TINY * np.maximum(_dot(u, u) * _dot(v, v), 1e-300)
-    theta = np.arctan2(_dot(np.cross(up, vp), w), _dot(up, vp))
+    theta = np.arctan2(_dot(_cross(up, vp), w), _dot(up, vp))
     return np.where(free, default, theta), free
 
 
@@ -47,7 +54,7 @@ def _pk3(w, u, v, delta2, clip=False):
     Out of reach gives NaN, or with `clip` the closest angles."""
     up, vp = _perp(w, u), _perp(w, v)
     a2, b2 = _dot(up, up), _dot(vp, vp)
-    theta0 = np.arctan2(_dot(np.cross(up, vp), w), _dot(up, vp))
+    theta0 = np.arctan2(_dot(_cross(up, vp), w), _dot(up, vp))
     with np.errstate(invalid="ignore", divide="ignore"):
         cphi = (a2 + b2 - delta2) / (2.0 * np.sqrt(a2 * b2))
     phi = np.arccos(np.where(clip | (np.abs(cphi) <= 1.0 + 1e-9), np.clip(cphi, -1.0, 1.0), np.nan))
@@ -57,7 +64,7 @@ def _pk3(w, u, v, delta2, clip=False):
 def _pk4(w, u, a, h, default):
     """Both theta with a . rot(w, theta) u = h: (..., 2), coincide-or-undetermined mask."""
     up = _perp(w, u)
-    A, B = _dot(up, a), _dot(np.cross(w, up), a)
+    A, B = _dot(up, a), _dot(_cross(w, up), a)
     C = h - _dot(a, w) * _dot(u, w)
     rho = np.hypot(A, B)
     free = rho * rho <= _TINY
@@ -73,7 +80,7 @@ def _pk4(w, u, a, h, default):
 def _pk2(w1, w2, u, v, defaults):
     """Both (theta1, theta2) with rot(w1, theta1) rot(w2, theta2) u = v; each (..., 2), flags."""
     c12 = float(w1 @ w2)
-    n12 = np.cross(w1, w2)
+    n12 = _cross(w1, w2)
     s2 = float(n12 @ n12)
     alpha = (_dot(w1, v) - c12 * _dot(w2, u)) / s2
     beta = (_dot(w2, u) - c12 * _dot(w1, v)) / s2
@@ -106,7 +113,7 @@ def _rotmat(w, theta):
 def _unit_perp(w):
     e = np.zeros(3)
     e[int(np.argmin(np.abs(w)))] = 1.0
-    x = np.cross(w, e)
+    x = _cross(w, e)
     return x / np.linalg.norm(x)
 
 
@@ -220,7 +227,7 @@ def _quartic_frame(plan):
         w = plan.geo.w
         ea = _perp(w[1], w[0])
         ea = ea / np.linalg.norm(ea)
-        eb = np.cross(w[1], ea)
+        eb = _cross(w[1], ea)
         dv = plan.data["r2"] - plan.data["r1"]
         G = np.array([[w[0] @ ea, w[0] @ eb], [2.0 * (dv @ ea), 2.0 * (dv @ eb)]])
         frame = plan.data["frame"] = (ea, eb, np.linalg.inv(G), dv)

@@ -25,7 +25,7 @@ then solved with Paden-Kahan subproblems on these axes:
 Each candidate is re-checked with forward kinematics; it is ``valid`` only if
 the position error is at most ``tol`` times the robot's length scale (the sum
 of the chain's fixed offsets) and the rotation error at most ``tol`` rad. A
-candidate that misses by a little (residual between ``1e-3 * tol`` and 1e-5,
+candidate that misses by a little (residual between ``1e-3 * tol`` and 1e-3,
 e.g. an ill-conditioned root) gets two Gauss-Newton steps and is re-checked
 again, so accuracy never depends on the conditioning of one subproblem alone.
 Joints that a pose leaves undetermined (a singularity: e.g. the wrist with axes
@@ -59,6 +59,7 @@ import numpy as np
 from .._checks import as_batch, as_float_array, check_finite
 from ..robot import fk as _fk
 from ..robot.chain import Chain
+from ._analytic_kernels import POLISH_MAX
 from ._families import _plan, _seven_plan, default_free_joint, family, supported
 from ._plans import _kernel_params, _solve_plan, _solve_seven
 
@@ -177,10 +178,12 @@ def _rotation_angle(R_a, R_b):
     return np.arctan2(0.5 * np.linalg.norm(vee, axis=-1), 0.5 * (np.trace(E, axis1=-2, axis2=-1) - 1.0))
 
 
-def _polish(chain, q, T, iterations=2, fixed=None):
+def _polish(chain, q, T, iterations=20, fixed=None):
     """Gauss-Newton steps on candidates q (M, n) towards targets T (M, 4, 4) (geometric Jacobian).
 
-    Joint `fixed` (a 7-joint arm's free joint) does not move: its Jacobian column is zero."""
+    Up to `iterations` steps, fewer once every error is at rounding level (two usually do; a
+    wrist within ~1e-5 rad of its singularity, whose candidate can miss by 1e-5 to 1e-4, needs
+    more). Joint `fixed` (a 7-joint arm's free joint) does not move: its Jacobian column is zero."""
     for _ in range(iterations):
         F = _fk.fk_all(chain, q)
         J = np.zeros(q.shape[:-1] + (6, chain.n))
@@ -197,6 +200,8 @@ def _polish(chain, q, T, iterations=2, fixed=None):
         E = T[:, :3, :3] @ np.swapaxes(F[:, -1, :3, :3], -1, -2)
         err = np.concatenate([T[:, :3, 3] - p_tool, 0.5 * np.stack(
             [E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], -1)], axis=-1)
+        if np.abs(err).max(initial=0.0) <= 1e-15 * max(chain.length_scale, 1.0):
+            break
         dq = np.linalg.lstsq(J[0], err[0], rcond=None)[0][None] if J.shape[0] == 1 else \
             np.einsum("mij,mj->mi", np.linalg.pinv(J, rcond=1e-10), err)
         q = q + dq
@@ -215,7 +220,10 @@ def _check_targets(T):
     check_finite(T, "T")
     R = T[..., :3, :3]
     err = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-2, -1), initial=0.0)
-    bad = (err > 1e-6) | np.any(T[..., 3, :] != (0.0, 0.0, 0.0, 1.0), axis=-1) | (np.linalg.det(R) < 0)
+    x, y = R[..., 0], R[..., 1]     # det R = (x cross y) . z; cheaper than np.linalg.det on small batches
+    det = ((x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1]) * R[..., 0, 2] + (x[..., 2] * y[..., 0] - x[..., 0]
+           * y[..., 2]) * R[..., 1, 2] + (x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]) * R[..., 2, 2])
+    bad = (err > 1e-6) | np.any(T[..., 3, :] != (0.0, 0.0, 0.0, 1.0), axis=-1) | (det < 0)
     if np.any(bad):
         raise ValueError(f"`T` must hold rigid transforms (orthonormal rotation within 1e-6, last row "
                          f"0 0 0 1); {int(np.count_nonzero(bad))} of {bad.size} are not.")
@@ -253,7 +261,7 @@ def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol, force=False):
     if status:
         if status & 1:
             return None
-        near = (F[..., 2] > 1e-3 * tol) & (F[..., 2] < 1e-5)
+        near = (F[..., 2] > 1e-3 * tol) & (F[..., 2] < POLISH_MAX)
         Tn = np.broadcast_to(Tf[:, None], near.shape + (4, 4))[near]
         qn = _polish(chain, Q[near], Tn, fixed=plan.data.get("j"))
         pos, rot, res = _recheck(chain, qn, Tn, plan.geo.scale, False)
@@ -413,7 +421,7 @@ def _ik_all_numpy(plan, chain, Tf, fv, qlim, revolute, tol, position_only):
         V, singular = _solve_seven(plan, P, fv) if fixed is not None else _solve_plan(plan, P)
         q = V - geo.default
         pos, rot, residual = _recheck(chain, q, Tf[:, None], geo.scale, position_only)
-        near = (residual > 1e-3 * tol) & (residual < 1e-5) & (not position_only)
+        near = (residual > 1e-3 * tol) & (residual < POLISH_MAX) & (not position_only)
         if np.any(near):   # a near miss (ill-conditioned subproblem): polish it, then re-check
             qn = _polish(chain, q[near], np.broadcast_to(Tf[:, None], near.shape + (4, 4))[near], fixed=fixed)
             q[near] = qn

@@ -571,8 +571,13 @@ def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
     Q, F, B as the kernels fill them, S (N or 1, n) starts; a revolute joint may turn by whole
     turns towards the start inside its limits. out (N, n + 5) in IKResult's layout; the
     success column is the FK re-check against tol_pos/tol_rot. Returns the number of targets
-    without a successful pick (their q is NaN, for the caller to fill)."""
+    without a successful pick (their q is NaN, for the caller to fill), or -1 (nothing written)
+    if a start is not finite."""
     N, k, n = Q.shape
+    for t in range(S.shape[0]):
+        for i in range(n):
+            if not math.isfinite(S[t, i]):
+                return -1
     missing = 0
     for t in range(N):
         st = t if S.shape[0] > 1 else 0

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from . import analytic as _an
-from ._families import _plan
+from ._families import _Plan, _plan
 from ._pick import _fill_missing, _pick_numpy
 from ._plans import _kernel_params
 from ._sweep import _nearest_free, _sweep_numpy
@@ -109,3 +109,27 @@ def _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
     S = start.reshape(1, n) if start.flags.c_contiguous else np.ascontiguousarray(start).reshape(1, n)
     missing = kernels["pick"](Q, F, B, S, qlim, rev, bool(joint_limits), float(tol_pos), float(tol_rot), out)
     return out, (), int(missing)
+
+
+def one_pose(robot, T, q0, tol_pos, tol_rot):
+    """`nearest` for one C-contiguous float64 (4, 4) target once the kernels are loaded (robot.ik's
+    latency path): ``out`` (1, n + 5) when the closed form solved it, else None (then the general
+    path, which also says why a target is bad)."""
+    plan = robot.chain._cache.get("ik_all")
+    if type(plan) is not _Plan or _an._KERNELS[0] is None or not T.flags.c_contiguous:
+        return None
+    if q0 is None:
+        start = plan.data.get("middle")
+        if start is None:
+            return None
+    elif type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == plan.geo.default.shape:
+        start = q0                     # finiteness: the pick kernel checks it (-1: the general path raises)
+    else:
+        return None
+    if plan.family == "seven":
+        if q0 is not None and not math.isfinite(float(q0.sum())):
+            return None
+        fast = _nearest_free(plan, robot, T, start, tol_pos, tol_rot, True)
+        return fast[0] if fast is not None and not fast[2] else None
+    one = _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, True)
+    return one[0] if one is not None and not one[2] else None

@@ -62,6 +62,7 @@ from . import analytic as _analytic
 __all__ = ["IKResult", "ik", "ik_path", "STATUS"]
 
 _LM: list = [None]  # the compiled LM kernel module, False without numba
+_INF = float("inf")
 
 
 def _packed(chain):
@@ -328,6 +329,16 @@ def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-
     >>> bool(res.success.all()), bool(np.allclose(puma.fk(res.q), T, atol=1e-8))
     (True, True)
     """
+    if (method == "auto" and mask is None and joint_limits is True and degrees is False and backend is None
+            and progress is None and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4)
+            and type(tol_pos) is float and type(tol_rot) is float and 0.0 < tol_pos < _INF and 0.0 < tol_rot < _INF
+            and type(max_iter) is int and max_iter >= 1 and type(restarts) is int and restarts >= 0
+            and type(damping) is float and 0.0 < damping < _INF and (mask_frame == "base" or mask_frame == "tool")
+            and (rng is None or type(rng) is int or isinstance(rng, np.random.Generator))):
+        # (every option valid as the general path would check it: the closed form may answer alone)
+        out = _nearest.one_pose(robot, T, q0, tol_pos, tol_rot)    # the closed form's latency path
+        if out is not None:
+            return IKResult(out, robot.n, ())
     if method == "auto" and not _analytic.supported(robot.chain):
         method = "numerical"                 # no closed form: straight to the numerical solver (and its lean path)
     if (degrees is False and (method == "numerical" or method == "numeric") and backend is None and progress is None

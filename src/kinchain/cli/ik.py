@@ -125,8 +125,9 @@ def _all(robot, T, args) -> int:
         raise NotImplementedError("--all needs the closed-form solver (robot.ik_all), not available here.")
     from ..ik import analytic
 
-    options = {}
+    options: dict = {}
     j = None
+    value = 0.0
     if robot.n == 7:
         j = _free_joint(robot, args.free_joint) if args.free_joint is not None else \
             analytic.default_free_joint(robot.chain)
@@ -155,7 +156,7 @@ def _all(robot, T, args) -> int:
     unit = "deg" if args.deg else "rad"
     held = None
     if j is not None:
-        shown_value = np.rad2deg(options["free"]) if args.deg and robot.revolute[j] else options["free"]
+        shown_value = float(np.rad2deg(value)) if args.deg and robot.revolute[j] else value
         held = f"{robot.joint_names[j]} = {shown_value:.6g} {unit if robot.revolute[j] else robot.unit} held"
     if args.json:
         doc = {"robot": robot.name, "unit": robot.unit, "degrees": args.deg, "solutions": rows}

@@ -132,8 +132,21 @@ def page_data(robot, q: np.ndarray, trajectory: dict | None) -> dict:
         "dh": _dh_table(robot), "visuals": visuals,
         "stick": not visuals or len(visuals) < n_declared,
         "trajectory": trajectory,
-        "ik": {"tolPos": IK_TOL_POS, "tolRot": IK_TOL_ROT},
+        "ik": {"tolPos": IK_TOL_POS, "tolRot": IK_TOL_ROT, "freeJoint": _free_joint(robot)},
     }
+
+
+def _free_joint(robot):
+    """The joint the page's solution list holds at its current value on a 7-joint arm: `ik_all`'s
+    (q7 on the Panda, q3 on SRS arms), the last joint where there is no closed form; None otherwise."""
+    if robot.n != 7:
+        return None
+    from ..ik import analytic
+
+    try:
+        return analytic.default_free_joint(robot.chain)
+    except NotImplementedError:
+        return robot.n - 1
 
 
 def _script_safe(text: str) -> str:

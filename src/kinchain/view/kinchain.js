@@ -381,7 +381,8 @@
   const hi = D.qlim.map((l, i) => l[1] === null ? (D.revolute[i] ? Infinity : D.range[i][1]) : l[1]);
   const clip = x => x.map((v, i) => Math.min(hi[i], Math.max(lo[i], v)));
   // rows: the task rows solved for (0..5 = full pose; 0..2 = position only, the orientation is free)
-  function dls(G, q0, maxIter, rows) {
+  // fixed: index of a joint held at q0's value (its Jacobian column dropped), or -1
+  function dls(G, q0, maxIter, rows, fixed) {
     const W = 1 / D.lengthScale;         // position errors weighed in units of the arm's length scale
     const weigh = e => rows.map(r => r < 3 ? e[r] * W : e[r]);
     const done = err => err.pos <= D.ik.tolPos * D.lengthScale && (rows.length < 6 || err.rot <= D.ik.tolRot);
@@ -389,7 +390,7 @@
     let lambda = 1e-2;
     for (; it < maxIter && !done(err); it++) {
       const Jf = jacobian(f);
-      const J = rows.map(r => Jf[r].map(v => r < 3 ? v * W : v));
+      const J = rows.map(r => Jf[r].map((v, j) => j === fixed ? 0 : r < 3 ? v * W : v));
       const e = weigh(err.e);
       const E = e.reduce((s, v) => s + v * v, 0);
       const k = rows.length;
@@ -464,8 +465,10 @@
   };
 
   // several solutions of one target: DLS from random starts, each kept only if a fresh FK meets the
-  // tolerances within the limits; duplicates (revolute differences wrapped to (-pi, pi]) dropped.
+  // tolerances within the limits; duplicates (revolute differences wrapped to (-pi, pi]) merged.
   // For closed-form arms these are branches of robot.ik_all found numerically, not its closed form.
+  // A 7-joint arm holds D.ik.freeJoint (ik_all's free joint) at its current value (options.free to
+  // choose another), as robot.ik_all(T, free=...) does: distinct branches, not points of the self-motion.
   api.solveAll = function (target, options) {
     const opts = Object.assign({ restarts: 100, maxIter: 150, seed: 7 }, options || {});
     const G = target.length === 16 ? target.slice() : fromRpy(target.slice(0, 3), target.slice(3, 6));
@@ -473,10 +476,14 @@
     const rand = () => { rnd ^= rnd << 13; rnd >>>= 0; rnd ^= rnd >>> 17; rnd ^= rnd << 5; rnd >>>= 0; return rnd / 4294967296; };
     const found = [];
     const wrap = a => a - 2 * Math.PI * Math.round(a / (2 * Math.PI));
-    const same = (a, b) => a.every((v, i) => Math.abs(D.revolute[i] ? wrap(v - b[i]) : v - b[i]) < 1e-6);
+    const same = (a, b) => a.every((v, i) => Math.abs(D.revolute[i] ? wrap(v - b[i]) : v - b[i]) < 1e-5);
+    const j = D.ik.freeJoint === null || D.ik.freeJoint === undefined ? -1 : D.ik.freeJoint;
+    const held = j < 0 ? null : (opts.free !== undefined ? opts.free : q[j]);
+    api.held = j < 0 ? null : { joint: j, value: held };
     for (let r = 0; r <= opts.restarts; r++) {
-      const start = r === 0 ? q : D.range.map(([a, b]) => a + (b - a) * rand());
-      const res = dls(G, start, opts.maxIter, [0, 1, 2, 3, 4, 5]);
+      const start = r === 0 ? q.slice() : D.range.map(([a, b]) => a + (b - a) * rand());
+      if (j >= 0) start[j] = held;
+      const res = dls(G, start, opts.maxIter, [0, 1, 2, 3, 4, 5], j);
       const check = poseError(fkAll(res.q).frames[m], G);
       const ok = res.q.every((v, i) => v >= lo[i] && v <= hi[i]) && check.pos <= D.ik.tolPos * D.lengthScale && check.rot <= D.ik.tolRot;
       if (ok && !found.some(f => same(f.q, res.q))) found.push({ q: res.q, positionError: check.pos, rotationError: check.rot });
@@ -493,7 +500,9 @@
       sel.append(o);
     });
     $("kc-ik-branches").hidden = sols.length < 2;
-    $("kc-ik-count").textContent = sols.length + " solutions found";
+    const h = api.held;
+    $("kc-ik-count").textContent = sols.length + " solutions found" + (h ? " (" + D.jointNames[h.joint] + " = " +
+      (D.revolute[h.joint] ? (h.value * DEG).toFixed(1) + "\u00b0" : h.value.toFixed(3) + " " + D.unit) + " held)" : "");
   }
   $("kc-ik-branch").addEventListener("change", () => { const s = api.solutions[parseInt($("kc-ik-branch").value, 10)]; if (s) api.setQ(s.q); });
 

@@ -70,7 +70,11 @@ def summary(name, t, ok, cpu):
 
 
 def run_kinchain(robot, T, mid, method):
-    robot.ik(T[0], q0=mid, method=method)  # load the compiled kernels outside the timing
+    # load the compiled kernels outside the timing: the numerical ones first ("auto" loads them only when a
+    # target first needs its fallback, which would land inside the loop), then with Numba imported the
+    # closed-form ones
+    robot.ik(T[0], q0=mid, method="numerical")
+    robot.ik(T[0], q0=mid, method=method)
     robot.ik(T[:2], q0=mid, method=method)
     times, Q = np.empty(len(T)), np.empty((len(T), robot.n))
     ik = robot.ik

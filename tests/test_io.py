@@ -151,7 +151,8 @@ BAD = [
     ("links:\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: revolute, qlim: [1, 0]}\n",
      r"^arm\.yaml: links\[0\]: `qlim` must have lower <= upper; got \[1, 0\]\.$"),
     ("links:\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: revolute, lenght: 2}\n",
-     r"^arm\.yaml: links\[0\]: unknown key 'lenght'; allowed: a, alpha, d, theta, joint, offset, qlim, name\.$"),
+     r"^arm\.yaml: links\[0\]: unknown key 'lenght'; allowed: a, alpha, d, theta, joint, offset, qlim, name, "
+     r"vlim, alim, jlim\.$"),
     ("links:\n  - [1, 0, 0, 0]\n", r"^arm\.yaml: links\[0\]: must be a mapping with keys a, alpha, d, theta, joint"),
     ("links:\n  - {a: 1, alpha: 0, d: 0, theta: 0, joint: revolute, name: 3}\n",
      r"^arm\.yaml: links\[0\]: `name` must be a string; got 3\.$"),

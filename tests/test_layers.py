@@ -36,6 +36,7 @@ LAYERS = {
     "kinchain.robot.serial": 7,
     "kinchain.io": 8,         # file formats: io/tables.py (DH tables), io/urdf.py, private _xacro, _xml, ...
     "kinchain.models": 8,
+    "kinchain.io._limits": 9,  # MoveIt joint_limits.yaml -> robot.with_limits (errors: io.tables' RobotFileError)
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
     "kinchain.workspace": 9,

@@ -31,8 +31,8 @@ from . import se3, so3
 __version__ = "0.2.0.dev0"
 
 __all__ = ["so3", "se3", "FrameTree", "UnknownFrameError", "Link", "SerialRobot", "IKResult",
-           "IKSolutions", "JointLimitWarning", "Visual", "load_robot", "models", "traj", "plot", "io", "symbolic",
-           "view", "workspace", "__version__"]
+           "IKSolutions", "JointLimitWarning", "Visual", "load_robot", "load_limits", "models", "traj", "plot", "io",
+           "symbolic", "view", "workspace", "__version__"]
 
 # Names re-exported from a submodule: name -> (module, attribute); resolved on first access.
 # Submodules themselves need no entry: any public `kinchain.<name>` module is found by name.
@@ -46,6 +46,7 @@ _LAZY = {
     "IKSolutions": ("kinchain.robot.analytic", "IKSolutions"),
     "Visual": ("kinchain.robot.visual", "Visual"),
     "load_robot": ("kinchain.io", "load_robot"),
+    "load_limits": ("kinchain.io", "load_limits"),
 }
 
 

@@ -3,6 +3,9 @@
 Every function returns a new robot with joint limits and named configurations
 (``robot.configs["home"]`` always exists). Each docstring cites where its DH
 table, limits and configurations come from and says what the last frame is.
+Speed limits (``robot.vlim``, ``alim``, ``jlim``) are the makers' published
+figures where there are any (Panda: all three; UR5, UR10, iiwa14: joint
+speeds) and inf otherwise.
 `names` lists the models; ``getattr(kinchain.models, name)()`` builds one.
 
 Examples
@@ -161,14 +164,16 @@ def stanford() -> SerialRobot:
     return SerialRobot(links, convention="standard", name="stanford", unit="m", configs=configs)
 
 
-def _ur(name: str, d1: float, a2: float, a3: float, d4: float, d5: float, d6: float) -> SerialRobot:
+def _ur(name: str, d1: float, a2: float, a3: float, d4: float, d5: float, d6: float,
+        vlim_deg: tuple) -> SerialRobot:
     deg = _DEG
     lim = (-2 * math.pi, 2 * math.pi)
     rows = [(0.0, 90 * deg, d1), (a2, 0.0, 0.0), (a3, 0.0, 0.0),
             (0.0, 90 * deg, d4), (0.0, -90 * deg, d5), (0.0, 0.0, d6)]
     links = [Link(a=a, alpha=al, d=d, qlim=lim) for a, al, d in rows]
     configs = {"home": np.zeros(6), "upright": np.deg2rad([0, -90, 0, -90, 0, 0])}
-    return SerialRobot(links, convention="standard", name=name, unit="m", configs=configs)
+    return SerialRobot(links, convention="standard", name=name, unit="m", configs=configs,
+                       vlim=np.deg2rad(vlim_deg))
 
 
 def ur5() -> SerialRobot:
@@ -178,8 +183,10 @@ def ur5() -> SerialRobot:
     calculations of kinematics and dynamics", support article; UR5 CB3):
     ``d1 = 0.089159``, ``a2 = -0.425``, ``a3 = -0.39225``, ``d4 = 0.10915``,
     ``d5 = 0.09465``, ``d6 = 0.0823``, ``alpha = (90, 0, 0, 90, -90, 0) deg``.
-    Limits: +-360 deg on every joint (UR's joint range). The last frame is
-    the tool flange frame (frame 6, no tool).
+    Limits: +-360 deg on every joint (UR's joint range); joint speed 180 deg/s
+    on every joint (``vlim``, UR5 CB3 technical specifications). UR publishes
+    no joint acceleration or jerk limit: ``alim``, ``jlim`` are inf. The last
+    frame is the tool flange frame (frame 6, no tool).
 
     Configurations: ``"home"`` = zeros (arm stretched horizontally);
     ``"upright"`` = (0, -90, 0, -90, 0, 0) deg, the vertical pose.
@@ -189,7 +196,7 @@ def ur5() -> SerialRobot:
     >>> ur5().fk(np.zeros(6))[:3, 3].round(5)
     array([-0.81725, -0.19145, -0.00549])
     """
-    return _ur("ur5", 0.089159, -0.425, -0.39225, 0.10915, 0.09465, 0.0823)
+    return _ur("ur5", 0.089159, -0.425, -0.39225, 0.10915, 0.09465, 0.0823, (180,) * 6)
 
 
 def ur10() -> SerialRobot:
@@ -199,8 +206,10 @@ def ur10() -> SerialRobot:
     calculations of kinematics and dynamics", support article; UR10 CB3):
     ``d1 = 0.1273``, ``a2 = -0.612``, ``a3 = -0.5723``, ``d4 = 0.163941``,
     ``d5 = 0.1157``, ``d6 = 0.0922``, ``alpha = (90, 0, 0, 90, -90, 0) deg``.
-    Limits: +-360 deg on every joint. The last frame is the tool flange frame
-    (frame 6, no tool).
+    Limits: +-360 deg on every joint; joint speeds 120 deg/s (base, shoulder)
+    and 180 deg/s (elbow, wrists) (``vlim``, UR10 CB3 technical
+    specifications); no published acceleration or jerk limit (inf). The last
+    frame is the tool flange frame (frame 6, no tool).
 
     Configurations: ``"home"`` = zeros; ``"upright"`` = (0, -90, 0, -90, 0, 0) deg.
 
@@ -209,7 +218,7 @@ def ur10() -> SerialRobot:
     >>> ur10().fk(np.zeros(6))[:3, 3].round(4)
     array([-1.1843, -0.2561,  0.0116])
     """
-    return _ur("ur10", 0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922)
+    return _ur("ur10", 0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922, (120, 120, 180, 180, 180, 180))
 
 
 def panda() -> SerialRobot:
@@ -221,7 +230,11 @@ def panda() -> SerialRobot:
     0.384, 0, 0)``, ``alpha = (0, -90, 90, 90, -90, 90, 90) deg``. Franka's
     last row, the flange (``d = 0.107``, no joint), is the robot's `tool`
     ``Tz(0.107)``: the last frame is the flange frame (no gripper).
-    Joint limits from Franka's datasheet (q4 and q6 are not symmetric).
+    Joint limits from Franka's datasheet (q4 and q6 are not symmetric), and
+    from the same page the joint velocity limits ``vlim = (2.175, 2.175,
+    2.175, 2.175, 2.61, 2.61, 2.61) rad/s``, acceleration limits ``alim = (15,
+    7.5, 10, 12.5, 15, 20, 20) rad/s^2`` and jerk limits ``jlim = (7500, 3750,
+    5000, 6250, 7500, 10000, 10000) rad/s^3``.
 
     Configurations: ``"home"`` = (0, -45, 0, -135, 0, 90, 45) deg, the
     neutral pose of Franka's examples; ``"ready"`` = (0, -0.3, 0, -2.2, 0, 2.0,
@@ -247,7 +260,10 @@ def panda() -> SerialRobot:
     configs = {"home": np.deg2rad([0, -45, 0, -135, 0, 90, 45]),
                "ready": np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, math.pi / 4])}
     return SerialRobot(links, convention="modified", tool=se3.transl([0.0, 0.0, 0.107]),
-                       name="panda", unit="m", configs=configs)
+                       name="panda", unit="m", configs=configs,
+                       vlim=[2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61],
+                       alim=[15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0],
+                       jlim=[7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0])
 
 
 def iiwa14() -> SerialRobot:
@@ -267,7 +283,9 @@ def iiwa14() -> SerialRobot:
     ``alpha = (-90, 90, 90, -90, -90, 90, 0) deg``. The last frame is the
     flange frame; its joint directions and zero pose agree with the iiwa URDF
     (tests/data/urdf/kuka_iiwa.urdf, whose tip link 7 sits 0.045 m before the
-    flange).
+    flange). Joint speeds (``vlim``) from KUKA's LBR iiwa 14 R820 data sheet:
+    85, 85, 100, 75, 130, 135, 135 deg/s; no published acceleration or jerk
+    limit (inf).
 
     Configurations: ``"home"`` = all zeros (the arm straight up, a singular
     pose), ``"ready"`` = (0, 30, 0, -60, 0, 90, 0) deg.
@@ -283,7 +301,8 @@ def iiwa14() -> SerialRobot:
     lim = (170, 120, 170, 120, 170, 120, 175)
     links = [Link(d=d[i], alpha=alpha[i] * deg, qlim=(-lim[i] * deg, lim[i] * deg)) for i in range(7)]
     configs = {"home": np.zeros(7), "ready": np.deg2rad([0, 30, 0, -60, 0, 90, 0])}
-    return SerialRobot(links, convention="standard", name="iiwa14", unit="m", configs=configs)
+    return SerialRobot(links, convention="standard", name="iiwa14", unit="m", configs=configs,
+                       vlim=np.deg2rad([85, 85, 100, 75, 130, 135, 135]))
 
 
 def planar(n: int = 2, lengths=None) -> SerialRobot:

@@ -35,7 +35,9 @@ from .tables import (
 )
 
 __all__ = ["RobotFileError", "URDFError", "URDFNotSupportedError", "URDFWarning", "expand_xacro", "load_robot",
-           "load_table", "load_urdf", "robot_from_dict", "robot_from_rows", "robot_to_dict", "save_robot", "to_urdf"]
+           "load_limits", "load_table", "load_urdf", "robot_from_dict", "robot_from_rows", "robot_to_dict",
+           "save_robot",
+           "to_urdf"]
 
 
 def load_robot(path, base: str | None = None, tip: str | None = None, package_dirs=None,
@@ -105,6 +107,10 @@ def __getattr__(name: str):
         from . import urdf
 
         return getattr(urdf, name)
+    if name == "load_limits":
+        from ._limits import load_limits
+
+        return load_limits
     if name == "expand_xacro":
         from ._xacro import expand_xacro
 

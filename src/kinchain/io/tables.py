@@ -4,7 +4,8 @@ The file format is documented in ``docs/robot-files.md``. A DH table file is a
 mapping with the keys ``name``, ``convention``, ``unit``, ``angles`` (deg or
 rad; applies to ``alpha``, ``theta``, a revolute joint's ``offset``,
 revolute limits and the revolute entries of ``configs``), ``links`` (one mapping per joint with
-``a, alpha, d, theta, joint`` and optional ``offset, qlim, name``) and the
+``a, alpha, d, theta, joint`` and optional ``offset, qlim, name`` and ``vlim, alim, jlim``, the joint's
+velocity, acceleration and jerk limits per s, s^2, s^3, in `angles` per second for revolute joints) and the
 optional ``configs``, ``base`` and ``tool`` (4x4 lists). Every error names
 the file and the row, e.g. ``arm.yaml: links[2]: `joint` must be 'revolute'
 or 'prismatic'; got 'rev'.``
@@ -41,7 +42,8 @@ from ..robot.serial import UNITS, SerialRobot
 __all__ = ["RobotFileError", "load_table", "robot_from_dict", "robot_from_rows", "robot_to_dict", "save_robot"]
 
 ROBOT_KEYS = ("name", "convention", "unit", "angles", "links", "configs", "base", "tool")
-LINK_KEYS = ("a", "alpha", "d", "theta", "joint", "offset", "qlim", "name")
+RATE_KEYS = ("vlim", "alim", "jlim")
+LINK_KEYS = ("a", "alpha", "d", "theta", "joint", "offset", "qlim", "name") + RATE_KEYS
 REQUIRED_LINK_KEYS = ("a", "alpha", "d", "theta", "joint")
 _PLAIN_WORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
 _YAML_WORDS = ("y", "n", "yes", "no", "true", "false", "on", "off", "null")
@@ -194,12 +196,14 @@ def robot_from_rows(rows: Sequence, *, convention: str = "standard", angles: str
         raise RobotFileError(f"{_pre(source)}`{rows_key}` must be a non-empty list of rows; got {rows!r}.")
     deg = angles == "deg"
     links = [_link(row, deg, f"{_pre(source)}{rows_key}[{i}]") for i, row in enumerate(rows)]
+    rates = {k: [_rate(row.get(k), k, deg and lk.is_revolute, f"{_pre(source)}{rows_key}[{i}]")
+                 for i, (row, lk) in enumerate(zip(rows, links))] for k in RATE_KEYS}
     revolute = np.array([lk.is_revolute for lk in links])
     cfg = _configs(configs, revolute, deg, source)
     poses = {k: _pose(v, k, source) for k, v in (("base", base), ("tool", tool))}
     try:
         return SerialRobot(links, convention=convention, base=poses["base"], tool=poses["tool"],
-                           name=name, unit=unit, configs=cfg)
+                           name=name, unit=unit, configs=cfg, **rates)
     except (ValueError, TypeError) as exc:
         raise RobotFileError(f"{_pre(source)}{exc}") from None
 
@@ -265,6 +269,18 @@ def _qlim(value, deg: bool, where: str):
     if not bounds[0] <= bounds[1]:
         raise RobotFileError(f"{_pre(where)}`qlim` must have lower <= upper; got {list(value)!r}.")
     return tuple(bounds)
+
+
+def _rate(value, key: str, deg: bool, where: str) -> float:
+    """A row's vlim/alim/jlim: missing or null is unknown (inf); else a number > 0 (in deg per s^k with `deg`)."""
+    if value is None:
+        return math.inf
+    if isinstance(value, str) and value.strip().lower() in (".inf", "inf"):
+        return math.inf
+    v = _number(value, key, where) if not (isinstance(value, float) and math.isinf(value)) else value
+    if not v > 0:
+        raise RobotFileError(f"{_pre(where)}`{key}` must be > 0 (omit it when unknown); got {value!r}.")
+    return _rad(v, deg) if math.isfinite(v) else math.inf
 
 
 def _configs(configs, revolute: np.ndarray, deg: bool, source: str) -> dict:
@@ -359,6 +375,10 @@ def robot_to_dict(robot: SerialRobot, *, angles: str | None = None) -> dict:
         raise ValueError(f"`angles` must be 'deg' or 'rad'; got {angles!r}.")
     conv = _plain if angles == "rad" else (exact or _deg_converter(exact=False))
     rows = [_row_dict(lk, conv) for lk in robot.links]
+    for k in RATE_KEYS:
+        for row, lk, v in zip(rows, robot.links, getattr(robot, k).tolist()):
+            if math.isfinite(v):
+                row[k] = (conv if lk.is_revolute else _plain)(v)
     data: dict[str, Any] = {"name": robot.name, "convention": robot.convention, "unit": robot.unit,
             "angles": angles, "links": rows}
     if robot.configs:
@@ -411,6 +431,8 @@ def _to_deg_table(robot: SerialRobot):
         values += [getattr(lk, k) for k in _angle_keys(lk.joint)]
         if lk.is_revolute and lk.qlim is not None:
             values += [v for v in lk.qlim if not math.isinf(v)]
+    for k in RATE_KEYS:
+        values += [v for v in getattr(robot, k)[robot.revolute].tolist() if math.isfinite(v)]
     for q in robot.configs.values():
         values += q[robot.revolute].tolist()
     try:

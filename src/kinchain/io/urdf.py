@@ -63,6 +63,7 @@ class _Joint:
     upper: float
     mimic: tuple | None         # (master name, multiplier, offset)
     broken: URDFError | None = None   # why a chain may not use this joint (raised only when one does)
+    velocity: float = math.inf        # <limit velocity>; 0 or missing: unknown (inf)
 
 
 # -- reading -----------------------------------------------------------------------------
@@ -165,6 +166,7 @@ def from_urdf_string(text: str | bytes, base: str | None = None, tip: str | None
     try:
         steps, base, tip = _select_path(tree, base, tip, src)
         chain, qlim, names = _compile(steps, tree.joints, src)
+        vlim = np.array([tree.joints[nm].velocity for nm in names])
     except URDFError as exc:
         raise with_context(exc, tree.notes, tree.xacro) from None
     from ._urdf_visuals import chain_visuals
@@ -173,7 +175,7 @@ def from_urdf_string(text: str | bytes, base: str | None = None, tip: str | None
     warn_once(tree.notes, tree.xacro, missing, src, _stacklevel + 1)
     home = np.clip(np.zeros(len(names)), qlim[:, 0], qlim[:, 1])
     return SerialRobot.from_chain(chain, qlim=qlim, joint_names=names, name=root.get("name") or "", unit="m",
-                                  configs={"home": home}, visuals=visuals)
+                                  configs={"home": home}, visuals=visuals, vlim=vlim)
 
 
 def _read_joint(el, link_names, src, maybe_xacro=True):
@@ -209,6 +211,7 @@ def _read_joint(el, link_names, src, maybe_xacro=True):
             axis, big = np.array([1.0, 0.0, 0.0]), 1.0
         axis = axis / big               # scale first: no overflow or underflow in the norm
         lower, upper, note = _limits(el, jtype, src, where)
+        velocity = _velocity(el, jtype, src, where)
         mimic = _mimic(el, jtype, src, where)
     except URDFError as exc:
         good = None
@@ -219,7 +222,7 @@ def _read_joint(el, link_names, src, maybe_xacro=True):
         return _Joint(name, jtype, ends[0], ends[1], good, np.array([1.0, 0.0, 0.0]), -math.inf, math.inf,
                       None, broken=exc), None
     return _Joint(name, jtype, ends[0], ends[1], origin, axis / np.linalg.norm(axis), lower, upper, mimic,
-                  broken=None), note
+                  broken=None, velocity=velocity), note
 
 
 def _limits(el, jtype, src, where):
@@ -234,6 +237,17 @@ def _limits(el, jtype, src, where):
     if lower == upper:    # e.g. "0 0" in double_pendulum.urdf: no usable range, read as unlimited
         return -math.inf, math.inf, None
     return lower, upper, None
+
+
+def _velocity(el, jtype, src, where):
+    """<limit velocity> of a moving joint: 0 or missing means unknown (inf); negative or NaN is an error."""
+    lim = el.find("limit")
+    if jtype not in _MOVING or lim is None or lim.get("velocity") is None:
+        return math.inf
+    v = float(_numbers(lim, "velocity", 1, (0.0,), src, where, allow_inf=True)[0])
+    if math.isnan(v) or v < 0:
+        raise URDFError(f"{src}: {where}: <limit velocity> must be >= 0 (0: unknown); got {lim.get('velocity')!r}.")
+    return math.inf if v == 0 else v
 
 
 def _mimic(el, jtype, src, where):
@@ -487,7 +501,7 @@ def to_urdf_string(robot: SerialRobot) -> str:
         _fixed(root, "base_joint", "world", parent, ch.base, scale)
     ET.SubElement(root, "link", name=parent)
     carry = np.eye(4)
-    for i, (jname, jtype, axis, origin_motion, mimic, lim) in enumerate(roles):
+    for i, (jname, jtype, axis, origin_motion, mimic, lim, vel) in enumerate(roles):
         child = f"link{i + 1}"
         ET.SubElement(root, "link", name=child)
         origin = carry @ ch.pre[i] @ origin_motion
@@ -496,7 +510,8 @@ def to_urdf_string(robot: SerialRobot) -> str:
         else:
             el = _fixed(root, jname, parent, child, origin, scale, jtype=jtype)
             ET.SubElement(el, "axis", xyz=_fmt(axis))
-            lim_attrs: dict = {"effort": "0", "velocity": "0"}
+            vel = vel * (scale if jtype == "prismatic" else 1.0)
+            lim_attrs: dict = {"effort": "0", "velocity": "0" if math.isinf(vel) else _fmt([vel])}
             if jtype != "continuous":
                 s = scale if jtype == "prismatic" else 1.0
                 lim_attrs.update(lower=_fmt([lim[0] * s]), upper=_fmt([lim[1] * s]))
@@ -541,16 +556,17 @@ def _export_roles(robot):
         prism = bool(ch.prismatic[i])
         fold = _motion(axis, prism, off)
         if k is None:
-            roles.append((f"fixed{i + 1}", "fixed", axis, fold, None, None))
+            roles.append((f"fixed{i + 1}", "fixed", axis, fold, None, None, math.inf))
             continue
         lim = robot.qlim[k]
         jtype = "prismatic" if prism else ("continuous" if np.all(np.isinf(lim)) else "revolute")
         if primary[k] == i:
-            roles.append((names[k], jtype, axis, fold, None, lim))
+            roles.append((names[k], jtype, axis, fold, None, lim, float(robot.vlim[k])))
         else:
             mlim = np.sort(c * lim)
             jt = jtype if prism or not np.all(np.isinf(mlim)) else "continuous"
-            roles.append((f"{names[k]}_mimic{i + 1}", jt, axis, fold, (names[k], c), mlim))
+            roles.append((f"{names[k]}_mimic{i + 1}", jt, axis, fold, (names[k], c), mlim,
+                          abs(c) * float(robot.vlim[k])))
     return roles
 
 

@@ -52,6 +52,10 @@ class SerialRobot:
         Length unit of a, d, prismatic joints and poses ("m", "mm", ...).
     configs : mapping of str to array_like (n,), optional
         Named configurations (rad / length unit).
+    vlim, alim, jlim : float or array_like (n,), optional
+        Joint velocity, acceleration and jerk limits (rad/s, rad/s^2, rad/s^3;
+        length unit per s, s^2, s^3 for prismatic joints), > 0; ``inf`` (the default)
+        where unknown. A scalar applies to every joint.
 
     Examples
     --------
@@ -61,7 +65,8 @@ class SerialRobot:
     """
 
     __slots__ = ("_chain", "_links", "_convention", "_name", "_unit", "_qlim",
-                 "_joint_names", "_configs", "_visuals", "_frozen", "_packed", "_qshape", "__weakref__")
+                 "_joint_names", "_configs", "_visuals", "_frozen", "_packed", "_qshape", "_vlim", "_alim",
+                 "_jlim", "__weakref__")
     # the slots' types, for mypy (set once in _setup through object.__setattr__)
     _chain: Chain
     _links: tuple[Link, ...] | None
@@ -75,10 +80,14 @@ class SerialRobot:
     _frozen: bool
     _packed: np.ndarray
     _qshape: tuple[int, ...]
+    _vlim: np.ndarray
+    _alim: np.ndarray
+    _jlim: np.ndarray
 
     def __init__(self, links: Sequence[Link], convention: str = "standard", base: ArrayLike | None = None,
                  tool: ArrayLike | None = None, name: str = "", unit: str = "m",
-                 configs: Mapping[str, ArrayLike] | None = None):
+                 configs: Mapping[str, ArrayLike] | None = None, *, vlim: ArrayLike | None = None,
+                 alim: ArrayLike | None = None, jlim: ArrayLike | None = None):
         links = tuple(links)
         if not links:
             raise ValueError("`links` must hold at least one Link; got none.")
@@ -91,15 +100,17 @@ class SerialRobot:
         chain = chain_from_dh(links, convention, base=base, tool=tool)
         qlim = np.array([lk.qlim if lk.qlim is not None else (-np.inf, np.inf) for lk in links], dtype=float)
         names = tuple(lk.name if lk.name else f"q{i + 1}" for i, lk in enumerate(links))
-        self._setup(chain, qlim, names, name, unit, configs, links, convention)
+        self._setup(chain, qlim, names, name, unit, configs, links, convention, limits=(vlim, alim, jlim))
 
     @classmethod
     def from_chain(cls, chain: Chain, *, qlim: ArrayLike | None = None, joint_names: Sequence[str] | None = None,
                    name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None,
-                   visuals: Sequence[Visual] = ()) -> "SerialRobot":
+                   visuals: Sequence[Visual] = (), vlim: ArrayLike | None = None, alim: ArrayLike | None = None,
+                   jlim: ArrayLike | None = None) -> "SerialRobot":
         """Build a robot directly from a compiled `Chain` (URDF import, conversions).
 
-        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`.
+        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`;
+        `vlim`, `alim`, `jlim` as for `SerialRobot`.
 
         Examples
         --------
@@ -119,7 +130,7 @@ class SerialRobot:
             raise ValueError(f"`qlim` must have shape ({n}, 2); got {qlim.shape}.")
         names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
         self = object.__new__(cls)
-        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals)
+        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals, limits=(vlim, alim, jlim))
         return self
 
     @classmethod
@@ -151,7 +162,7 @@ class SerialRobot:
         return robot_from_rows(rows, convention=convention, angles=angles, unit=unit, base=base,
                                tool=tool, name=name, configs=configs)
 
-    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=()):
+    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=(), limits=(None,) * 3):
         set_ = object.__setattr__
         if not isinstance(name, str):
             raise TypeError(f"`name` must be a str; got {type(name).__name__}.")
@@ -170,7 +181,9 @@ class SerialRobot:
             v.setflags(write=False)
             cfg[str(key)] = v
         visuals = check_visuals(visuals, chain.n_motions + 1)
-        for attr, val in (("_chain", chain), ("_links", links), ("_convention", convention), ("_name", name),
+        rates = [rate_limits(v, k, n) for v, k in zip(limits, ("vlim", "alim", "jlim"))]
+        for attr, val in (("_vlim", rates[0]), ("_alim", rates[1]), ("_jlim", rates[2]),
+                          ("_chain", chain), ("_links", links), ("_convention", convention), ("_name", name),
                           ("_unit", unit), ("_qlim", qlim), ("_joint_names", names),
                           ("_configs", types.MappingProxyType(cfg)), ("_visuals", visuals),
                           ("_packed", _fk.pack(chain, qlim)),
@@ -182,7 +195,7 @@ class SerialRobot:
 
     def __reduce__(self):  # pickle / copy / multiprocessing: rebuild through _setup
         return (_restore, (self._chain, self._qlim, self._joint_names, self._name, self._unit, dict(self._configs),
-                           self._links, self._convention, self._visuals))
+                           self._links, self._convention, self._visuals, (self._vlim, self._alim, self._jlim)))
 
     # -- description -------------------------------------------------------
     @property
@@ -218,6 +231,68 @@ class SerialRobot:
     def qlim(self) -> np.ndarray:
         """(n, 2) array of [lower, upper]; -inf/inf where unlimited (read-only)."""
         return self._qlim
+
+    @property
+    def vlim(self) -> np.ndarray:
+        """(n,) joint velocity limits (rad/s; length unit/s for prismatic joints), inf where unknown (read-only)."""
+        return self._vlim
+
+    @property
+    def alim(self) -> np.ndarray:
+        """(n,) joint acceleration limits (per s^2), inf where unknown (read-only)."""
+        return self._alim
+
+    @property
+    def jlim(self) -> np.ndarray:
+        """(n,) joint jerk limits (per s^3), inf where unknown (read-only)."""
+        return self._jlim
+
+    def with_limits(self, vlim: ArrayLike | None = None, alim: ArrayLike | None = None,
+                    jlim: ArrayLike | None = None, qlim: ArrayLike | None = None) -> "SerialRobot":
+        """A copy of the robot with new velocity, acceleration, jerk or position limits.
+
+        Parameters
+        ----------
+        vlim, alim, jlim : float or array_like, shape (n,), optional
+            New limits (> 0, ``inf`` for none; a scalar applies to every joint).
+            None keeps the robot's.
+        qlim : array_like, shape (n, 2), optional
+            New position limits [lower, upper]; None keeps the robot's.
+
+        Returns
+        -------
+        SerialRobot
+            Everything else (chain, names, configurations, geometry) is shared.
+
+        Raises
+        ------
+        ValueError
+            For a limit <= 0 or NaN, or a wrong shape, naming the parameter.
+
+        Examples
+        --------
+        >>> arm = SerialRobot([Link(a=1.0), Link(a=1.0)])
+        >>> arm.vlim
+        array([inf, inf])
+        >>> fast = arm.with_limits(vlim=[2.0, 3.0], alim=10.0)
+        >>> fast.vlim, fast.alim, fast.jlim
+        (array([2., 3.]), array([10., 10.]), array([inf, inf]))
+        """
+        n = self.n
+        rates = tuple(cur if v is None else rate_limits(v, k, n) for v, k, cur in
+                      ((vlim, "vlim", self._vlim), (alim, "alim", self._alim), (jlim, "jlim", self._jlim)))
+        links, ql = self._links, self._qlim
+        if qlim is not None:
+            ql = as_batch(qlim, "qlim", (2,))
+            if ql.shape != (n, 2):
+                raise ValueError(f"`qlim` must have shape ({n}, 2); got {ql.shape}.")
+            if links is not None:
+                links = tuple(dataclasses.replace(lk, qlim=None if np.all(np.isinf(q)) else tuple(q))
+                              for lk, q in zip(links, ql.tolist()))
+        robot = object.__new__(SerialRobot)
+        robot._setup(self._chain, ql, self._joint_names, self._name, self._unit, dict(self._configs), links,
+                     self._convention, self._visuals, limits=rates)
+        return robot
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -750,10 +825,27 @@ class SerialRobot:
                    configs=robot.configs)
 
 
-def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=()) -> SerialRobot:
+def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=(),
+             limits=(None,) * 3) -> SerialRobot:
     robot = object.__new__(SerialRobot)
-    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention, visuals)
+    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention, visuals,
+                 limits=limits)
     return robot
+
+
+def rate_limits(value, name: str, n: int) -> np.ndarray:
+    """(n,) read-only float array of a velocity/acceleration/jerk limit: > 0, inf allowed, scalars broadcast."""
+    if value is None:
+        arr = np.full(n, np.inf)
+    else:
+        arr = as_float_array(value, name)
+        if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
+            raise ValueError(f"`{name}` must be a number or have shape ({n},); got {arr.shape}.")
+        if np.any(np.isnan(arr)) or np.any(arr <= 0):
+            raise ValueError(f"`{name}` must be > 0 (inf for no limit) in every joint; got {arr.tolist()}.")
+        arr = np.array(np.broadcast_to(arr, (n,)), dtype=np.float64)
+    arr.setflags(write=False)
+    return arr
 
 
 def _count_shape(count) -> tuple[int, ...]:

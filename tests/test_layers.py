@@ -39,6 +39,8 @@ LAYERS = {
     "kinchain.io._limits": 9,  # MoveIt joint_limits.yaml -> robot.with_limits (errors: io.tables' RobotFileError)
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
+    "kinchain._timing": 9,        # time_optimal's paths, time laws and evaluator (traj imports it lazily)
+    "kinchain._topp_kernels": 4,  # its compiled reachability kernel (numpy + robot._jit only)
     "kinchain.workspace": 9,
     "kinchain.plot": 10,
     "kinchain.view": 10,

@@ -31,7 +31,7 @@ from ._traj_kernels import (_CUBIC, _CUBIC_POW, _QUINTIC, _QUINTIC_POW, _MARGIN,
                             _rotvec, _scaling_eval, _steps_or_times, _time_grid, _via_eval, _via_layout)
 
 __all__ = ["Trajectory", "CartesianTrajectory", "FollowResult", "cubic", "quintic", "trapezoidal",
-           "via_points", "bspline", "cartesian", "follow"]
+           "via_points", "bspline", "cartesian", "follow", "time_optimal"]
 
 
 # -- result types ----------------------------------------------------------------------------
@@ -86,6 +86,12 @@ class Trajectory:
     q, qd, qdd : array_like, shape (N, n)
         Joint positions (rad or model length unit), velocities (per s) and
         accelerations (per s^2) at `t`.
+    qddd : array_like, shape (N, n), optional
+        Jerk (per s^3), where the generator defines it (None otherwise):
+        :func:`time_optimal` with `jmax`, :func:`jerk_limited`.
+    s : array_like, shape (N,), optional
+        Path parameter at `t` for a trajectory timed along a path
+        (:func:`time_optimal`); None otherwise.
 
     Notes
     -----
@@ -106,23 +112,37 @@ class Trajectory:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    qddd: np.ndarray | None = None
+    s: np.ndarray | None = None
     _eval: Callable | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         t = _sample_times(self.t)
         object.__setattr__(self, "t", t)
         shape = None
-        for name in ("q", "qd", "qdd"):
+        for name in ("q", "qd", "qdd", "qddd"):
+            if getattr(self, name) is None and name == "qddd":
+                continue
             arr = _frozen_array(getattr(self, name), name, 2)
             shape = arr.shape if shape is None else shape
             if arr.shape[0] != t.shape[0] or arr.shape != shape:
                 raise ValueError(f"`{name}` must have shape ({t.shape[0]}, n) like `q`; got {arr.shape}.")
             object.__setattr__(self, name, arr)
+        if self.s is not None:
+            arr = _frozen_array(self.s, "s", 1)
+            if arr.shape != t.shape:
+                raise ValueError(f"`s` must have shape ({t.shape[0]},) like `t`; got {arr.shape}.")
+            object.__setattr__(self, "s", arr)
 
     @classmethod
-    def _make(cls, ev, t, q, qd, qdd) -> "Trajectory":
+    def _make(cls, ev, t, q, qd, qdd, qddd=None, s=None) -> "Trajectory":
         """Internal: wrap freshly computed arrays without re-validating or copying them."""
-        return _wrap(cls, ev, t=t, q=q, qd=qd, qdd=qdd)
+        self = _wrap(cls, ev, t=t, q=q, qd=qd, qdd=qdd)
+        for name, arr in (("qddd", qddd), ("s", s)):
+            if arr is not None:
+                arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        return self
 
     def __len__(self) -> int:
         return self.t.shape[0]
@@ -147,7 +167,7 @@ class Trajectory:
         return Trajectory._make(ev, tn, *ev(tn))
 
     def to_csv(self, path) -> None:
-        """Write columns t, q1..qn, qd1..qdn, qdd1..qddn with a header line.
+        """Write columns t, q1..qn, qd1..qdn, qdd1..qddn (then qddd1..qdddn and s where defined) with a header.
 
         Examples
         --------
@@ -160,8 +180,11 @@ class Trajectory:
         array([1., 1., 2.])
         """
         n = self.n
-        header = ",".join(["t"] + [f"{k}{i + 1}" for k in ("q", "qd", "qdd") for i in range(n)])
-        data = np.column_stack([self.t, self.q, self.qd, self.qdd]) + 0.0   # no "-0"
+        kinds = ("q", "qd", "qdd") + (("qddd",) if self.qddd is not None else ())
+        names = ["t"] + [f"{k}{i + 1}" for k in kinds for i in range(n)] + (["s"] if self.s is not None else [])
+        header = ",".join(names)
+        cols = [self.t] + [getattr(self, k) for k in kinds] + ([self.s] if self.s is not None else [])
+        data = np.column_stack(cols) + 0.0   # no "-0"
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.17g")
 
 
@@ -715,3 +738,99 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
     return FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular)
 
 
+
+
+# -- time along a path (kinchain/_timing.py, _topp_kernels.py) ------------------------------------------
+
+
+def time_optimal(path, *, vmax: ArrayLike | None = None, amax: ArrayLike | None = None,
+                 jmax: ArrayLike | None = None, robot=None, blend: float = 0.0, t=None,
+                 grid: int | None = None) -> Trajectory:
+    """The fastest timing along a geometric path within per-joint velocity and acceleration limits.
+
+    Parameters
+    ----------
+    path : array_like (m, n), spline or Trajectory
+        Waypoints (the straight joint-space segments between them), a spline
+        callable as ``path(s, nu)`` with breakpoints ``path.x`` (scipy
+        ``CubicSpline``, ``PPoly``; ``BSpline`` by its knots), or a
+        :class:`Trajectory` (retimed along its own geometry, its time as the
+        path parameter).
+    vmax, amax : float or array_like, shape (n,), optional
+        Joint velocity and acceleration limits (> 0; ``vmax`` may be inf).
+        Default: ``robot.vlim`` and ``robot.alim``. Every joint needs a finite
+        acceleration limit.
+    jmax : float or array_like, shape (n,), optional
+        Joint jerk limits: the timing then keeps jerk within them too (``qddd``).
+    robot : SerialRobot, optional
+        Supplies the limits not given.
+    blend : float, default 0
+        Waypoints only: round each corner by a quadratic blend that leaves the
+        polygon by at most `blend` (joint-space distance); 0 stops at each corner.
+    t : int or array_like, optional
+        Samples of the result: a count over the whole motion, or times from 0.
+        Default: every switching time of the time law plus 200 evenly spaced times.
+    grid : int, optional
+        Grid intervals of the reachability pass for curved paths (default 1000,
+        plus every breakpoint of the path).
+
+    Returns
+    -------
+    Trajectory
+        Starts at 0 and at rest, ends at rest, ``tr.s`` holds the path
+        parameter (waypoints: arc length in joint space along the straight parts),
+        ``tr(t)`` evaluates the path's own polynomial pieces at the exact time
+        law (no refit).
+
+    Notes
+    -----
+    Straight segments (``blend=0``) are timed in closed form: per segment the
+    bang-bang profile of its tightest joint, which is the optimum. Curved paths
+    use reachability analysis (TOPP-RA) in a compiled kernel with ``sdd``
+    constant per grid interval; the velocity and acceleration constraints are
+    imposed at both ends of every interval with a remainder bound for the
+    inside, so the limits hold at every instant, not only at grid points (a
+    relative margin of 1e-9 covers round-off). At the default grid the duration
+    is at most 0.5 % longer than the true optimum (bench/timing.py measures it
+    against a 20,000-point reference).
+
+    Examples
+    --------
+    >>> tr = time_optimal([[0.0, 0.0], [1.0, 0.5]], vmax=1.0, amax=2.0)
+    >>> round(tr.duration, 6)                              # 1/V + V/A for the tighter joint
+    1.5
+    >>> bool(np.all(np.abs(tr.qd) <= 1.0)), tr.qd[[0, -1]].tolist()
+    (True, [[0.0, 0.0], [0.0, 0.0]])
+    """
+    from . import _timing
+
+    tr_in = path if isinstance(path, Trajectory) else None
+    if tr_in is None and not callable(path):
+        P = np.array(as_float_array(path, "path"), dtype=np.float64, copy=True)
+        if P.ndim != 2 or P.shape[0] < 2:
+            raise ValueError(f"`path` as waypoints must have shape (m, n) with m >= 2; got {P.shape}.")
+        check_finite(P, "path")
+        n = P.shape[1]
+    else:
+        pp, _kind = _timing.trajectory_path(tr_in) if tr_in is not None else _timing.path_from(path)
+        n = pp.n
+        P = None
+    v, a, j = _timing.resolve_limits(n, vmax, amax, jmax, robot)
+    b = check_positive(blend, "blend", strict=False)
+    if b > 0 and P is None:
+        raise ValueError("`blend` applies to waypoints only; a spline or Trajectory path is timed as it is.")
+    g = _timing.GRID if grid is None else int(check_positive(grid, "grid"))
+    if P is not None:
+        if not np.any(np.abs(np.diff(P, axis=0)) > 0):
+            raise ValueError("`path` waypoints are all equal: there is nothing to time.")
+        if b == 0 and j is None:
+            pp, law = _timing.waypoint_law(P, v, a)
+        else:
+            pp, _ = _timing.polygon_path(P, b)
+            law = _timing.grid_law(pp, v, a, g) if j is None else _timing.jerk_law(pp, v, a, j, g)
+    else:
+        law = _timing.grid_law(pp, v, a, g) if j is None else _timing.jerk_law(pp, v, a, j, g)
+    ev = _timing.timed_eval(pp, law, 0.0, jerk=j is not None)
+    times = _timing.sample_times(law, t)
+    q, qd, qdd, qddd, s = ev(times)
+    return Trajectory._make(ev, times, q, qd, qdd, qddd, s)

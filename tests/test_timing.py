@@ -117,9 +117,13 @@ def test_blend_larger_blends_are_faster():
 
 def test_repeated_and_reversing_waypoints():
     P = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 0.0]])        # repeat, then straight back
-    for blend in (0.0, 0.1):
-        tr = traj.time_optimal(P, vmax=1.0, amax=1.0, blend=blend)
-        assert tr.duration == pytest.approx(2 * 2.0, rel=1e-9)             # two 1-unit moves: 2 sqrt(1/1) each
+    exact = traj.time_optimal(P, vmax=1.0, amax=1.0)
+    assert exact.duration == pytest.approx(2 * 2.0, rel=1e-12)             # two 1-unit moves: 2 sqrt(1/1) each
+    # blend > 0 goes through the grid pass (the reversal is not rounded, the motion stops there): never
+    # faster than the closed form, and its constant-sdd intervals lose almost nothing on straight segments
+    grid = traj.time_optimal(P, vmax=1.0, amax=1.0, blend=0.1)
+    assert 4.0 * (1 - 1e-12) <= grid.duration <= 4.0 * (1 + 1e-6)
+    for tr in (exact, grid):
         assert np.allclose(tr.q[-1], 0.0, atol=1e-12)
 
 

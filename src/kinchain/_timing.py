@@ -56,10 +56,17 @@ class PathPoly:
 # -- paths -------------------------------------------------------------------------------------------
 
 def _from_ppoly(xb, c) -> PathPoly:
+    """A scipy PPoly's pieces (descending powers) as ascending coefficients; zero-length pieces dropped."""
     c = np.asarray(c, dtype=np.float64)
+    xb = np.asarray(xb, dtype=np.float64)
     if c.ndim == 2:
         c = c[:, :, None]
-    return PathPoly(np.asarray(xb, dtype=np.float64), np.ascontiguousarray(np.transpose(c[::-1], (1, 0, 2))))
+    c = c.reshape(c.shape[0], c.shape[1], -1)
+    keep = np.diff(xb) > 0
+    if xb.shape[0] >= 2 and not np.all(keep):
+        c = c[:, keep]
+        xb = np.concatenate([xb[:-1][keep], xb[-1:]])
+    return PathPoly(xb, np.ascontiguousarray(np.transpose(c[::-1], (1, 0, 2))))
 
 
 def _from_derivatives(fn, xb, K) -> PathPoly:
@@ -231,25 +238,56 @@ def waypoint_law(P: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[Pat
     return pp, TimeLaw(t, s[keep], sd[keep], sdd[keep], np.zeros(int(keep.sum())), piece)
 
 
-def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID) -> TimeLaw:
-    """Reachability analysis on a grid of `grid` intervals (plus every breakpoint); constant sdd per interval."""
-    from . import _topp_kernels as K
-
-    mod = K.load() or K
+def _grid(pp: PathPoly, s: np.ndarray) -> np.ndarray:
+    """Grid nodes s plus every breakpoint, without near-duplicates, ending exactly at the path's end."""
     xb = pp.xb
-    s = np.union1d(np.linspace(xb[0], xb[-1], grid + 1), xb)
+    s = np.union1d(s, xb)
     s = s[np.concatenate([[True], np.diff(s) > 1e-12 * max(1.0, abs(xb[-1] - xb[0]))])]
     s[-1] = xb[-1]
+    return s
+
+
+def _solve(mod, pp: PathPoly, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
+    """sd^2 at the grid nodes s (the reachability kernel); ValueError when infeasible or at a cusp."""
     piece = pp.piece_of(s[:-1]).astype(np.int64)
     xcap = np.full(s.shape[0], np.inf)
     _corners(pp, s, xcap)
     xmax = np.empty(s.shape[0])
     x = np.empty(s.shape[0])
     speed2 = np.empty(s.shape[0] - 1)
-    status = mod.topp2(pp.coef, np.ascontiguousarray(xb[piece]), piece, s, xcap, vmax, amax, xmax, x, speed2)
+    status = mod.topp2(pp.coef, np.ascontiguousarray(pp.xb[piece]), piece, s, xcap, vmax, amax, xmax, x, speed2)
     _cusps(s, speed2, xcap)
     if status:
         raise ValueError(f"no feasible timing along `path` near s = {s[status - 1]:g} (the limits cannot be met).")
+    return x
+
+
+def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID) -> TimeLaw:
+    """Reachability analysis with sdd constant per grid interval, on a grid adapted to the solution.
+
+    A first pass on `grid` / 5 even intervals finds where the path acceleration sdd
+    changes fastest (there the constant-sdd intervals lose most time); the second
+    pass puts `grid` / 2 intervals with a density of 0.2 + 0.8 |jump of sdd| (relative
+    to its mean). Every breakpoint of the path is a grid node in both passes.
+    """
+    from . import _topp_kernels as K
+
+    mod = K.load() or K
+    xb = pp.xb
+    s1 = _grid(pp, np.linspace(xb[0], xb[-1], max(grid // 5, 8) + 1))
+    x1 = _solve(mod, pp, s1, vmax, amax)
+    u = np.diff(x1) / (2.0 * np.diff(s1))
+    jump = np.abs(np.diff(u))
+    w = np.zeros(u.shape[0])
+    w[:-1] += jump
+    w[1:] += jump
+    w = w * np.diff(s1)                                   # weight per unit length -> per interval mass
+    mean = w.sum()
+    dens = 0.2 * np.diff(s1) / (xb[-1] - xb[0]) + (0.8 * w / mean if mean > 0 else 0.8 * np.diff(s1) / (xb[-1] - xb[0]))
+    cum = np.concatenate([[0.0], np.cumsum(dens)])
+    s = _grid(pp, np.interp(np.linspace(0.0, cum[-1], max(grid // 2, 8) + 1), cum, s1))
+    x = _solve(mod, pp, s, vmax, amax)
+    piece = pp.piece_of(s[:-1]).astype(np.int64)
     sd = np.sqrt(np.maximum(x, 0.0))
     D = np.diff(s)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -360,7 +398,13 @@ def fit_pieces(fn, xb: np.ndarray, degree: int = 5) -> PathPoly:
 
 
 def trajectory_path(tr) -> tuple[PathPoly, str]:
-    """A Trajectory's own geometry as q(t): its generator's pieces (``_knots``) or its samples' intervals."""
+    """A Trajectory's own geometry as q(t): its generator's pieces (``_knots``) or its samples' intervals.
+
+    A trajectory made by `time_optimal` brings its path along (``_geometry``) and is retimed on that.
+    """
+    geometry = getattr(tr, "_geometry", None)
+    if geometry is not None:
+        return geometry, "Trajectory"
     knots = getattr(tr, "_knots", None)
     xb = np.asarray(knots if knots is not None else tr.t, dtype=np.float64)
     xb = xb[np.concatenate([[True], np.diff(xb) > 0])]

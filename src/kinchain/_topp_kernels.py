@@ -40,95 +40,75 @@ def shift_poly(c, t, out):
     return out
 
 
-def ddbound(h, K, D):
-    """Upper bound of |h''| on [0, D] for h = sum h[i] tau^i (i < K)."""
-    acc = 0.0
-    p = 1.0
-    for i in range(2, K):
-        acc += i * (i - 1) * abs(h[i]) * p
-        p *= D
-    return acc
-
-
-def peval(h, K, t):
-    acc = 0.0
-    for i in range(K - 1, -1, -1):
-        acc = acc * t + h[i]
-    return acc
-
-
 def stage_constraints(coef, pc, t0, D, vmax2, amax, P, R, work, nc0):
     """Rows ``u <= / >= p - r x`` of the interval [t0, t0 + D] of piece pc (local coordinate), from row nc0.
 
     `coef` (pieces, K, n): ascending coefficients relative to each piece's start. Returns the new row count.
+    With M_i >= max |d^i q / ds^i| on the interval (sums of the Taylor coefficients' magnitudes), the
+    second derivatives of the coefficient polynomials are bounded by: f: 5 M3 + 2 D M4; g: M4;
+    q'^2: 2 (M2^2 + M1 M3); 2 tau q'^2: 8 M1 M2 + 4 D (M2^2 + M1 M3). A chord's error is D^2 / 8 times that.
     """
     K = coef.shape[1]
     n = coef.shape[2]
     b = work[0]
-    loc = work[1]
-    fq = work[2]
-    gq = work[3]
-    aq = work[4]
-    bq = work[5]
-    d1 = work[6]
+    M = work[2]        # M[i] bounds the i-th derivative, i = 1..4
     nc = nc0
+    h2 = D * D / 8.0
     for j in range(n):
         for i in range(K):
-            loc[i] = coef[pc, i, j]
-        shift_poly(loc[:K], t0, b)
-        # derivative polynomials
-        for m in range(K):
-            d1[m] = 0.0
-            fq[m] = 0.0
-            gq[m] = 0.0
-        for m in range(K - 1):
-            d1[m] = (m + 1) * b[m + 1]
-            fq[m] = (m + 1) * b[m + 1] * (1 + 2 * m)
-        for m in range(K - 2):
-            gq[m] = (m + 2) * (m + 1) * b[m + 2]
-        Kv = 2 * K - 1
-        for m in range(Kv + 1):
-            aq[m] = 0.0
-            bq[m] = 0.0
-        for i in range(K - 1):
-            for l in range(K - 1):
-                aq[i + l] += d1[i] * d1[l]
-        for m in range(Kv):
-            bq[m + 1] = 2.0 * aq[m]
-        Rf = D * D / 8.0 * ddbound(fq, K, D)
-        Rg = D * D / 8.0 * ddbound(gq, K, D)
+            b[i] = coef[pc, i, j]
+        shift_poly(b[:K], t0, work[3])
+        for i in range(K):
+            b[i] = work[3, i]
+        for d in range(1, 5):            # Taylor-sum bounds of the d-th derivative on [0, D]
+            acc = 0.0
+            p = 1.0
+            for i in range(d, K):
+                f = 1.0
+                for r in range(i - d + 1, i + 1):
+                    f *= r
+                acc += abs(b[i]) * f * p
+                p *= D
+            M[d] = acc
+        q1e = 0.0
+        q2e = 0.0
+        for i in range(K - 1, 0, -1):
+            q1e = q1e * D + i * b[i]
+        for i in range(K - 1, 1, -1):
+            q2e = q2e * D + i * (i - 1) * b[i]
+        q10 = b[1] if K > 1 else 0.0
+        q20 = 2.0 * b[2] if K > 2 else 0.0
+        Rf = h2 * (5.0 * M[3] + 2.0 * D * M[4])
+        Rg = h2 * M[4]
         a = amax[j]
-        for e in range(2):
-            tau = 0.0 if e == 0 else D
-            F = peval(fq, K, tau)
-            G = peval(gq, K, tau)
+        for end in range(2):
+            F = q10 if end == 0 else q1e + 2.0 * D * q2e
+            G = q20 if end == 0 else q2e
             for sg in (-1.0, 1.0):
-                for su in (-1.0, 1.0):
-                    A_ = sg * F + su * Rf
-                    B_ = sg * G + Rg
-                    nc = push(P, R, nc, A_, B_, a)
+                nc = push(P, R, nc, sg * F + Rf, sg * G + Rg, a)
+                if Rf > 0.0:
+                    nc = push(P, R, nc, sg * F - Rf, sg * G + Rg, a)
         if vmax2[j] < math.inf:
-            Ra = D * D / 8.0 * ddbound(aq, Kv + 1, D)
-            Rb = D * D / 8.0 * ddbound(bq, Kv + 1, D)
-            for e in range(2):
-                tau = 0.0 if e == 0 else D
-                al = peval(aq, Kv + 1, tau)
-                be = peval(bq, Kv + 1, tau)
-                for su in (-1.0, 1.0):
-                    nc = push(P, R, nc, be + su * Rb, al + Ra, vmax2[j])
+            w = M[2] * M[2] + M[1] * M[3]
+            Ra = h2 * 2.0 * w
+            Rb = h2 * (8.0 * M[1] * M[2] + 4.0 * D * w)
+            nc = push(P, R, nc, Rb, q10 * q10 + Ra, vmax2[j])
+            if Rb > 0.0:
+                nc = push(P, R, nc, -Rb, q10 * q10 + Ra, vmax2[j])
+            al = q1e * q1e
+            nc = push(P, R, nc, 2.0 * D * al + Rb, al + Ra, vmax2[j])
+            if Rb > 0.0:
+                nc = push(P, R, nc, 2.0 * D * al - Rb, al + Ra, vmax2[j])
     return nc
 
 
 def push(P, R, nc, A_, B_, C_):
     """Store ``A u + B x <= C`` as u <= p - r x (side +1) or u >= p - r x (side -1); x-only rows as side 0."""
-    if A_ > 0.0:
-        P[nc, 0] = C_ / A_
-        P[nc, 1] = B_ / A_
-        R[nc] = 1
-    elif A_ < 0.0:
-        P[nc, 0] = C_ / A_
-        P[nc, 1] = B_ / A_
-        R[nc] = -1
+    if A_ != 0.0:
+        ia = 1.0 / A_
+        P[nc, 0] = C_ * ia
+        P[nc, 1] = B_ * ia
+        R[nc] = 1 if A_ > 0.0 else -1
     else:
         if B_ > 0.0:
             P[nc, 0] = C_ / B_      # x <= P[nc, 0]
@@ -218,7 +198,7 @@ def topp2(coef, xstart, piece, s, xcap, vmax, amax, xmax, x, speed2):
     P = np.empty((N, m, 2))
     R = np.empty((N, m), np.int64)
     NC = np.empty(N, np.int64)
-    work = np.zeros((8, 2 * K + 2))
+    work = np.zeros((4, max(K, 5)))
     vmax2 = np.empty(n)
     am = np.empty(n)
     for j in range(n):
@@ -266,8 +246,135 @@ def topp2(coef, xstart, piece, s, xcap, vmax, amax, xmax, x, speed2):
     return 0
 
 
-_INTERNAL = ("shift_poly", "ddbound", "peval", "stage_constraints", "push", "band", "max_x")
-_CALLED = ("topp2",)
+# -- jerk-limited rest-to-rest moves (traj.jerk_limited, jerk_limited_batch) -------------------------------
+
+def scurve_one(D, v, a, j, dur):
+    """Minimum-time rest-to-rest S-curve over D >= 0 into dur (7); returns its time."""
+    for k in range(7):
+        dur[k] = 0.0
+    if D <= 0.0:
+        return 0.0
+    vr = a * a / j
+    if v >= vr:
+        t1 = a / j
+        t2 = v / a - a / j
+    else:
+        t1 = math.sqrt(v / j)
+        t2 = 0.0
+    dacc = v * (2.0 * t1 + t2) / 2.0
+    t4 = 0.0
+    if 2.0 * dacc <= D:
+        t4 = (D - 2.0 * dacc) / v
+    else:
+        vp = a / 2.0 * (-a / j + math.sqrt((a / j) ** 2 + 4.0 * D / a))
+        if vp >= vr:
+            t1 = a / j
+            t2 = vp / a - a / j
+        else:
+            vp = (D * D * j / 4.0) ** (1.0 / 3.0)
+            t1 = math.sqrt(vp / j)
+            t2 = 0.0
+    dur[0] = t1
+    dur[1] = t2
+    dur[2] = t1
+    dur[3] = t4
+    dur[4] = t1
+    dur[5] = t2
+    dur[6] = t1
+    return 2.0 * (2.0 * t1 + t2) + t4
+
+
+def scurve_sync(q0, q1, v, a, j, T, jerk, tmin, dur):
+    """Synchronised rest-to-rest profiles of one move: T (n, 8) phase starts, jerk (n, 7); returns the duration."""
+    n = q0.shape[0]
+    total = 0.0
+    for i in range(n):
+        tmin[i] = scurve_one(abs(q1[i] - q0[i]), v[i], a[i], j[i], dur[i])
+        if tmin[i] > total:
+            total = tmin[i]
+    for i in range(n):
+        c = total / tmin[i] if tmin[i] > 0.0 else 1.0
+        d = q1[i] - q0[i]
+        sg = 1.0 if d > 0.0 else (-1.0 if d < 0.0 else 0.0)
+        jc = sg * j[i] / (c * c * c)
+        T[i, 0] = 0.0
+        acc = 0.0
+        for k in range(7):
+            acc += dur[i, k] * c
+            T[i, k + 1] = acc
+        T[i, 7] = total
+        jerk[i, 0] = jc
+        jerk[i, 1] = 0.0
+        jerk[i, 2] = -jc
+        jerk[i, 3] = 0.0
+        jerk[i, 4] = -jc
+        jerk[i, 5] = 0.0
+        jerk[i, 6] = jc
+    return total
+
+
+def scurve_batch(Q0, Q1, v, a, j, T, jerk, total, lo, hi):
+    """scurve_sync for rows lo:hi of a batch (B, n) -> T (B, n, 8), jerk (B, n, 7), total (B)."""
+    n = Q0.shape[1]
+    tmin = np.empty(n)
+    dur = np.empty((n, 7))
+    for b in range(lo, hi):
+        total[b] = scurve_sync(Q0[b], Q1[b], v, a, j, T[b], jerk[b], tmin, dur)
+    return 0
+
+
+def phase_states(q0, T, jerk, q1, P, V, A):
+    """Position, velocity, acceleration at each phase start (n, 8) of a rest-to-rest move; the end set exactly."""
+    n = T.shape[0]
+    K = jerk.shape[1]
+    for i in range(n):
+        p = q0[i]
+        vv = 0.0
+        aa = 0.0
+        for k in range(K):
+            P[i, k] = p
+            V[i, k] = vv
+            A[i, k] = aa
+            h = T[i, k + 1] - T[i, k]
+            jk = jerk[i, k]
+            p += vv * h + aa * h * h / 2.0 + jk * h * h * h / 6.0
+            vv += aa * h + jk * h * h / 2.0
+            aa += jk * h
+        P[i, K] = q1[i]
+        V[i, K] = 0.0
+        A[i, K] = 0.0
+    return 0
+
+
+def eval_phases(T, jerk, P, V, A, times, q, qd, qdd, qddd):
+    """Exact samples of per-joint constant-jerk phases at sorted or unsorted times (M,) into (M, n) arrays."""
+    n = T.shape[0]
+    K = jerk.shape[1]
+    for m in range(times.shape[0]):
+        t = times[m]
+        for i in range(n):
+            if t >= T[i, K]:
+                q[m, i] = P[i, K]
+                qd[m, i] = V[i, K]
+                qdd[m, i] = A[i, K]
+                qddd[m, i] = 0.0
+                continue
+            k = 0
+            while k < K - 1 and t >= T[i, k + 1]:
+                k += 1
+            h = t - T[i, k]
+            if h < 0.0:
+                h = 0.0
+            jk = jerk[i, k]
+            q[m, i] = P[i, k] + V[i, k] * h + A[i, k] * h * h / 2.0 + jk * h * h * h / 6.0
+            qd[m, i] = V[i, k] + A[i, k] * h + jk * h * h / 2.0
+            qdd[m, i] = A[i, k] + jk * h
+            qddd[m, i] = jk
+    return 0
+
+
+_INTERNAL = ("shift_poly", "stage_constraints", "push", "band", "max_x", "scurve_one")
+_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases")
 _state: dict = {"loaded": None}
 
 

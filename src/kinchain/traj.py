@@ -31,7 +31,8 @@ from ._traj_kernels import (_CUBIC, _CUBIC_POW, _QUINTIC, _QUINTIC_POW, _MARGIN,
                             _rotvec, _scaling_eval, _steps_or_times, _time_grid, _via_eval, _via_layout)
 
 __all__ = ["Trajectory", "CartesianTrajectory", "FollowResult", "cubic", "quintic", "trapezoidal",
-           "via_points", "bspline", "cartesian", "follow", "time_optimal"]
+           "via_points", "bspline", "cartesian", "follow", "time_optimal", "jerk_limited", "jerk_limited_batch",
+           "JerkProfiles"]
 
 
 # -- result types ----------------------------------------------------------------------------
@@ -135,13 +136,18 @@ class Trajectory:
             object.__setattr__(self, "s", arr)
 
     @classmethod
-    def _make(cls, ev, t, q, qd, qdd, qddd=None, s=None) -> "Trajectory":
-        """Internal: wrap freshly computed arrays without re-validating or copying them."""
+    def _make(cls, ev, t, q, qd, qdd, qddd=None, s=None, *, knots=None) -> "Trajectory":
+        """Internal: wrap freshly computed arrays without re-validating or copying them.
+
+        `knots`: the generator's piece boundaries in time (q is a polynomial between them), for
+        :func:`time_optimal` to take the geometry apart exactly.
+        """
         self = _wrap(cls, ev, t=t, q=q, qd=qd, qdd=qdd)
         for name, arr in (("qddd", qddd), ("s", s)):
             if arr is not None:
                 arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        object.__setattr__(self, "_knots", knots)
         return self
 
     def __len__(self) -> int:
@@ -164,7 +170,11 @@ class Trajectory:
         """
         tn = _check_times_new(t_new, self.t)
         ev = self._eval if self._eval is not None else _hermite_eval(self.t, self.q, self.qd)
-        return Trajectory._make(ev, tn, *ev(tn))
+        out = Trajectory._make(ev, tn, *ev(tn), knots=getattr(self, "_knots", None))
+        geometry = getattr(self, "_geometry", None)
+        if geometry is not None:
+            object.__setattr__(out, "_geometry", geometry)
+        return out
 
     def to_csv(self, path) -> None:
         """Write columns t, q1..qn, qd1..qdn, qdd1..qddn (then qddd1..qdddn and s where defined) with a header.
@@ -271,7 +281,7 @@ def _poly(C, P, bounds, names, t, duration):
         V[row] = b if isinstance(b, float) and np.isfinite(b) else _like(b, name, q0.shape[0])
     at_rest = not V[P != 0].any()
     ev = _poly_eval(C, P, V, t0, T, at_rest)
-    return Trajectory._make(ev, times, *ev(times))
+    return Trajectory._make(ev, times, *ev(times), knots=np.array([t0, t0 + T]))
 
 
 def cubic(q0: ArrayLike, q1: ArrayLike, t, *, qd0: ArrayLike = 0.0, qd1: ArrayLike = 0.0,
@@ -397,7 +407,8 @@ def trapezoidal(q0: ArrayLike, q1: ArrayLike, t, *, vmax: ArrayLike | None = Non
         V = _lspb_fixed(T, vs, as_)
     tb = 0.0 if T == 0.0 else max(T - 1.0 / V, V / as_)   # V / as_: no cancellation when amax binds
     ev = _lspb_eval(q0, q1, float(times[0]), T, V, tb)
-    return Trajectory._make(ev, times, *ev(times))
+    t0 = float(times[0])
+    return Trajectory._make(ev, times, *ev(times), knots=np.unique([t0, t0 + tb, t0 + T - tb, t0 + T]))
 
 
 # -- via points: linear segments with parabolic blends ----------------------------------------------
@@ -456,7 +467,8 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
     elif times[-1] - times[0] > total * (1 + 1e-12):
         raise ValueError(f"`t` spans {times[-1] - times[0]:g} s but the motion takes {total:g} s.")
     ev = _via_eval(P, a, b, vel, float(times[0]))
-    return Trajectory._make(ev, times, *ev(times))
+    knots = float(times[0]) + np.unique(np.clip(np.concatenate([a - 0.5 * b, a + 0.5 * b]), 0.0, total))
+    return Trajectory._make(ev, times, *ev(times), knots=knots)
 
 
 # -- B-splines ---------------------------------------------------------------------------------------
@@ -531,7 +543,7 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
         qdd = d2(tn) if d2 is not None else np.zeros_like(q)
         return q, d1(tn), qdd
 
-    return Trajectory._make(ev, times, *ev(times))
+    return Trajectory._make(ev, times, *ev(times), knots=np.unique(spl.t))
 
 
 # -- Cartesian straight lines ----------------------------------------------------------------------
@@ -833,4 +845,186 @@ def time_optimal(path, *, vmax: ArrayLike | None = None, amax: ArrayLike | None 
     ev = _timing.timed_eval(pp, law, 0.0, jerk=j is not None)
     times = _timing.sample_times(law, t)
     q, qd, qdd, qddd, s = ev(times)
-    return Trajectory._make(ev, times, q, qd, qdd, qddd, s)
+    out = Trajectory._make(ev, times, q, qd, qdd, qddd, s)
+    object.__setattr__(out, "_geometry", pp)
+    return out
+
+
+def _jerk_limits(n, vmax, amax, jmax):
+    out = []
+    for value, name in ((vmax, "vmax"), (amax, "amax"), (jmax, "jmax")):
+        arr = value if isinstance(value, np.ndarray) and value.dtype == np.float64 else as_float_array(value, name)
+        if arr.shape != (n,):
+            if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
+                raise ValueError(f"`{name}` must be a number or have shape ({n},) like `q0`; got {arr.shape}.")
+            arr = np.full(n, float(arr))
+        lo, hi = arr.min(), arr.max()
+        if not (lo > 0 and hi < np.inf):       # NaN fails both
+            raise ValueError(f"`{name}` must be finite and > 0; got {np.atleast_1d(arr).tolist()}.")
+        out.append(np.ascontiguousarray(arr))
+    return out
+
+
+def _state_vector(x, name, n):
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        if not np.isfinite(x):
+            raise ValueError(f"`{name}` must be finite; got {x!r}.")
+        return None if x == 0 else np.full(n, float(x))
+    return _like(x, name, n)
+
+
+def jerk_limited(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLike, jmax: ArrayLike,
+                 qd0: ArrayLike = 0.0, qdd0: ArrayLike = 0.0, qd1: ArrayLike = 0.0, qdd1: ArrayLike = 0.0,
+                 t=None) -> Trajectory:
+    """The time-optimal jerk-limited motion from one joint state to another, all joints arriving together.
+
+    Parameters
+    ----------
+    q0, q1 : array_like, shape (n,)
+        Start and goal positions.
+    vmax, amax, jmax : float or array_like, shape (n,)
+        Velocity, acceleration and jerk limits (finite, > 0).
+    qd0, qdd0, qd1, qdd1 : float or array_like, shape (n,), default 0
+        Start and goal velocities and accelerations.
+    t : int or array_like, optional
+        Samples: a count over the motion or times from 0. Default: every
+        phase switch of every joint plus 101 evenly spaced times.
+
+    Returns
+    -------
+    Trajectory
+        With ``qddd`` (piecewise constant); ``tr(t)`` evaluates the phases exactly.
+
+    Notes
+    -----
+    The duration is Ruckig's (time synchronisation: the smallest duration every
+    joint can meet). Rest-to-rest moves are solved in closed form (per joint the
+    seven-phase S-curve; the joints that could be faster are stretched in
+    time), compiled with Numba when the ``fast`` extra is installed; other
+    boundary states are solved by Ruckig (PyPI ``ruckig``, the ``timing``
+    extra). :func:`jerk_limited_batch` solves many rest-to-rest moves at once.
+
+    Examples
+    --------
+    >>> tr = jerk_limited([0.0, 0.0], [1.0, 0.5], vmax=1.0, amax=2.0, jmax=10.0)
+    >>> round(tr.duration, 6)                       # 1/v + v/a + a/j for the first joint
+    1.7
+    >>> tr.q[-1].tolist(), tr.qd[-1].tolist()
+    ([1.0, 0.5], [0.0, 0.0])
+    >>> bool(np.all(np.abs(tr.qddd) <= 10.0))
+    True
+    """
+    from . import _jerk, _topp_kernels
+
+    q0, q1 = _endpoints(q0, q1)
+    n = q0.shape[0]
+    v, a, j = _jerk_limits(n, vmax, amax, jmax)
+    states = [_state_vector(x, name, n) for x, name in ((qd0, "qd0"), (qdd0, "qdd0"), (qd1, "qd1"), (qdd1, "qdd1"))]
+    K = _topp_kernels.load()
+    if all(x is None or not x.any() for x in states):
+        T, jerk, p, vv, aa, total = _jerk.rest_move(q0, q1, v, a, j, K)
+    else:
+        z = np.zeros(n)
+        qd0_, qdd0_, qd1_, qdd1_ = (z if x is None else x for x in states)
+        T, jerk, p, vv, aa, total = _jerk.ruckig_profiles(q0, q1, qd0_, qdd0_, qd1_, qdd1_, v, a, j)
+    total = float(total)
+    ev = _jerk.profile_eval(T, jerk, p, vv, aa, K)
+    if t is None:
+        times = np.sort(np.concatenate([T.reshape(-1), np.linspace(0.0, total, 101)]))
+    else:
+        steps, times = _steps_or_times(t)
+        if times is None:
+            times = np.linspace(0.0, total, steps)
+        elif times[0] < 0 or times[-1] > total * (1 + 1e-12):
+            raise ValueError(f"`t` must lie within [0, {total:g}] (the motion's duration).")
+    q, qd, qdd, qddd = ev(times)
+    return Trajectory._make(ev, times, q, qd, qdd, qddd)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class JerkProfiles:
+    """Many synchronised rest-to-rest jerk-limited moves (:func:`jerk_limited_batch`).
+
+    Attributes
+    ----------
+    duration : ndarray, shape (...)
+        Time of each move (s).
+    T : ndarray, shape (..., n, 8)
+        Phase start times per joint (the last entry is the move's end).
+    jerk : ndarray, shape (..., n, 7)
+        Constant jerk of each phase.
+    q0, q1 : ndarray, shape (..., n)
+    """
+
+    duration: np.ndarray
+    T: np.ndarray
+    jerk: np.ndarray
+    q0: np.ndarray
+    q1: np.ndarray
+
+    def trajectory(self, index=(), t=None) -> Trajectory:
+        """Move `index` (an index into the batch shape) as a Trajectory (as :func:`jerk_limited` returns it).
+
+        Examples
+        --------
+        >>> batch = jerk_limited_batch([[0.0], [0.0]], [[1.0], [2.0]], vmax=1.0, amax=2.0, jmax=10.0)
+        >>> round(batch.trajectory(1).duration, 6) == round(float(batch.duration[1]), 6)
+        True
+        """
+        from . import _jerk, _topp_kernels
+
+        T, jerk, q0, q1 = self.T[index], self.jerk[index], self.q0[index], self.q1[index]
+        if T.ndim != 2:
+            raise ValueError(f"`index` must select one move of the batch shape {self.duration.shape}.")
+        K = _topp_kernels.load()
+        T, jerk, q0, q1 = (np.ascontiguousarray(x) for x in (T, jerk, q0, q1))
+        P, V, A = (np.empty_like(T) for _ in range(3))
+        if K is not None:
+            K.phase_states(q0, T, jerk, q1, P, V, A)
+        else:
+            P, V, A = _jerk.integrate_phases(q0, 0.0, 0.0, np.diff(T, axis=-1), jerk)
+            P[:, -1], V[:, -1], A[:, -1] = q1, 0.0, 0.0
+        ev = _jerk.profile_eval(T, jerk, P, V, A, K)
+        total = float(self.duration[index])
+        times = np.sort(np.concatenate([T.reshape(-1), np.linspace(0.0, total, 101)])) if t is None \
+            else np.linspace(0.0, total, int(t))
+        q, qd, qdd, qddd = ev(times)
+        return Trajectory._make(ev, times, q, qd, qdd, qddd)
+
+
+def jerk_limited_batch(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLike,
+                       jmax: ArrayLike) -> JerkProfiles:
+    """:func:`jerk_limited` for many rest-to-rest moves at once (closed form, no loop over the batch).
+
+    Parameters
+    ----------
+    q0, q1 : array_like, shape (..., n)
+        Start and goal positions (broadcast against each other).
+    vmax, amax, jmax : float or array_like, shape (n,)
+
+    Returns
+    -------
+    JerkProfiles
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> batch = jerk_limited_batch(rng.uniform(-1, 1, (1000, 7)), rng.uniform(-1, 1, (1000, 7)),
+    ...                            vmax=2.0, amax=10.0, jmax=1000.0)
+    >>> batch.duration.shape, bool(np.all(batch.duration > 0))
+    ((1000,), True)
+    """
+    from . import _jerk
+
+    A = as_float_array(q0, "q0")
+    B = as_float_array(q1, "q1")
+    if A.ndim < 1 or B.ndim < 1 or A.shape[-1] != B.shape[-1]:
+        raise ValueError(f"`q0` and `q1` must have shape (..., n) with the same n; got {A.shape} and {B.shape}.")
+    A, B = np.broadcast_arrays(A, B)
+    check_finite(A, "q0")
+    check_finite(B, "q1")
+    v, a, j = _jerk_limits(A.shape[-1], vmax, amax, jmax)
+    from . import _topp_kernels
+
+    T, jerk, total = _jerk.rest_batch(A, B, v, a, j, _topp_kernels.load())
+    return JerkProfiles(total, T, jerk, np.array(A), np.array(B))

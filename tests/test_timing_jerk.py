@@ -1,0 +1,111 @@
+"""traj.jerk_limited and jerk_limited_batch against Ruckig (PyPI ruckig, the field's reference)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kinchain import _jerk, models, traj
+
+ruckig = pytest.importorskip("ruckig")
+PANDA = models.panda()
+V, A, J = PANDA.vlim, PANDA.alim, PANDA.jlim
+
+
+def _ruckig(q0, q1, qd0=None, qdd0=None, qd1=None, qdd1=None, v=V, a=A, j=J):
+    n = q0.shape[0]
+    inp = ruckig.InputParameter(n)
+    z = np.zeros(n)
+    inp.current_position, inp.target_position = q0.tolist(), q1.tolist()
+    inp.current_velocity = (z if qd0 is None else qd0).tolist()
+    inp.current_acceleration = (z if qdd0 is None else qdd0).tolist()
+    inp.target_velocity = (z if qd1 is None else qd1).tolist()
+    inp.target_acceleration = (z if qdd1 is None else qdd1).tolist()
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = v.tolist(), a.tolist(), j.tolist()
+    out = ruckig.Trajectory(n)
+    res = ruckig.Ruckig(n).calculate(inp, out)
+    assert res in (ruckig.Result.Working, ruckig.Result.Finished)
+    return out.duration
+
+
+def test_rest_to_rest_batch_matches_ruckig_on_thousands_of_moves():
+    rng = np.random.default_rng(0)
+    B = 3000
+    q0 = PANDA.random_q(B, rng=rng)
+    q1 = PANDA.random_q(B, rng=rng)
+    short = rng.random(B) < 0.3
+    q1[short] = q0[short] + rng.uniform(-0.02, 0.02, (int(short.sum()), 7))   # profiles that never reach v or a
+    batch = traj.jerk_limited_batch(q0, q1, vmax=V, amax=A, jmax=J)
+    want = np.array([_ruckig(a, b) for a, b in zip(q0, q1)])
+    assert np.max(np.abs(batch.duration - want)) < 1e-6
+    # the NumPy closed form (no Numba) is a second implementation of the same profiles
+    T, jerk, total = _jerk.rest_profiles(q0, q1, V, A, J)
+    assert np.allclose(total, batch.duration, rtol=0, atol=1e-12) and np.allclose(T, batch.T, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rest_to_rest_trajectory_within_limits_and_on_target(seed):
+    rng = np.random.default_rng(seed)
+    q0, q1 = PANDA.random_q(2, rng=rng)
+    tr = traj.jerk_limited(q0, q1, vmax=V, amax=A, jmax=J)
+    assert tr.duration == pytest.approx(_ruckig(q0, q1), abs=1e-6)
+    d = tr(np.linspace(0.0, tr.duration, 20001))
+    for arr, lim in ((d.qd, V), (d.qdd, A), (d.qddd, J)):
+        assert np.all(np.abs(arr) <= lim * (1 + 1e-9))
+    assert np.array_equal(d.q[0], q0) and np.array_equal(d.q[-1], q1)
+    assert np.all(d.qd[[0, -1]] == 0) and np.all(d.qdd[[0, -1]] == 0)
+    # each derivative is the time derivative of the one before (central differences at random times)
+    h = 1e-6
+    mid = np.sort(rng.uniform(2 * h, tr.duration - 2 * h, 200))
+    lo, hi, at = tr(mid - h), tr(mid + h), tr(mid)
+    assert np.allclose((hi.q - lo.q) / (2 * h), at.qd, atol=1e-6)
+    assert np.allclose((hi.qd - lo.qd) / (2 * h), at.qdd, atol=1e-5)
+    assert np.allclose((hi.qdd - lo.qdd) / (2 * h), at.qddd, atol=1e-3)
+
+
+def test_nonzero_start_and_target_states_match_ruckig():
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for k in range(300):
+        q0, q1 = PANDA.random_q(2, rng=rng)
+        st = [rng.uniform(-0.6, 0.6, 7) * V, rng.uniform(-0.5, 0.5, 7) * A,
+              rng.uniform(-0.6, 0.6, 7) * V, rng.uniform(-0.5, 0.5, 7) * A]
+        if k % 3 == 0:
+            st[2], st[3] = np.zeros(7), np.zeros(7)
+        tr = traj.jerk_limited(q0, q1, vmax=V, amax=A, jmax=J, qd0=st[0], qdd0=st[1], qd1=st[2], qdd1=st[3])
+        worst = max(worst, abs(tr.duration - _ruckig(q0, q1, *st)))
+        d = tr(np.linspace(0.0, tr.duration, 2001))
+        assert np.allclose(d.q[0], q0, atol=1e-9) and np.allclose(d.qd[0], st[0], atol=1e-9)
+        assert np.allclose(d.q[-1], q1, atol=1e-9) and np.allclose(d.qd[-1], st[2], atol=1e-9)
+        assert np.allclose(d.qdd[-1], st[3], atol=1e-7)
+        assert np.all(np.abs(d.qd) <= V * (1 + 1e-9) + 1e-12) and np.all(np.abs(d.qddd) <= J * (1 + 1e-9))
+        assert np.all(np.abs(d.qdd) <= A * (1 + 1e-9) + 1e-12)
+    assert worst < 1e-6
+
+
+def test_batch_trajectory_and_shapes():
+    q0 = np.zeros((2, 3, 7))
+    q1 = PANDA.random_q((2, 3), rng=1)
+    batch = traj.jerk_limited_batch(q0, q1, vmax=V, amax=A, jmax=J)
+    assert batch.duration.shape == (2, 3) and batch.T.shape == (2, 3, 7, 8)
+    one = batch.trajectory((1, 2))
+    assert one.duration == pytest.approx(float(batch.duration[1, 2]))
+    assert np.allclose(one.q[-1], q1[1, 2]) and one.qddd is not None
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(vmax=0.0), "`vmax` must be finite and > 0"),
+    (dict(amax=np.inf), "`amax` must be finite and > 0"),
+    (dict(jmax=np.nan), "`jmax` must be finite and > 0"),
+    (dict(jmax=[1.0, 2.0]), "`jmax` must be a number or have shape \\(7,\\)"),
+    (dict(qd0=[1.0, 2.0]), "`qd0`"),
+])
+def test_bad_input(kwargs, match):
+    args = dict(vmax=V, amax=A, jmax=J) | kwargs
+    with pytest.raises(ValueError, match=match):
+        traj.jerk_limited(np.zeros(7), np.ones(7), **args)
+
+
+def test_unreachable_state_is_a_clear_error():
+    with pytest.raises(ValueError, match="no jerk-limited motion between these states: target velocity"):
+        traj.jerk_limited(np.zeros(1), np.ones(1), vmax=1.0, amax=1.0, jmax=1.0, qd1=5.0)

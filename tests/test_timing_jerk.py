@@ -109,3 +109,53 @@ def test_bad_input(kwargs, match):
 def test_unreachable_state_is_a_clear_error():
     with pytest.raises(ValueError, match="no jerk-limited motion between these states: target velocity"):
         traj.jerk_limited(np.zeros(1), np.ones(1), vmax=1.0, amax=1.0, jmax=1.0, qd1=5.0)
+
+
+def _ruckig_line(q0, q1):
+    """The fastest jerk-limited motion along the segment: Ruckig for one DoF, the arc length lam, with the
+    limits the joints put on it (lam' <= min v_i / |e_i|, the same for acceleration and jerk)."""
+    d = q1 - q0
+    L = np.linalg.norm(d)
+    e = np.abs(d) / L
+    inp = ruckig.InputParameter(1)
+    inp.current_position, inp.target_position = [0.0], [L]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = ([float(np.min(x / e))] for x in (V, A, J))
+    out = ruckig.Trajectory(1)
+    ruckig.Ruckig(1).calculate(inp, out)
+    return out.duration
+
+
+def _dense_ok(tr, count=40001):
+    d = tr(np.linspace(0.0, tr.duration, count))
+    for arr, lim in ((d.qd, V), (d.qdd, A), (d.qddd, J)):
+        assert np.all(np.abs(arr) <= lim * (1 + 1e-9)), np.max(np.abs(arr) / lim)
+    return d
+
+
+def test_time_optimal_polygon_with_jerk_is_the_sum_of_straight_line_optima():
+    P = PANDA.random_q(5, rng=3)
+    tr = traj.time_optimal(P, robot=PANDA, jmax=J)
+    want = sum(_ruckig_line(a, b) for a, b in zip(P[:-1], P[1:]))
+    assert tr.duration == pytest.approx(want, rel=1e-9)
+    d = _dense_ok(tr)
+    assert np.allclose(d.q[[0, -1]], P[[0, -1]], atol=1e-12) and tr.qddd is not None
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_time_optimal_with_jerk_on_blends_and_splines(seed):
+    from scipy.interpolate import CubicSpline
+
+    P = PANDA.random_q(6, rng=10 + seed)
+    cs = CubicSpline(np.linspace(0, 1, 6), P, bc_type="clamped")
+    for path, kw in ((P, dict(blend=0.1)), (cs, {})):
+        lower = traj.time_optimal(path, robot=PANDA, **kw).duration     # no jerk limit: a lower bound
+        tr = traj.time_optimal(path, robot=PANDA, jmax=J, **kw)
+        assert lower <= tr.duration <= lower * 1.03                      # within 3 % of the best jerk-limited
+        d = _dense_ok(tr)
+        assert np.all(d.qd[[0, -1]] == 0) and np.allclose(d.qdd[[0, -1]], 0, atol=1e-9)
+        assert np.all(np.diff(d.s) >= -1e-12)
+        if kw:
+            from test_timing import _distance_to_polygon
+            assert np.max(_distance_to_polygon(d.q, P)) <= 0.1 * (1 + 1e-9)
+        else:
+            assert np.allclose(d.q, cs(np.clip(d.s, 0, 1)), atol=1e-12)

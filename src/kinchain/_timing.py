@@ -118,40 +118,51 @@ def _check_poly(pp: PathPoly) -> PathPoly:
     return pp
 
 
-def polygon_path(P: np.ndarray, blend: float) -> tuple[PathPoly, np.ndarray]:
-    """Straight segments between waypoints, corners rounded by quadratic Beziers within `blend`.
+def polygon_path(P: np.ndarray, blend: float, smooth: bool = False) -> tuple[PathPoly, np.ndarray]:
+    """Straight segments between waypoints, corners rounded within `blend` of the polygon.
 
-    Returns the path (parameter = arc length on the straight parts, unit speed at
-    every blend's ends) and the waypoint indices kept (repeated points dropped).
-    Corners whose direction reverses (within 1e-6 rad of 180 deg) are not rounded.
+    A corner between unit directions u1, u2 (turning angle theta) is cut at half-length l
+    from the waypoint: ``smooth=False`` by the quadratic Bezier (A, P, B), which leaves the
+    polygon by l sin(theta) / 4; ``smooth=True`` by the quartic Bezier (A, (A + P) / 2, P,
+    (P + B) / 2, B), whose curvature is zero at both ends (a C2 path, for jerk limits), by
+    3 l sin(theta) / 16. l is the largest that keeps that within `blend` and half of
+    either segment. Returns the path (parameter = arc length on the straight parts, unit
+    speed at every blend's ends) and the half-lengths. Reversals are not rounded.
     """
     seg = np.diff(P, axis=0)
     L = np.linalg.norm(seg, axis=1)
     E = seg / np.where(L > 0, L, 1.0)[:, None]
     m = L.shape[0]
     lens = np.zeros(m + 1)            # blend half-length at each point (0 at the ends)
+    dev = 3.0 / 16.0 if smooth else 0.25
     for i in range(1, m):
         c = float(np.clip(E[i - 1] @ E[i], -1.0, 1.0))
         sin = math.sqrt(max(0.0, 1.0 - c * c))
         if blend <= 0 or c < -1.0 + 5e-13 or sin < 1e-15:
             continue
-        lens[i] = min(0.5 * L[i - 1], 0.5 * L[i], blend / (0.25 * sin))
+        lens[i] = min(0.5 * L[i - 1], 0.5 * L[i], blend / (dev * sin))
     xb, coefs = [0.0], []
     n = P.shape[1]
+    K = 5 if smooth else 3
     for i in range(m):
         a = P[i] + lens[i] * E[i]
         straight = L[i] - lens[i] - lens[i + 1]
         if straight > 1e-15 * max(1.0, L[i]):
-            C = np.zeros((3, n))
+            C = np.zeros((K, n))
             C[0], C[1] = a, E[i]
             coefs.append(C)
             xb.append(xb[-1] + straight)
         if i + 1 < m and lens[i + 1] > 0:
             l = lens[i + 1]
-            C = np.zeros((3, n))
+            du = E[i + 1] - E[i]
+            C = np.zeros((K, n))
             C[0] = P[i + 1] - l * E[i]
             C[1] = E[i]
-            C[2] = (E[i + 1] - E[i]) / (4.0 * l)
+            if smooth:
+                C[3] = du / (4.0 * l * l)
+                C[4] = -du / (16.0 * l**3)
+            else:
+                C[2] = du / (4.0 * l)
             coefs.append(C)
             xb.append(xb[-1] + 2.0 * l)
     return PathPoly(np.array(xb), np.ascontiguousarray(np.array(coefs))), lens
@@ -341,6 +352,10 @@ def timed_eval(pp: PathPoly, law: TimeLaw, t0: float, jerk: bool):
         s = law.s[k] + law.sd[k] * tau + 0.5 * law.sdd[k] * tau**2 + j3 * tau**3 / 6.0
         end = tt >= T[-1]
         piece = law.piece[k]
+        free = piece < 0
+        if np.any(free):
+            s = np.clip(s, pp.xb[0], pp.xb[-1])
+            piece = np.where(free, pp.piece_of(s), piece)
         s = np.minimum(s, pp.xb[piece + 1])
         if np.any(end):
             s[end] = pp.xb[-1]
@@ -414,5 +429,208 @@ def trajectory_path(tr) -> tuple[PathPoly, str]:
     return _check_poly(fit_pieces(fn, xb)), "Trajectory"
 
 
-def jerk_law(pp, vmax, amax, jmax, grid):
-    raise NotImplementedError("jerk-limited time_optimal is not built yet")
+def polygon_jerk_law(P: np.ndarray, vmax, amax, jmax) -> tuple[PathPoly, TimeLaw]:
+    """Closed-form jerk-limited optimum along the polygon (blend = 0): per segment the rest-to-rest S-curve."""
+    from ._jerk import scurve_rest
+
+    pp, _ = polygon_path(P, 0.0)
+    E = np.abs(pp.coef[:, 1, :])
+    L = np.diff(pp.xb)
+    with np.errstate(divide="ignore"):
+        lim = [np.min(np.where(E > 0, x[None, :] / E, np.inf), axis=1) * (1.0 - 1e-12) for x in (vmax, amax, jmax)]
+    dur, _ = scurve_rest(L, lim[0], lim[1], lim[2])                      # (m, 7)
+    signs = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
+    jerk = lim[2][:, None] * signs[None, :]
+    m = L.shape[0]
+    s0 = np.empty((m, 7))
+    sd0 = np.empty((m, 7))
+    sdd0 = np.empty((m, 7))
+    sv, vv, av = pp.xb[:-1].copy(), np.zeros(m), np.zeros(m)
+    for k in range(7):
+        s0[:, k], sd0[:, k], sdd0[:, k] = sv, vv, av
+        h, jk = dur[:, k], jerk[:, k]
+        sv = sv + vv * h + av * h * h / 2 + jk * h**3 / 6
+        vv = vv + av * h + jk * h * h / 2
+        av = av + jk * h
+    keep = (dur > 0).reshape(-1)
+    t = np.concatenate([[0.0], np.cumsum(dur.reshape(-1)[keep])])
+    piece = np.repeat(np.arange(m), 7)[keep]
+    return pp, TimeLaw(t, s0.reshape(-1)[keep], sd0.reshape(-1)[keep], sdd0.reshape(-1)[keep],
+                       jerk.reshape(-1)[keep], piece)
+
+
+def _law_at(law: TimeLaw, tq: np.ndarray, S0: np.ndarray):
+    """(integral of s from the law's start, s, sd, sdd right-limit) at times tq, held constant outside the law."""
+    T = law.t
+    k = np.clip(np.searchsorted(T, tq, side="right") - 1, 0, T.shape[0] - 2)
+    h = np.clip(tq - T[k], 0.0, T[k + 1] - T[k])
+    u = law.sdd[k]
+    s = law.s[k] + law.sd[k] * h + u * h * h / 2
+    sd = law.sd[k] + u * h
+    S = S0[k] + law.s[k] * h + law.sd[k] * h * h / 2 + u * h**3 / 6
+    before, after = tq < T[0], tq >= T[-1]
+    S = np.where(before, law.s[0] * (tq - T[0]), S)
+    end_s = law.s[-1] + law.sd[-1] * (T[-1] - T[-2]) + law.sdd[-1] * (T[-1] - T[-2]) ** 2 / 2
+    S = np.where(after, S0[-1] + end_s * (tq - T[-1]), S)
+    s = np.where(before, law.s[0], np.where(after, end_s, s))
+    sd = np.where(before | after, 0.0, sd)
+    u = np.where(before | after, 0.0, u)
+    return S, s, sd, u
+
+
+def filter_law(law: TimeLaw, tau: float) -> TimeLaw:
+    """The time law averaged over a moving window of `tau` (s(t) -> mean of s over [t - tau, t]).
+
+    Velocity and acceleration along the path become window means of the old ones, and the path jerk
+    (sdd(t) - sdd(t - tau)) / tau is finite and piecewise constant. The motion takes tau longer.
+    """
+    T = law.t
+    h = np.diff(T)
+    S0 = np.concatenate([[0.0], np.cumsum(law.s * h + law.sd * h * h / 2 + law.sdd * h**3 / 6)])
+    knots = np.unique(np.concatenate([T, T + tau]))
+    a = knots[:-1]
+    S1, s1, sd1, u1 = _law_at(law, a, S0)
+    S2, s2, sd2, u2 = _law_at(law, a - tau, S0)
+    t = knots - T[0]
+    return TimeLaw(t, (S1 - S2) / tau, (s1 - s2) / tau, (sd1 - sd2) / tau, (u1 - u2) / tau,
+                   np.full(a.shape[0], -1, np.int64))
+
+
+def _split_at_stops(law: TimeLaw, pp: PathPoly) -> list[TimeLaw]:
+    """The law cut at interior instants of rest on a corner (q' jumps there): each part is filtered on its own."""
+    xb = pp.xb
+    inner = xb[1:-1]
+    if inner.size == 0:
+        return [law]
+    p = np.arange(1, xb.shape[0] - 1)
+    right = pp.derivs(inner, p, 1)[1]
+    left = pp.derivs(inner, p - 1, 1)[1]
+    scale = np.maximum(np.linalg.norm(right, axis=1), np.linalg.norm(left, axis=1))
+    corners = inner[np.linalg.norm(right - left, axis=1) > 1e-9 * np.maximum(scale, 1e-300)]
+    cut = [0]
+    for c in corners:
+        k = int(np.argmin(np.abs(law.s - c)))
+        if law.sd[k] == 0.0 and 0 < k:
+            cut.append(k)
+    cut.append(law.s.shape[0])
+    parts = []
+    for lo, hi in zip(cut[:-1], cut[1:]):
+        parts.append(TimeLaw(law.t[lo:hi + 1] - law.t[lo], law.s[lo:hi], law.sd[lo:hi], law.sdd[lo:hi],
+                             law.sddd[lo:hi], law.piece[lo:hi]))
+    return parts
+
+
+def _concat(parts: list[TimeLaw]) -> TimeLaw:
+    t, off = [np.zeros(1)], 0.0
+    for p in parts:
+        t.append(p.t[1:] + off)
+        off += p.t[-1]
+
+    def cat(name):
+        return np.concatenate([getattr(p, name) for p in parts])
+
+    return TimeLaw(np.concatenate(t), cat("s"), cat("sd"), cat("sdd"), cat("sddd"), cat("piece"))
+
+
+def _bounds(pp: PathPoly, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
+    """(4, M, n): bounds of the first to fourth derivative's magnitude on [s0, s1] per row (Taylor sums, per piece met)."""
+    p0, p1 = pp.piece_of(s0), pp.piece_of(np.maximum(s1, s0))
+    out = np.zeros((4, s0.shape[0], pp.n))
+    for off in range(int(np.max(p1 - p0)) + 1 if s0.size else 0):
+        p = np.minimum(p0 + off, p1)
+        lo = np.maximum(s0, pp.xb[p])
+        hi = np.minimum(np.maximum(s1, s0), pp.xb[p + 1])
+        w = np.maximum(hi - lo, 0.0)[:, None]
+        C = pp.coef[p]                                    # (M, K, n), local to the piece start
+        K = C.shape[1]
+        loc = (lo - pp.xb[p])[:, None]
+        T = np.zeros_like(C)                              # Taylor coefficients at lo
+        for i in range(K):
+            for k in range(i, K):
+                T[:, i] += math.comb(k, i) * C[:, k] * loc ** (k - i)
+        for d in range(1, 5):
+            acc = np.zeros((s0.shape[0], pp.n))
+            for i in range(d, K):
+                acc += np.abs(T[:, i]) * (math.factorial(i) / math.factorial(i - d)) * w ** (i - d)
+            out[d - 1] = np.maximum(out[d - 1], acc)
+    return out
+
+
+def _interval_ratios(pp: PathPoly, h, s0, sd0, a0, j3, vmax, amax, jmax) -> np.ndarray:
+    """(M, 3) rigorous upper bounds of max |qd| / vmax, |qdd| / amax, |qddd| / jmax over each interval."""
+    s1 = s0 + sd0 * h + a0 * h * h / 2 + j3 * h**3 / 6
+    sd1 = sd0 + a0 * h + j3 * h * h / 2
+    a1 = a0 + j3 * h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tv = np.where(j3 != 0, -a0 / np.where(j3 != 0, j3, 1.0), -1.0)
+    inside = (tv > 0) & (tv < h)
+    sdv = np.where(inside, sd0 + a0 * tv + j3 * tv * tv / 2, 0.0)
+    sdM = np.maximum(np.maximum(np.abs(sd0), np.abs(sd1)), np.abs(sdv))[:, None]
+    aM = np.maximum(np.abs(a0), np.abs(a1))[:, None]
+    jM = np.abs(j3)[:, None]
+    lo, hi = np.clip(np.minimum(s0, s1), pp.xb[0], pp.xb[-1]), np.clip(np.maximum(s0, s1), pp.xb[0], pp.xb[-1])
+    Q = _bounds(pp, lo, hi)
+    bj = Q[2] * sdM**3 + 3 * Q[1] * sdM * aM + Q[0] * jM
+    bdj = Q[3] * sdM**4 + 6 * Q[2] * sdM**2 * aM + 3 * Q[1] * aM**2 + 4 * Q[1] * sdM * jM
+    ends = []
+    for s_, sd_, a_ in ((s0, sd0, a0), (s1, sd1, a1)):
+        sc = np.clip(s_, pp.xb[0], pp.xb[-1])
+        d = pp.derivs(sc, pp.piece_of(sc), 3)
+        x, y = sd_[:, None], a_[:, None]
+        ends.append((np.abs(d[1] * x), np.abs(d[2] * x * x + d[1] * y),
+                     np.abs(d[3] * x**3 + 3 * d[2] * x * y + d[1] * j3[:, None])))
+    H = h[:, None]
+    v = np.maximum(ends[0][0], ends[1][0]) + H * H / 8 * bj
+    a = np.maximum(ends[0][1], ends[1][1]) + H * H / 8 * bdj
+    j = np.maximum(ends[0][2], ends[1][2]) + H / 2 * bdj
+    return np.stack([np.max(v / vmax, axis=1), np.max(a / amax, axis=1), np.max(j / jmax, axis=1)], axis=1)
+
+
+def verify_law(pp: PathPoly, law: TimeLaw, vmax, amax, jmax, depth: int = 4, split: int = 8) -> np.ndarray:
+    """Upper bounds of max |qd| / vmax, |qdd| / amax, |qddd| / jmax over the whole motion, rigorous.
+
+    Per interval: the exact values at both ends, plus (h^2 / 8) max |f''| (velocity, acceleration) or
+    (h / 2) max |f'| (jerk), those maxima bounded by interval arithmetic on s, sd, sdd, sddd and the
+    path's derivative bounds over the interval's stretch of path. Intervals whose bound exceeds 1 are
+    split into `split` equal parts (their exact states at the new starts) and bounded again, `depth` times.
+    """
+    h = np.diff(law.t)
+    s0, sd0, a0, j3 = law.s, law.sd, law.sdd, law.sddd
+    worst = np.zeros(3)
+    for level in range(depth + 1):
+        r = _interval_ratios(pp, h, s0, sd0, a0, j3, vmax, amax, jmax)
+        bad = np.any(r > 1.0, axis=1)
+        worst = np.maximum(worst, r[~bad].max(axis=0)) if np.any(~bad) else worst
+        if not np.any(bad) or level == depth:
+            return np.maximum(worst, r[bad].max(axis=0)) if np.any(bad) else worst
+        hb = h[bad] / split
+        k = np.arange(split)[None, :] * hb[:, None]                 # sub-interval starts (rows, split)
+        sb, vb, ab, jb = (x[bad][:, None] for x in (s0, sd0, a0, j3))
+        s0 = (sb + vb * k + ab * k * k / 2 + jb * k**3 / 6).reshape(-1)
+        sd0 = (vb + ab * k + jb * k * k / 2).reshape(-1)
+        a0 = (ab + jb * k).reshape(-1)
+        j3 = np.broadcast_to(jb, k.shape).reshape(-1)
+        h = np.repeat(hb, split)
+    return worst
+
+
+def jerk_law(pp: PathPoly, vmax, amax, jmax, grid: int = GRID) -> TimeLaw:
+    """Jerk-limited timing: the second-order optimum with headroom, window-averaged, verified, adjusted.
+
+    Starts from limits 1 % below vmax and amax and a window tau = 2 max(amax / jmax); while the
+    verified bound of a limit is above 1, doubles the headroom (velocity, acceleration) or widens
+    the window (jerk), and repeats.
+    """
+    eps = 0.01
+    tau = 2.0 * float(np.max(amax / jmax))
+    for _ in range(12):
+        base = grid_law(pp, vmax * (1 - eps), amax * (1 - eps), grid)
+        law = _concat([filter_law(part, tau) for part in _split_at_stops(base, pp)])
+        r = verify_law(pp, law, vmax, amax, jmax)
+        if np.all(r <= 1.0):
+            return law
+        if r[0] > 1.0 or r[1] > 1.0:
+            eps = min(0.5, 2.0 * eps)
+        if r[2] > 1.0:
+            tau *= max(1.25, float(r[2]))
+    raise ValueError("no jerk-limited timing found along `path` within the limits (the verification kept failing).")

@@ -835,10 +835,10 @@ def time_optimal(path, *, vmax: ArrayLike | None = None, amax: ArrayLike | None 
     if P is not None:
         if not np.any(np.abs(np.diff(P, axis=0)) > 0):
             raise ValueError("`path` waypoints are all equal: there is nothing to time.")
-        if b == 0 and j is None:
-            pp, law = _timing.waypoint_law(P, v, a)
+        if b == 0:
+            pp, law = _timing.waypoint_law(P, v, a) if j is None else _timing.polygon_jerk_law(P, v, a, j)
         else:
-            pp, _ = _timing.polygon_path(P, b)
+            pp, _ = _timing.polygon_path(P, b, smooth=j is not None)
             law = _timing.grid_law(pp, v, a, g) if j is None else _timing.jerk_law(pp, v, a, j, g)
     else:
         law = _timing.grid_law(pp, v, a, g) if j is None else _timing.jerk_law(pp, v, a, j, g)

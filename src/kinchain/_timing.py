@@ -533,7 +533,7 @@ def _concat(parts: list[TimeLaw]) -> TimeLaw:
 
 
 def _bounds(pp: PathPoly, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
-    """(4, M, n): bounds of the first to fourth derivative's magnitude on [s0, s1] per row (Taylor sums, per piece met)."""
+    """(4, M, n): bounds of the 1st to 4th derivative magnitudes on [s0, s1] per row (Taylor sums per piece)."""
     p0, p1 = pp.piece_of(s0), pp.piece_of(np.maximum(s1, s0))
     out = np.zeros((4, s0.shape[0], pp.n))
     for off in range(int(np.max(p1 - p0)) + 1 if s0.size else 0):

@@ -185,3 +185,72 @@ def test_ur5_needs_an_acceleration_limit():
         traj.time_optimal(ur5.random_q(2, rng=0), robot=ur5)
     tr = traj.time_optimal(ur5.random_q(2, rng=0), robot=ur5, amax=5.0)
     assert np.all(np.abs(_dense(tr).qd) <= ur5.vlim * (1 + 1e-9))
+
+
+def test_follow_reports_speeds_over_vlim_and_retimes_with_a_tool_speed():
+    ur5 = models.ur5()
+    q0 = np.array([0.1, -1.2, 1.1, -1.3, -1.5, 0.2])
+    path = traj.cartesian(ur5.fk(q0), ur5.fk(q0 + 0.3), 40, duration=0.1)
+    res = traj.follow(ur5, path, q0)
+    assert np.any(res.too_fast) and not res.ok
+    assert any("robot.vlim" in line for line in res.problems())
+    assert np.array_equal(res.too_fast, np.any(np.abs(res.traj.qd) > ur5.vlim, axis=1))
+    fast = res.retime(amax=5.0)
+    d = _dense(fast)
+    assert np.all(np.abs(d.qd) <= ur5.vlim * (1 + 1e-9)) and np.all(np.abs(d.qdd) <= 5.0 * (1 + 1e-9))
+    assert np.allclose(d.q[[0, -1]], res.traj.q[[0, -1]], atol=1e-12)
+    slow = res.retime(amax=5.0, tool_speed=0.05)
+    assert slow.duration > fast.duration
+    p = ur5.fk(_dense(slow, 4001).q)[:, :3, 3]                       # the tool's own speed, from FK
+    step = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(_dense(slow, 4001).t)
+    assert np.max(step) <= 0.05 * 1.01                                # the Hermite stand-in of the path: 1 %
+    assert np.max(step) >= 0.05 * 0.9                                 # and the limit is what binds
+
+
+def test_cli_time_optimal(capsys):
+    from kinchain.cli import main
+
+    assert main(["traj", "panda", "--from", "home", "--via", "0", "-0.5", "0", "-2", "0", "1.8", "0.5",
+                 "--to", "ready", "--time-optimal", "--blend", "0.05", "--steps", "20", "--json"]) == 0
+    import json
+
+    doc = json.loads(capsys.readouterr().out)
+    qd = np.array(doc["qd"])
+    assert np.all(np.abs(qd) <= PANDA.vlim * (1 + 1e-9)) and doc["degrees"] is False and len(doc["t"]) == 20
+    assert "qddd" in doc and "s" in doc                                # the Panda has jerk limits: used
+    assert main(["traj", "--from", "0", "0", "--to", "1", "1", "--time-optimal", "--vmax", "1",
+                 "--amax", "2", "--steps", "3"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[0].startswith("t,q1,q2,qd1,qd2,qdd1,qdd2") and float(rows[-1].split(",")[0]) == pytest.approx(1.5)
+    assert main(["traj", "ur5", "--from", "home", "--to", "upright", "--time-optimal"]) != 0
+    assert "acceleration limit" in capsys.readouterr().err
+
+
+def test_trajectory_plot_draws_limits_dashed():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from kinchain import plot
+
+    tr = traj.time_optimal(PANDA.random_q(3, rng=1), robot=PANDA)
+    fig = plot.trajectory(tr, robot=PANDA, joints=[0, 3])
+    ax = fig.axes[1]                                                  # qd
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    assert sorted(round(abs(ln.get_ydata()[0]), 6) for ln in dashed) == [2.175] * 4
+
+
+def test_via_points_and_bspline_optimal_options():
+    P = PANDA.random_q(4, rng=12)
+    a = traj.via_points(P, robot=PANDA, optimal=True, corner=0.05)
+    b = traj.time_optimal(P, robot=PANDA, blend=0.05)
+    assert a.duration == b.duration and len(a) == 100
+    geo = traj.bspline(P, 100, duration=10.0)                          # the same spline, parameter 0..10 s
+    fast = traj.bspline(P, 80, optimal=True, robot=PANDA)                # parameter 0..1 (duration 1)
+    assert len(fast) == 80
+    d = fast(np.linspace(0, fast.duration, 2001))
+    assert np.allclose(d.q, geo(np.clip(10.0 * d.s, 0.0, 10.0)).q, atol=1e-9)
+    assert np.all(np.abs(d.qd) <= PANDA.vlim * (1 + 1e-9))
+    with pytest.raises(ValueError, match="optimal=True"):
+        traj.via_points(P, robot=PANDA)
+    with pytest.raises(ValueError, match="`durations` and `blend`"):
+        traj.via_points(P, robot=PANDA, optimal=True, durations=1.0)

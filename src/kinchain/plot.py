@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from ._checks import as_batch, check_finite, check_positive
 from . import se3
 
-__all__ = ["robot", "frame", "frames", "animate", "teach", "Teach", "workspace",
+__all__ = ["robot", "frame", "frames", "animate", "teach", "Teach", "workspace", "trajectory",
            "LINK_COLOR", "REVOLUTE_COLOR", "PRISMATIC_COLOR", "AXIS_COLORS"]
 
 LINK_COLOR = "#7b2d8e"                  # the lecture's purple arm
@@ -758,3 +758,69 @@ def workspace(wmap, z: float | None = None, *, ax=None, kind: str = "slice", val
     ax.set_ylabel(f"y [{unit}]")
     ax.set_title(f"{name}: {label} at z = {zc:.3g} {unit}".replace("-0 ", "0 "))
     return ax
+
+
+def trajectory(traj, *, robot=None, vmax: ArrayLike | None = None, amax: ArrayLike | None = None,
+               jmax: ArrayLike | None = None, joints=None, fig=None, count: int = 1000):
+    """Plot q, qd, qdd (and qddd where defined) of a joint trajectory over time, limits dashed.
+
+    Parameters
+    ----------
+    traj : kinchain.traj.Trajectory
+        Resampled at `count` even times (exactly, through ``traj(t)``).
+    robot : SerialRobot, optional
+        Draws its ``qlim``, ``vlim``, ``alim``, ``jlim`` (finite ones) as dashed lines.
+    vmax, amax, jmax : float or array_like (n,), optional
+        Limits to draw instead of the robot's.
+    joints : sequence of int, optional
+        Which joints to draw (default all).
+    fig : matplotlib Figure, optional
+        Drawn into (a new one without pyplot when omitted).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One row per quantity; each joint one colour, its limits dashed in the same colour at +-limit.
+
+    Examples
+    --------
+    >>> from kinchain import models, traj as T
+    >>> panda = models.panda()
+    >>> tr = T.time_optimal(panda.random_q(3, rng=0), robot=panda, jmax=panda.jlim)
+    >>> fig = trajectory(tr, robot=panda)
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['q', 'qd [1/s]', 'qdd [1/s^2]', 'qddd [1/s^3]']
+    """
+    from matplotlib.figure import Figure
+
+    t = np.linspace(traj.t[0], traj.t[-1], int(check_positive(count, "count")))
+    d = traj(t)
+    n = d.q.shape[1]
+    sel = list(range(n)) if joints is None else [int(j) for j in joints]
+    rows = [("q", d.q, None), ("qd [1/s]", d.qd, vmax), ("qdd [1/s^2]", d.qdd, amax)]
+    if d.qddd is not None:
+        rows.append(("qddd [1/s^3]", d.qddd, jmax))
+    defaults = {"qd [1/s]": "vlim", "qdd [1/s^2]": "alim", "qddd [1/s^3]": "jlim"}
+    if fig is None:
+        fig = Figure(figsize=(7.0, 1.9 * len(rows)), layout="constrained")
+    axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
+    colors = [f"C{i % 10}" for i in range(n)]
+    for ax, (label, arr, lim) in zip(axes, rows):
+        if lim is None and robot is not None and label in defaults:
+            lim = getattr(robot, defaults[label])
+        for j in sel:
+            ax.plot(t, arr[:, j], color=colors[j], lw=1.2, label=f"q{j + 1}" if ax is axes[0] else None)
+            if label == "q" and robot is not None:
+                for b in robot.qlim[j]:
+                    if np.isfinite(b):
+                        ax.axhline(b, color=colors[j], ls="--", lw=0.8)
+            elif lim is not None:
+                v = np.broadcast_to(np.asarray(lim, dtype=float), (n,))[j]
+                if np.isfinite(v):
+                    ax.axhline(v, color=colors[j], ls="--", lw=0.8)
+                    ax.axhline(-v, color=colors[j], ls="--", lw=0.8)
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3)
+    axes[0].legend(ncol=min(len(sel), 7), fontsize="small", loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    return fig

@@ -415,7 +415,8 @@ def trapezoidal(q0: ArrayLike, q1: ArrayLike, t, *, vmax: ArrayLike | None = Non
 
 
 def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: ArrayLike | None = None,
-               amax: ArrayLike | None = None, blend: ArrayLike | None = None, t=100) -> Trajectory:
+               amax: ArrayLike | None = None, blend: ArrayLike | None = None, t=100, optimal: bool = False,
+               corner: float = 0.0, jmax: ArrayLike | None = None, robot=None) -> Trajectory:
     """Multi-segment motion through (near) via points: lines joined by parabolic blends.
 
     The path starts at rest at ``points[0]``, ends at rest at ``points[-1]`` (both
@@ -442,6 +443,13 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
     t : int or array_like, default 100
         Number of samples over the whole motion, or sample times (the motion
         starts at ``t[0]``; times past its end are not allowed).
+    optimal : bool, default False
+        Instead: the time-optimal motion through the points within `vmax`,
+        `amax` (and `jmax`; defaults from `robot`), :func:`time_optimal` on the
+        waypoints, each corner rounded within `corner` (joint-space distance;
+        0: at rest at every point). `durations` and `blend` do not apply.
+    corner, jmax, robot
+        For ``optimal=True`` only.
 
     Returns
     -------
@@ -449,6 +457,9 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
 
     Examples
     --------
+    >>> fast = via_points([[0.0], [1.0], [3.0]], vmax=1.0, amax=2.0, optimal=True, t=5)
+    >>> round(fast.duration, 6)                     # 1.5 s + 2.5 s at rest in between
+    4.0
     >>> tr = via_points([[0.0], [1.0], [1.0]], durations=1.0, blend=0.5, t=5)
     >>> tr.t[-1], tr.q[[0, -1], 0], tr.qd[[0, -1], 0]
     (np.float64(2.0), array([0., 1.]), array([0., 0.]))
@@ -457,6 +468,12 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
     if P.ndim != 2 or P.shape[0] < 2:
         raise ValueError(f"`points` must have shape (K + 1, n) with K >= 1; got {P.shape}.")
     check_finite(P, "points")
+    if optimal:
+        if durations is not None or blend is not None:
+            raise ValueError("`durations` and `blend` do not apply with `optimal=True` (use `corner`).")
+        return time_optimal(P, vmax=vmax, amax=amax, jmax=jmax, robot=robot, blend=corner, t=t)
+    if jmax is not None or robot is not None or corner:
+        raise ValueError("`jmax`, `robot` and `corner` apply with `optimal=True` only.")
     a, b, v = _via_layout(P, durations, vmax, amax, blend)
     total = float(a[-1] + 0.5 * b[-1])
     K, n = v.shape
@@ -475,7 +492,8 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
 
 
 def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, rest: bool = True,
-            duration: float | None = None) -> Trajectory:
+            duration: float | None = None, optimal: bool = False, vmax: ArrayLike | None = None,
+            amax: ArrayLike | None = None, jmax: ArrayLike | None = None, robot=None) -> Trajectory:
     """B-spline through (or guided by) joint-space points, with its derivatives.
 
     Parameters
@@ -497,6 +515,12 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
         free (scipy's not-a-knot condition when interpolating).
     duration : float, optional
         Motion time when `t` is an int (default 1.0 s).
+    optimal : bool, default False
+        Keep the spline's geometry but time it as fast as `vmax`, `amax` (and
+        `jmax`; defaults from `robot`) allow (:func:`time_optimal` along it);
+        `t` is then a number of samples (or None for the time law's own).
+    vmax, amax, jmax, robot
+        For ``optimal=True`` only.
 
     Returns
     -------
@@ -517,6 +541,13 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
     if P.ndim != 2 or P.shape[0] < 2:
         raise ValueError(f"`points` must have shape (M, n) with M >= 2; got {P.shape}.")
     check_finite(P, "points")
+    samples = t
+    if optimal:
+        if t is not None and not isinstance(t, (int, np.integer)):
+            raise ValueError("with `optimal=True`, `t` must be a number of samples (or None).")
+        t = 2
+    elif vmax is not None or amax is not None or jmax is not None or robot is not None:
+        raise ValueError("`vmax`, `amax`, `jmax` and `robot` apply with `optimal=True` only.")
     if rest and k % 2 == 0:
         raise ValueError(f"`rest=True` needs an odd `degree` (1, 3 or 5); got {k}. Pass rest=False.")
     times, t0, T = _time_grid(t, duration)
@@ -534,6 +565,8 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
             raise ValueError(f"`points` needs at least {k + 1 - 2 * m} rows for degree {k}; got {P.shape[0]}.")
         inner = np.linspace(x0, x1, C.shape[0] - k + 1)[1:-1]
         spl = BSpline(np.concatenate([[x0] * (k + 1), inner, [x1] * (k + 1)]), C, k)
+    if optimal:
+        return time_optimal(spl, vmax=vmax, amax=amax, jmax=jmax, robot=robot, t=samples)
     d1 = spl.derivative(1)
     d2 = spl.derivative(2) if k >= 2 else None
 
@@ -640,6 +673,9 @@ class FollowResult:
         solution left its branch.
     singular : ndarray of bool, shape (N,)
         ``ik_path`` found the arm at or across a singularity there.
+    too_fast : ndarray of bool, shape (N,)
+        Some joint speed ``|qd|`` exceeds ``robot.vlim`` there (all False when the robot has no
+        speed limits); :meth:`retime` gives the path a timing within the limits.
     """
 
     traj: Trajectory
@@ -648,12 +684,80 @@ class FollowResult:
     within_limits: np.ndarray
     jump: np.ndarray
     singular: np.ndarray
+    too_fast: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
-        """True when every sample succeeded, within limits and without a jump."""
+        """True when every sample succeeded, within limits (position and speed) and without a jump."""
+        fast = self.too_fast is not None and bool(np.any(self.too_fast))
         return bool(np.all(self.success) and np.all(self.within_limits)
-                    and not np.any(self.jump) and not np.any(self.singular))
+                    and not np.any(self.jump) and not np.any(self.singular) and not fast)
+
+    def retime(self, *, vmax: ArrayLike | None = None, amax: ArrayLike | None = None,
+               jmax: ArrayLike | None = None, tool_speed: float | None = None, t=None) -> Trajectory:
+        """The followed joint path timed as fast as the joint limits (and a tool speed) allow.
+
+        Parameters
+        ----------
+        vmax, amax, jmax : float or array_like (n,), optional
+            Joint limits; default the robot's (``amax`` must end up finite).
+        tool_speed : float, optional
+            Largest speed of the tool point along the Cartesian path (model length unit per s).
+            Imposed on the path's own positions and velocities at its samples (cubic Hermite
+            between them): along the chord for a straight line, per axis at ``tool_speed / sqrt(3)``
+            otherwise (a safe bound).
+        t : int or array_like, optional
+            Samples, as for :func:`time_optimal`.
+
+        Returns
+        -------
+        Trajectory
+            :func:`time_optimal` along ``self.traj`` (its q and qd samples, cubic Hermite between).
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> ur5 = models.ur5()
+        >>> q0 = np.array([0.1, -1.2, 1.1, -1.3, -1.5, 0.2])
+        >>> res = follow(ur5, cartesian(ur5.fk(q0), ur5.fk(q0 + 0.3), 30, duration=0.1), q0)
+        >>> res.ok, bool(res.too_fast.any())                        # 0.3 rad in 0.1 s: too fast for the UR5
+        (False, True)
+        >>> tr = res.retime(amax=5.0)
+        >>> bool(np.all(np.abs(tr.qd) <= ur5.vlim * (1 + 1e-9))), tr.duration > 0.1
+        (True, True)
+        """
+        robot, path = getattr(self, "_robot", None), getattr(self, "_path", None)
+        src = self.traj
+        if tool_speed is None or path is None:
+            return time_optimal(src, vmax=vmax, amax=amax, jmax=jmax, robot=robot, t=t)
+        vt = check_positive(tool_speed, "tool_speed")
+        n = src.n
+        p, v = path.T[:, :3, 3], path.v
+        chord = p[-1] - p[0]
+        L = float(np.linalg.norm(chord))
+        R = np.eye(3)
+        if L > 0:                                           # first axis along the chord
+            R = np.linalg.qr(np.column_stack([chord / L, np.eye(3)]))[0][:, :3].T
+            R[0] *= np.sign(R[0] @ chord)
+        pl, vl = p @ R.T, v @ R.T
+        straight = np.ptp(pl[:, 1:], axis=0).max() <= 1e-12 * max(1.0, L)
+        extra_v = np.array([vt, np.inf, np.inf]) if straight else np.full(3, vt / np.sqrt(3.0))
+        from ._timing import resolve_limits
+
+        vq, aq, jq = resolve_limits(n, vmax, amax, jmax, robot)
+        big = np.full(3, 1e300)
+        both = Trajectory(src.t, np.hstack([src.q, pl]), np.hstack([src.qd, vl]), np.hstack([src.qdd, 0 * vl]))
+        out = time_optimal(both, vmax=np.concatenate([vq, extra_v]), amax=np.concatenate([aq, big]),
+                           jmax=None if jq is None else np.concatenate([jq, big]), t=t)
+        ev = out._eval
+        assert ev is not None
+
+        def ev_joints(tn):
+            res = ev(tn)
+            return tuple(None if a is None else (a[:, :n] if a.ndim == 2 else a) for a in res)
+
+        q, qd, qdd, qddd, s_ = ev_joints(out.t)
+        return Trajectory._make(ev_joints, out.t, q, qd, qdd, qddd, s_)
 
     def problems(self) -> list[str]:
         """One line per kind of problem, naming the sample indices and times.
@@ -671,9 +775,11 @@ class FollowResult:
         True
         """
         out = []
+        fast = np.zeros_like(self.success) if self.too_fast is None else self.too_fast
         for mask, what in ((~self.success, "IK did not converge"), (~self.within_limits, "joint limits violated"),
                            (self.jump, "left the branch (joint jump)"),
-                           (self.singular, "at or across a singularity")):
+                           (self.singular, "at or across a singularity"),
+                           (fast, "joint speed above robot.vlim (see FollowResult.retime)")):
             idx = np.flatnonzero(mask)
             if idx.size:
                 shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
@@ -747,7 +853,12 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     within = np.all((q >= lo) & (q <= hi), axis=1)
     success = np.broadcast_to(np.asarray(res.success, dtype=bool), (N,)).copy()
-    return FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular)
+    vlim = getattr(robot, "vlim", np.full(robot.n, np.inf))
+    too_fast = np.any(np.abs(qd) > vlim, axis=1)
+    out = FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular, too_fast)
+    object.__setattr__(out, "_robot", robot)
+    object.__setattr__(out, "_path", path)
+    return out
 
 
 

@@ -1,6 +1,8 @@
 """``kinchain traj``: joint-space or Cartesian trajectories as CSV or JSON.
 
-Joint space: ``kinchain traj [ROBOT] --from Q... --to Q... [--kind quintic]``.
+Joint space: ``kinchain traj [ROBOT] --from Q... --to Q... [--kind quintic]``; with
+``--time-optimal`` (and any number of ``--via Q...``) the fastest motion along the straight
+segments within the robot's limits or ``--vmax/--amax/--jmax`` (``kinchain.traj.time_optimal``).
 Cartesian: ``kinchain traj [ROBOT] --cartesian --from-pose X Y Z R P Y --to-pose ...``
 (rpy as in ``so3.from_rpy``); with a ROBOT the path is followed through
 ``kinchain.traj.follow`` and written as joint CSV. Output goes to ``-o FILE``
@@ -37,8 +39,18 @@ def register(subparsers) -> None:
     p.add_argument("--steps", type=int, default=50, help="number of samples (default 50)")
     p.add_argument("--duration", type=float, default=None,
                    help="motion time in s (default 1; trapezoidal with limits: the shortest possible)")
-    p.add_argument("--vmax", type=float, nargs="+", default=None, help="trapezoidal velocity limit(s) per s")
-    p.add_argument("--amax", type=float, nargs="+", default=None, help="trapezoidal acceleration limit(s) per s^2")
+    p.add_argument("--vmax", type=float, nargs="+", default=None,
+                   help="velocity limit(s) per s (trapezoidal, --time-optimal; default: the robot's)")
+    p.add_argument("--amax", type=float, nargs="+", default=None,
+                   help="acceleration limit(s) per s^2 (trapezoidal, --time-optimal; default: the robot's)")
+    p.add_argument("--jmax", type=float, nargs="+", default=None,
+                   help="--time-optimal: jerk limit(s) per s^3 (default: the robot's when it has finite ones)")
+    p.add_argument("--time-optimal", action="store_true",
+                   help="fastest motion along the straight segments --from, --via..., --to within the limits")
+    p.add_argument("--via", nargs="+", action="append", metavar="Q", default=None,
+                   help="--time-optimal: an intermediate waypoint (repeat for more)")
+    p.add_argument("--blend", type=float, default=0.0,
+                   help="--time-optimal: round corners within this joint-space distance (default 0: stop)")
     p.add_argument("--deg", action="store_true",
                    help="angles in degrees, in and out (revolute joints only when a ROBOT is given; "
                    "Cartesian output keeps rad/s for w)")
@@ -90,6 +102,11 @@ def _run(args) -> int:
     if q0.shape != q1.shape:
         raise ValueError(f"`--to` must have {q0.shape[0]} values like `--from`; got {q1.shape[0]}.")
     mask = _angle_mask(robot, q0.shape[0])
+    if args.time_optimal:
+        _emit_joint(args, _time_optimal(args, robot, traj, q0, q1, mask), mask, robot)
+        return 0
+    if args.via or args.jmax is not None:
+        raise ValueError("`--via` and `--jmax` apply to --time-optimal only.")
     if args.kind == "trapezoidal":
         tr = traj.trapezoidal(q0, q1, t, vmax=_limit(args.vmax, mask, args.deg, "--vmax"),
                               amax=_limit(args.amax, mask, args.deg, "--amax"), duration=args.duration)
@@ -99,6 +116,27 @@ def _run(args) -> int:
         tr = getattr(traj, args.kind)(q0, q1, t, duration=args.duration)
     _emit_joint(args, tr, mask, robot)
     return 0
+
+
+def _time_optimal(args, robot, traj, q0, q1, mask):
+    vias = [_joints(robot, v, args.deg, "--via") for v in (args.via or [])]
+    for v in vias:
+        if v.shape != q0.shape:
+            raise ValueError(f"`--via` must have {q0.shape[0]} values like `--from`; got {v.shape[0]}.")
+    if args.duration is not None:
+        raise ValueError("`--duration` does not apply to --time-optimal (the limits set the duration).")
+    vmax, amax, jmax = (_limit(v, mask, args.deg, name) for v, name in
+                        ((args.vmax, "--vmax"), (args.amax, "--amax"), (args.jmax, "--jmax")))
+    vmax, amax, jmax = (np.broadcast_to(v, mask.shape).copy() if v is not None else None for v in (vmax, amax, jmax))
+    if robot is None and (vmax is None or amax is None):
+        raise ValueError("--time-optimal needs a ROBOT (its limits) or both `--vmax` and `--amax`.")
+    if jmax is None and robot is not None and np.all(np.isfinite(robot.jlim)):
+        jmax = robot.jlim
+    amax_ = amax if amax is not None or robot is None else robot.alim
+    if amax_ is not None and not np.all(np.isfinite(amax_)):
+        raise ValueError(f"{robot.name or 'the robot'} has no acceleration limit for every joint; give `--amax`.")
+    return traj.time_optimal(np.stack([q0, *vias, q1]), vmax=vmax, amax=amax, jmax=jmax, robot=robot,
+                             blend=args.blend, t=args.steps)
 
 
 def _run_cartesian(args, robot, traj) -> int:
@@ -128,11 +166,16 @@ def _run_cartesian(args, robot, traj) -> int:
 
 def _emit_joint(args, tr, mask, robot, problems=None) -> None:
     scale = np.where(mask, np.rad2deg(1.0), 1.0) if args.deg else np.ones(mask.shape[0])
-    out = type(tr)(tr.t, tr.q * scale, tr.qd * scale, tr.qdd * scale)
+    out = type(tr)(tr.t, tr.q * scale, tr.qd * scale, tr.qdd * scale,
+                   None if tr.qddd is None else tr.qddd * scale, tr.s)
     doc = {"t": out.t, "q": out.q, "qd": out.qd, "qdd": out.qdd,
-           "units": "deg" if args.deg else "rad",
+           "units": "deg" if args.deg else "rad", "degrees": bool(args.deg),
            "joint_names": list(robot.joint_names) if robot is not None else
            [f"q{i + 1}" for i in range(mask.shape[0])]}
+    if out.qddd is not None:
+        doc["qddd"] = out.qddd
+    if out.s is not None:
+        doc["s"] = out.s
     if problems is not None:
         doc["problems"] = problems
     _emit(args, out.to_csv, doc)

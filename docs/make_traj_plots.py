@@ -1,5 +1,8 @@
 """Regenerate the pictures in docs/img/traj_*.png used by docs/trajectories.md.
 
+The timing pictures (``traj_time_optimal*.png``, ``traj_jerk_limited.png``) are drawn by
+``kinchain.plot.trajectory``: q, qd, qdd (and qddd) of a Panda motion, its limits dashed.
+
 Run: ``.venv/bin/python docs/make_traj_plots.py``. Uses matplotlib's Agg canvas
 (no window, no pyplot). One figure per generator: position, velocity and
 acceleration over time, one line per joint (for the Cartesian path: position,
@@ -14,7 +17,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from kinchain import se3, so3, traj
+from kinchain import models, plot, se3, so3, traj
 
 OUT = pathlib.Path(__file__).resolve().parent / "img"
 
@@ -61,6 +64,28 @@ def main() -> None:
     fig = _figure("cartesian(T0, T1, 200, duration=2)", path.t, [path.T[:, :3, 3], path.v, path.w],
                   ["x", "y", "z"], ["p [m]", "v [m/s]", "w [rad/s]"])
     fig.savefig(OUT / "traj_cartesian.png")
+    timing_pictures()
+
+
+def timing_pictures() -> None:
+    panda = models.panda()
+    P = np.array([panda.configs["home"], [0.6, -0.2, -0.4, -1.8, 0.3, 1.9, 0.2], [-0.4, 0.3, 0.5, -2.4, -0.5, 2.4, 1.0],
+                  panda.configs["ready"]])
+    joints = [0, 1, 3, 5]
+    cases = {
+        "traj_time_optimal.png": ("time_optimal(P, robot=panda, blend=0.1)",
+                                  traj.time_optimal(P, robot=panda, blend=0.1)),
+        "traj_time_optimal_jerk.png": ("time_optimal(P, robot=panda, blend=0.1, jmax=panda.jlim)",
+                                       traj.time_optimal(P, robot=panda, blend=0.1, jmax=panda.jlim)),
+        "traj_jerk_limited.png": ("jerk_limited(P[0], P[1], vmax, amax, jmax of the Panda)",
+                                  traj.jerk_limited(P[0], P[1], vmax=panda.vlim, amax=panda.alim, jmax=panda.jlim)),
+    }
+    for name, (title, tr) in cases.items():
+        fig = Figure(figsize=(7.0, 7.2), dpi=90, layout="constrained")
+        FigureCanvasAgg(fig)
+        plot.trajectory(tr, robot=panda, joints=joints, fig=fig)
+        fig.suptitle(title, fontsize="medium")
+        fig.savefig(OUT / name)
 
 
 if __name__ == "__main__":

@@ -159,3 +159,25 @@ def test_time_optimal_with_jerk_on_blends_and_splines(seed):
             assert np.max(_distance_to_polygon(d.q, P)) <= 0.1 * (1 + 1e-9)
         else:
             assert np.allclose(d.q, cs(np.clip(d.s, 0, 1)), atol=1e-12)
+
+
+def test_jerk_verification_kernel_matches_numpy_and_bounds_the_samples():
+    from scipy.interpolate import CubicSpline
+
+    from kinchain import _timing, _topp_kernels
+
+    P = PANDA.random_q(5, rng=31)
+    pp, _ = _timing.path_from(CubicSpline(np.linspace(0, 1, 5), P, bc_type="clamped"))
+    law = _timing.jerk_law(pp, V, A, J)
+    h = np.diff(law.t)
+    numpy_r = _timing._interval_ratios(pp, h, law.s, law.sd, law.sdd, law.sddd, V, A, J)
+    K = _topp_kernels.load()
+    if K is not None:
+        kern = np.empty_like(numpy_r)
+        K.verify_intervals(pp.coef, pp.xb, h, law.s, law.sd, law.sdd, law.sddd, V, A, J, kern)
+        assert np.allclose(kern, numpy_r, rtol=1e-12, atol=0)
+    ev = _timing.timed_eval(pp, law, 0.0, jerk=True)
+    _, qd, qdd, qddd, _ = ev(np.linspace(0.0, law.duration, 50001))
+    sampled = np.array([np.max(np.abs(qd) / V), np.max(np.abs(qdd) / A), np.max(np.abs(qddd) / J)])
+    bound = _timing.verify_law(pp, law, V, A, J)
+    assert np.all(sampled <= bound * (1 + 1e-12)) and np.all(bound <= 1.0)

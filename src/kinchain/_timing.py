@@ -597,8 +597,17 @@ def verify_law(pp: PathPoly, law: TimeLaw, vmax, amax, jmax, depth: int = 4, spl
     h = np.diff(law.t)
     s0, sd0, a0, j3 = law.s, law.sd, law.sdd, law.sddd
     worst = np.zeros(3)
+    from . import _topp_kernels as K
+
+    mod = K.load()
     for level in range(depth + 1):
-        r = _interval_ratios(pp, h, s0, sd0, a0, j3, vmax, amax, jmax)
+        if mod is not None:
+            r = np.empty((h.shape[0], 3))
+            mod.verify_intervals(pp.coef, pp.xb, np.ascontiguousarray(h), np.ascontiguousarray(s0),
+                                 np.ascontiguousarray(sd0), np.ascontiguousarray(a0), np.ascontiguousarray(j3),
+                                 vmax, amax, jmax, r)
+        else:
+            r = _interval_ratios(pp, h, s0, sd0, a0, j3, vmax, amax, jmax)
         bad = np.any(r > 1.0, axis=1)
         worst = np.maximum(worst, r[~bad].max(axis=0)) if np.any(~bad) else worst
         if not np.any(bad) or level == depth:

@@ -373,8 +373,126 @@ def eval_phases(T, jerk, P, V, A, times, q, qd, qdd, qddd):
     return 0
 
 
-_INTERNAL = ("shift_poly", "stage_constraints", "push", "band", "max_x", "scurve_one")
-_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases")
+# -- verification of a jerk-limited time law (traj.time_optimal with jmax) ---------------------------------
+
+def find_piece(xb, s):
+    """Index p with xb[p] <= s < xb[p + 1], clipped to the pieces."""
+    lo = 0
+    hi = xb.shape[0] - 2
+    if s >= xb[hi]:
+        return hi
+    if s <= xb[0]:
+        return 0
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if xb[mid] <= s:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def derivs_at(coef, xb, p, s, j, out):
+    """q', q'', q''' of joint j at s on piece p into out[0:3] (Horner on the piece's ascending coefficients)."""
+    K = coef.shape[1]
+    x = s - xb[p]
+    for d in range(1, 4):
+        acc = 0.0
+        for i in range(K - 1, d - 1, -1):
+            f = 1.0
+            for r in range(i - d + 1, i + 1):
+                f *= r
+            acc = acc * x + f * coef[p, i, j]
+        out[d - 1] = acc
+
+
+def verify_intervals(coef, xb, h, s0, sd0, a0, j3, vmax, amax, jmax, out):
+    """Rigorous upper bounds of max |qd|/vmax, |qdd|/amax, |qddd|/jmax per interval into out (M, 3).
+
+    Exact values at both ends plus (h^2 / 8) max|f''| (velocity, acceleration) or (h / 2) max|f'| (jerk);
+    the maxima by interval arithmetic on sd, sdd, sddd and Taylor-sum bounds of q' .. q'''' over the
+    interval's stretch of path (every piece it touches).
+    """
+    K = coef.shape[1]
+    n = coef.shape[2]
+    T = np.empty(K)
+    Q = np.empty(5)
+    e0 = np.empty(3)
+    e1 = np.empty(3)
+    top = xb[xb.shape[0] - 1]
+    for m in range(h.shape[0]):
+        hh = h[m]
+        jj = j3[m]
+        s_a = s0[m]
+        s_b = s_a + sd0[m] * hh + a0[m] * hh * hh / 2.0 + jj * hh * hh * hh / 6.0
+        sd1 = sd0[m] + a0[m] * hh + jj * hh * hh / 2.0
+        a1 = a0[m] + jj * hh
+        sdM = max(abs(sd0[m]), abs(sd1))
+        if jj != 0.0:
+            tv = -a0[m] / jj
+            if 0.0 < tv < hh:
+                sdM = max(sdM, abs(sd0[m] + a0[m] * tv + jj * tv * tv / 2.0))
+        aM = max(abs(a0[m]), abs(a1))
+        jM = abs(jj)
+        lo_s = min(max(min(s_a, s_b), xb[0]), top)
+        hi_s = min(max(max(s_a, s_b), xb[0]), top)
+        p0 = find_piece(xb, lo_s)
+        p1 = find_piece(xb, hi_s)
+        pa = find_piece(xb, min(max(s_a, xb[0]), top))
+        pb = find_piece(xb, min(max(s_b, xb[0]), top))
+        rv = 0.0
+        ra = 0.0
+        rj = 0.0
+        for j in range(n):
+            for d in range(5):
+                Q[d] = 0.0
+            for p in range(p0, p1 + 1):
+                lo = max(lo_s, xb[p])
+                hi = min(hi_s, xb[p + 1])
+                w = hi - lo
+                if w < 0.0:
+                    w = 0.0
+                for i in range(K):
+                    T[i] = coef[p, i, j]
+                shift_poly(T, lo - xb[p], T)
+                for d in range(1, 5):
+                    acc = 0.0
+                    pw = 1.0
+                    for i in range(d, K):
+                        f = 1.0
+                        for r in range(i - d + 1, i + 1):
+                            f *= r
+                        acc += abs(T[i]) * f * pw
+                        pw *= w
+                    if acc > Q[d]:
+                        Q[d] = acc
+            bj = Q[3] * sdM ** 3 + 3.0 * Q[2] * sdM * aM + Q[1] * jM
+            bdj = Q[4] * sdM ** 4 + 6.0 * Q[3] * sdM ** 2 * aM + 3.0 * Q[2] * aM * aM + 4.0 * Q[2] * sdM * jM
+            derivs_at(coef, xb, pa, min(max(s_a, xb[0]), top), j, e0)
+            derivs_at(coef, xb, pb, min(max(s_b, xb[0]), top), j, e1)
+            x0 = sd0[m]
+            y0 = a0[m]
+            v0 = abs(e0[0] * x0)
+            acc0 = abs(e0[1] * x0 * x0 + e0[0] * y0)
+            jk0 = abs(e0[2] * x0 ** 3 + 3.0 * e0[1] * x0 * y0 + e0[0] * jj)
+            v1 = abs(e1[0] * sd1)
+            acc1 = abs(e1[1] * sd1 * sd1 + e1[0] * a1)
+            jk1 = abs(e1[2] * sd1 ** 3 + 3.0 * e1[1] * sd1 * a1 + e1[0] * jj)
+            v = (max(v0, v1) + hh * hh / 8.0 * bj) / vmax[j]
+            a = (max(acc0, acc1) + hh * hh / 8.0 * bdj) / amax[j]
+            jk = (max(jk0, jk1) + hh / 2.0 * bdj) / jmax[j]
+            rv = max(rv, v)
+            ra = max(ra, a)
+            rj = max(rj, jk)
+        out[m, 0] = rv
+        out[m, 1] = ra
+        out[m, 2] = rj
+    return 0
+
+
+_INTERNAL = ("shift_poly", "stage_constraints", "push", "band", "max_x", "scurve_one", "find_piece",
+             "derivs_at")
+_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "verify_intervals")
 _state: dict = {"loaded": None}
 
 

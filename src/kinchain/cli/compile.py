@@ -1,6 +1,6 @@
 """``kinchain compile``: compile every Numba kernel now and store it in Numba's disk cache.
 
-With the ``fast`` extra, the first batch FK, Jacobian or IK call of a fresh
+With the ``fast`` extra, the first batch FK, Jacobian, IK or timing call of a fresh
 installation compiles its kernels (a few seconds, announced on stderr); this
 command does all of them ahead of time, e.g. right after ``pip install``, so
 no later process waits. Without Numba it says so and exits 1.
@@ -37,7 +37,18 @@ def _steps():
                                       arm.ik_path(T[:3], q[0]))),
         ("closed-form IK (ik_all)", lambda: arm.ik_all(T[:2])),
         ("closed-form IK, 7 joints (ik_all, ik)", lambda: _seven()),
+        ("timing (time_optimal, jerk_limited)", lambda: _timing()),
     ]
+
+
+def _timing():
+    from kinchain import models, traj
+
+    arm = models.panda()
+    P = arm.random_q(3, rng=0)
+    traj.time_optimal(P, robot=arm, blend=0.05, jmax=arm.jlim)     # reachability + verification kernels
+    traj.jerk_limited(P[0], P[1], vmax=arm.vlim, amax=arm.alim, jmax=arm.jlim)
+    traj.jerk_limited_batch(P[:2], P[1:], vmax=arm.vlim, amax=arm.alim, jmax=arm.jlim)
 
 
 def _seven():
@@ -66,7 +77,7 @@ def _compile(args) -> int:
         return 1
     from kinchain.robot import _jit
 
-    _jit._ANNOUNCED.update({"FK", "IK"})  # this command's own lines say it
+    _jit._ANNOUNCED.update({"FK", "IK", "timing"})  # this command's own lines say it
     t_all = time.perf_counter()
     for name, step in _steps():
         t0 = time.perf_counter()

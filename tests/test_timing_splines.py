@@ -12,7 +12,7 @@ PANDA = models.panda()
 V, A = PANDA.vlim, PANDA.alim
 
 
-def _reference(path, s0, s1, N=20000):
+def _reference(path, s0, s1, N=10000):
     """toppra (an independent implementation, collocation TOPP-RA) on a dense grid: its duration converges to
     the optimum from above (measured: 0.04 % above at 10,000 points on such paths), so it bounds the optimum."""
     toppra = pytest.importorskip("toppra")
@@ -155,3 +155,14 @@ def test_corners_of_a_linear_bspline_are_stops():
     a = traj.time_optimal(lin, robot=PANDA).duration
     b = traj.time_optimal(P, robot=PANDA).duration
     assert b * (1 - 1e-12) <= a <= b * (1 + 1e-5)                      # the polygon with stops, through the grid
+
+
+def test_interpreted_kernels_agree_with_the_compiled_ones(monkeypatch):
+    from kinchain import _topp_kernels
+
+    cs = _random_spline(9)
+    compiled = traj.time_optimal(cs, robot=PANDA, grid=100)
+    monkeypatch.setattr(_topp_kernels, "load", lambda: None)             # the plain-Python kernel code
+    plain = traj.time_optimal(cs, robot=PANDA, grid=100)
+    assert plain.duration == pytest.approx(compiled.duration, rel=1e-12)
+    assert np.allclose(plain.q, compiled.q, atol=1e-12)

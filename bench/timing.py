@@ -1,6 +1,7 @@
 """Time along a path: kinchain.traj.time_optimal / jerk_limited beside toppra, COPP and Ruckig, in one process.
 
-Run: ``.venv/bin/python bench/timing.py [--paths 5] [--repeat 7]``. Prints four tables (best of repeats):
+Run: ``.venv/bin/python bench/timing.py [--paths 5] [--repeat 7]``. Prints four tables (best of repeats, CPU
+time of the process; the batch table wall time):
 
 1. second order on random 7-DoF Panda paths (clamped CubicSpline through 6 random waypoints, the
    Panda's datasheet limits): time and optimality gap of kinchain (default grid), toppra at 100 grid
@@ -37,21 +38,23 @@ PANDA = models.panda()
 V, A, J = PANDA.vlim, PANDA.alim, PANDA.jlim
 
 
-def median_time(fn, *, repeat: int = 7, number: int = 1) -> float:
-    """Best (not median) seconds per call over `repeat` runs of `number` calls, after a warm-up call.
+def median_time(fn, *, repeat: int = 7, number: int = 1, wall: bool = False) -> float:
+    """Best seconds per call over `repeat` runs of `number` calls, after a warm-up call.
 
-    On a machine shared with other jobs the best run is the cost of the code; medians there measure the
-    neighbours. Every method in a table is timed the same way.
+    CPU time of this process (``time.process_time``) unless `wall`: on a machine shared with other jobs
+    (2 cores, load 10 here) wall time measures the neighbours, CPU time the code. The multi-threaded
+    batch table uses wall time. Every method in a table is timed the same way.
     """
     import time
 
+    clock = time.perf_counter if wall else time.process_time
     fn()
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(number):
             fn()
-        best = min(best, (time.perf_counter() - t0) / number)
+        best = min(best, (clock() - t0) / number)
     return best
 
 
@@ -237,9 +240,10 @@ def jerk_batch(rep: int):
     for B in (10_000, 100_000):
         q0 = PANDA.random_q(B, rng=rng)
         q1 = PANDA.random_q(B, rng=rng)
-        t = median_time(lambda: traj.jerk_limited_batch(q0, q1, vmax=V, amax=A, jmax=J), repeat=rep)
+        t = median_time(lambda: traj.jerk_limited_batch(q0, q1, vmax=V, amax=A, jmax=J), repeat=rep, wall=True)
         rows.append([f"{B:,} rest-to-rest moves", t * 1e3, f"{B / t:,.0f}"])
-    print_table(f"jerk_limited_batch, 7-DoF ({machine_note()}; load {_load()}; best of {rep})",
+    print_table(f"jerk_limited_batch, 7-DoF, wall time, threads on all cores ({machine_note()}; load {_load()}; "
+                f"best of {rep})",
                 ["batch", "ms", "moves per second"], rows)
 
 

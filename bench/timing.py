@@ -160,7 +160,7 @@ def second_order(paths: int, rep: int):
                      f"{np.max(arr[:, 2]):.4f}", f"{np.max(arr[:, 3]):.4f}"])
     print_table(f"second order, 7-DoF Panda splines through 6 random waypoints, {paths} paths "
                 f"({machine_note()}; load {_load()}; best of {rep})",
-                ["method", "ms", "x kinchain time", "gap % median / max", "max |qd|/vmax", "max |qdd|/amax"], rows)
+                ["method", "ms", "x kinchain time", "gap % median / max", "max abs(qd)/vmax", "max abs(qdd)/amax"], rows)
 
 
 def jerk_paths(paths: int, rep: int):
@@ -185,8 +185,8 @@ def jerk_paths(paths: int, rep: int):
                          f"{np.max(arr[:, 2]):.4f}", f"{np.max(arr[:, 3]):.4f}", f"{np.max(arr[:, 4]):.4f}"])
     print_table(f"jerk-limited paths, 7-DoF Panda, {paths} random paths each ({machine_note()}; load {_load()}; "
                 f"best of {rep}); gap against the second-order optimum, a lower bound of the jerk-limited one",
-                ["case", "median ms", "max ms", "gap % median / max", "max |qd|/vmax", "max |qdd|/amax",
-                 "max |qddd|/jmax"], rows)
+                ["case", "median ms", "max ms", "gap % median / max", "max abs(qd)/vmax", "max abs(qdd)/amax",
+                 "max abs(qddd)/jmax"], rows)
 
 
 def jerk_calls(rep: int):

@@ -160,7 +160,8 @@ def second_order(paths: int, rep: int):
                      f"{np.max(arr[:, 2]):.4f}", f"{np.max(arr[:, 3]):.4f}"])
     print_table(f"second order, 7-DoF Panda splines through 6 random waypoints, {paths} paths "
                 f"({machine_note()}; load {_load()}; best of {rep})",
-                ["method", "ms", "x kinchain time", "gap % median / max", "max abs(qd)/vmax", "max abs(qdd)/amax"], rows)
+                ["method", "ms", "x kinchain time", "gap % median / max", "max abs(qd)/vmax",
+                 "max abs(qdd)/amax"], rows)
 
 
 def jerk_paths(paths: int, rep: int):

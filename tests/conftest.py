@@ -64,3 +64,27 @@ def panda():
     from kinchain import models
 
     return models.panda()
+
+
+@pytest.fixture(scope="session")
+def kinchain_cmd():
+    """Run the real `kinchain` command (``python -m kinchain``, this checkout's package) in a subprocess.
+
+    ``kinchain_cmd(*args, cwd=None, env=None, stdin=None)`` returns the CompletedProcess (text, captured);
+    `env` entries are added to this process's environment, ``PYTHONPATH`` entries are put first.
+    """
+    import os
+    import subprocess
+    import sys
+
+    src = str(pathlib.Path(__file__).resolve().parents[1] / "src")
+
+    def run(*args, cwd=None, env=None, stdin=None):
+        full = dict(os.environ)
+        extra = dict(env or {})
+        path = [p for p in (extra.pop("PYTHONPATH", None), src, full.get("PYTHONPATH")) if p]
+        full.update(extra, PYTHONPATH=os.pathsep.join(path))
+        return subprocess.run([sys.executable, "-m", "kinchain", *map(str, args)], cwd=cwd, env=full,
+                              input=stdin, capture_output=True, text=True, timeout=120)
+
+    return run

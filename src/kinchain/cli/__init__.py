@@ -47,7 +47,8 @@ def _version() -> str:
 
 # optional dependency -> the extra that installs it
 _EXTRAS = {"matplotlib": "plot", "PIL": "plot", "mpl_toolkits": "plot", "sympy": "symbolic",
-           "scipy": "traj", "yaml": "files", "tqdm": "progress", "numba": "fast"}
+           "scipy": "traj", "yaml": "files", "tqdm": "progress", "numba": "fast", "xacro": "xacro",
+           "meshcat": "view", "dask": "dask", "distributed": "dask"}
 
 
 def _missing(exc: ModuleNotFoundError) -> str:

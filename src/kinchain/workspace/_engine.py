@@ -16,7 +16,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
-_DASK_EXTRA = 'this needs dask.distributed, which is not installed: pip install "kinchain[dask]".'
+_DASK_EXTRA = "this needs dask.distributed, which is not installed: pip install 'kinchain[dask]'."
 
 _BROKEN = ("a local worker process died. Scripts that run maps on several processes (workers > 1, the "
            "default) must guard their top level with `if __name__ == \"__main__\":` (Python's spawn start "
@@ -114,9 +114,8 @@ def connect(client, connect_timeout: float = 10.0):
 
 
 def _run_dask(fn, task, robot, todo, collect, client, bar, connect_timeout) -> None:
+    client, own = connect(client, connect_timeout)   # first: it names the extra when dask is missing
     from distributed import as_completed as dask_completed
-
-    client, own = connect(client, connect_timeout)
     try:
         robot_f = client.scatter(robot, broadcast=True, hash=False)
         task_f = client.scatter(task, broadcast=True, hash=False)

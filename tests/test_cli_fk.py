@@ -13,6 +13,7 @@ import pytest
 
 from kinchain import models
 from kinchain.cli import main
+from kinchain.cli._common import resolve_robot
 
 NUMBER = r"-?\d+(?:\.\d+)?"
 
@@ -162,10 +163,15 @@ def test_show_and_robots_json(capsys, lecture, urdf_dir):
     assert data["links"] is None and data["convention"] is None and data["qlim"] == [[None, None]] * 2
     status, out, _ = run(capsys, "robots", "--json")
     listed = json.loads(out)
-    assert status == 0 and tuple(r["name"] for r in listed) == models.names()
+    assert status == 0 and tuple(r["name"] for r in listed) == _listed_names()
     for row in listed:
         if row["joints"] is not None:
             assert row["joints"] == getattr(models, row["name"])().n
+
+
+def _listed_names():
+    """models.names() as ROBOT words: planar(n) is the word planarN (README, --help)."""
+    return tuple(nm + "N" if nm == "planar" else nm for nm in models.names())
 
 
 def test_show_urdf_chain(capsys, urdf_dir):
@@ -179,11 +185,14 @@ def test_robots_lists_the_zoo(capsys):
     lines = out.splitlines()
     assert status == 0 and lines[0].split()[:4] == ["name", "joints", "convention", "unit"]
     rows = {line.split()[0]: line.split() for line in lines[1:]}
-    assert tuple(rows) == models.names()
+    assert tuple(rows) == _listed_names()
     for name, row in rows.items():
-        robot = getattr(models, name)()
-        assert row[1:4] == [str(robot.n), robot.convention, robot.unit]
+        # every listed word is a ROBOT the commands accept (planarN with a number for N)
+        robot = resolve_robot(name.replace("N", "5") if row[1] == "N" else name)
+        assert row[1:4] == ["N" if name == "planarN" else str(robot.n), robot.convention, robot.unit]
         assert len(" ".join(row[4:])) > 10
+        if row[1] == "N":
+            assert robot.n == 5
 
 
 def test_fk_command_does_not_load_numba():

@@ -84,6 +84,14 @@ def test_random_q_stays_within_limits_and_is_reproducible():
     assert r.random_q((4, 5), rng=0).shape == (4, 5, 3)
 
 
+def test_random_q_without_count_is_one_configuration(puma):
+    """API: count None -> one configuration (n,), the same draw as the first row of count 1."""
+    q = puma.random_q(rng=7)
+    assert q.shape == (6,) and bool(puma.within_limits(q))
+    np.testing.assert_array_equal(q, puma.random_q(1, rng=7)[0])
+    assert puma.random_q(None, rng=1).shape == (6,)
+
+
 def test_random_q_one_sided_revolute_limit_spans_two_pi():
     r = SerialRobot([Link(a=1.0, qlim=(0.5, np.inf))])
     q = r.random_q(5000, rng=0)

@@ -58,6 +58,16 @@ def _missing(exc: ModuleNotFoundError) -> str:
     return str(exc)
 
 
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that Python's final flush does not raise again."""
+    import os
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 on success).
 
@@ -77,6 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         status = args.func(args)
+        sys.stdout.flush()     # inside the try: a closed pipe shows up here, not at interpreter exit
+    except BrokenPipeError:    # `kinchain robots | head -1`: the reader has gone; stop quietly
+        _quiet_stdout()
+        return 141             # 128 + SIGPIPE, what a shell reports for a process killed by it
     except KeyboardInterrupt:
         print("kinchain: interrupted", file=sys.stderr)
         return 130

@@ -16,7 +16,9 @@ __all__ = ["register"]
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("compile", help="compile the Numba kernels once (cached for later runs)",
-                              description=__doc__.splitlines()[0])
+                              description="Compile every Numba kernel now and store it in Numba's disk cache, "
+                              "so that no later process waits for the compile (run it once after installing "
+                              "the `fast` extra).")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=_compile)
 

@@ -179,13 +179,16 @@ def _robots(args) -> int:
     rows = []
     for name in models.names():
         fn = getattr(models, name)
-        needs_n = any(p.default is inspect.Parameter.empty for p in inspect.signature(fn).parameters.values())
-        robot = fn(3) if needs_n else fn()
-        doc = (inspect.getdoc(fn) or "").split("\n")[0].rstrip(".")
-        rows.append((name, "n" if needs_n else str(robot.n), robot.convention or "chain", robot.unit, doc))
+        # a model taking its joint count (planar(n)) is listed as the ROBOT word that builds it: planarN
+        sized = next(iter(inspect.signature(fn).parameters), None) == "n"
+        robot = fn()
+        doc = (inspect.getdoc(fn) or "").split("\n")[0].rstrip(".").replace("`n`", "N")
+        if sized:
+            name, doc = name + "N", doc + f" ({name}3: 3 joints; {name} alone: {robot.n})"
+        rows.append((name, "N" if sized else str(robot.n), robot.convention or "chain", robot.unit, doc))
     if args.json:
         keys = ("name", "joints", "convention", "unit", "description")
-        print_json([dict(zip(keys, (nm, None if n == "n" else int(n), *rest))) for nm, n, *rest in rows])
+        print_json([dict(zip(keys, (nm, None if n == "N" else int(n), *rest))) for nm, n, *rest in rows])
         return 0
     print("\n".join(_table(("name", "joints", "convention", "unit", "description"), rows)))
     return 0

@@ -88,6 +88,8 @@ def _ik(args) -> int:
     opts = _options(robot, args)
     q0 = opts.pop("q0", None)
     res = robot.ik(T, q0, backend=_backend(1), **opts)
+    if not res.success:
+        _hint_position_only(robot, T, q0, args, opts)
     q = _angles_out(robot, res.q, args.deg)
     if args.json:
         print_json({"robot": robot.name, "unit": robot.unit, "degrees": args.deg, "q": q,
@@ -102,6 +104,15 @@ def _ik(args) -> int:
     print(f"position error {float(res.position_error):.3g} {robot.unit}, "
           f"rotation error {float(res.rotation_error):.3g} rad, {int(res.iterations)} iterations")
     return 0 if res.success else 1
+
+
+def _hint_position_only(robot, T, q0, args, opts) -> None:
+    """After a failed full-pose solve of an arm with < 6 joints: suggest --position-only when that solves."""
+    if robot.n >= 6 or args.position_only:
+        return
+    if robot.ik(T, q0, backend=_backend(1), **opts, mask=[1, 1, 1, 0, 0, 0]).success:
+        print(f"kinchain ik: hint: {robot.name or 'the robot'} has {robot.n} joints, too few for an arbitrary "
+              "orientation; the position alone is reachable: add --position-only", file=sys.stderr)
 
 
 def _all(robot, T, args) -> int:

@@ -73,6 +73,18 @@ def _run(args) -> int:
     view.save(robot, out, q, trajectory=trajectory)
     print(f"wrote {out}")
     if args.open:
-        import webbrowser
-        webbrowser.open(out.resolve().as_uri())
+        _open(out)
     return 0
+
+
+def _open(page: pathlib.Path) -> None:
+    """Open `page` in a web browser, or say on stderr that none could be opened (the page is written)."""
+    import sys
+    import webbrowser
+    uri = page.resolve().as_uri()
+    try:
+        opened = webbrowser.open(uri)
+    except webbrowser.Error:
+        opened = False
+    if not opened:
+        print(f"kinchain view: no web browser could be opened; open {uri} yourself", file=sys.stderr)

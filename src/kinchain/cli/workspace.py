@@ -113,4 +113,7 @@ def _workspace(args) -> int:
         print_json(summary)
     else:
         print(_line(summary))
+        for path in (args.output, args.plot):
+            if path:
+                print(f"wrote {path}")
     return 0

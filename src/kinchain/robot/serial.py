@@ -384,22 +384,24 @@ class SerialRobot:
         ok = np.all((q >= self._qlim[:, 0] - tol) & (q <= self._qlim[:, 1] + tol), axis=-1)
         return bool(ok) if ok.ndim == 0 else ok
 
-    def random_q(self, count: int | tuple[int, ...], rng: np.random.Generator | int | None = None) -> np.ndarray:
-        """Joint values drawn uniformly within the limits, shape ``(count, n)``.
+    def random_q(self, count: int | tuple[int, ...] | None = None,
+                 rng: np.random.Generator | int | None = None) -> np.ndarray:
+        """Joint values drawn uniformly within the limits, shape ``(count, n)`` (``(n,)`` without `count`).
 
         Unlimited revolute joints draw from [-pi, pi] (a one-sided limit spans
         2 pi from its finite side). Prismatic joints need finite limits.
 
         Parameters
         ----------
-        count : int or tuple of int
-            Number of configurations (or a batch shape).
+        count : int or tuple of int, optional
+            Number of configurations (or a batch shape); None (the default):
+            one configuration, shape ``(n,)``.
         rng : numpy.random.Generator, int or None
             Random generator or seed.
 
         Returns
         -------
-        q : ndarray, shape (count, n)
+        q : ndarray, shape (count, n), or (n,) when `count` is None
 
         Examples
         --------
@@ -407,8 +409,10 @@ class SerialRobot:
         >>> q = arm.random_q(100, rng=0)
         >>> q.shape, bool(arm.within_limits(q).all())
         ((100, 2), True)
+        >>> arm.random_q(rng=0).shape
+        (2,)
         """
-        shape = _count_shape(count)
+        shape = () if count is None else _count_shape(count)
         lo, hi = self._qlim[:, 0].copy(), self._qlim[:, 1].copy()
         bad = [nm for nm, r, a, b in zip(self._joint_names, self.revolute, lo, hi)
                if not r and not (np.isfinite(a) and np.isfinite(b))]

@@ -62,7 +62,8 @@ def test_fk_json(capsys, lecture):
     status, out, _ = run(capsys, "fk", "lecture_arm", *[str(v) for v in case["q"]], "--deg", "--json")
     data = json.loads(out)
     assert status == 0 and data["robot"] == "lecture_arm" and data["unit"] == "mm"
-    np.testing.assert_allclose(data["q"], np.radians(case["q"]), atol=1e-15)
+    np.testing.assert_allclose(data["q"], case["q"], atol=1e-12)    # --deg: degrees, and the JSON says so
+    assert data["degrees"] is True
     np.testing.assert_allclose(data["T"], case["T"], atol=5.01e-5)
     np.testing.assert_allclose(data["point"], np.array(data["T"])[:3, 3], atol=0)
     assert "frames" not in data

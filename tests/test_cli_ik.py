@@ -86,8 +86,9 @@ def test_pose_file_round_trip(tmp_path, capsys, ur5):
             w.writerow([*map(repr, Tk[:3, 3].tolist()), *map(repr, so3.to_rpy(Tk[:3, :3]).tolist()), "n"])
     out = tmp_path / "out.csv"
     assert main(["ik", "ur5", "--pose-file", str(poses), "-o", str(out)]) == 0
-    assert "6/6 poses solved" in capsys.readouterr().err
+    assert capsys.readouterr().err == f"wrote {out}: 6 of 6 poses solved\n"
     with open(out, newline="") as fh:
+        assert fh.readline().startswith("# angles: rad ")
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == list(ur5.joint_names) + ["success", "position_error", "rotation_error"]
     q_back = np.array([[float(r[nm]) for nm in ur5.joint_names] for r in rows])
@@ -95,7 +96,7 @@ def test_pose_file_round_trip(tmp_path, capsys, ur5):
     np.testing.assert_allclose(ur5.fk(q_back), T, atol=1e-9)
     # the same file to stdout
     assert main(["ik", "ur5", "--pose-file", str(poses)]) == 0
-    assert capsys.readouterr().out.count("\n") == 7
+    assert capsys.readouterr().out.count("\n") == 8   # the unit line, the header, 6 rows
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -118,7 +119,7 @@ def test_bad_pose_files(tmp_path, capsys):
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y,z,roll,pitch,yaw\n0.1,0.2,0.3,0,0,zero\n")
     assert main(["ik", "puma560", "--pose-file", str(bad)]) == 1
-    assert "line 2: x,y,z,roll,pitch,yaw must be numbers" in capsys.readouterr().err
+    assert f"{bad} line 2: yaw = 'zero' is not a number." in capsys.readouterr().err
     assert main(["ik", "puma560", "--pose-file", str(bad), "--xyz", "0", "0", "0"]) == 1
     assert "cannot be combined" in capsys.readouterr().err
     assert main(["ik", "puma560", "--pose-file", str(tmp_path / "nope.csv")]) == 1

@@ -19,7 +19,7 @@ def run(capsys, *argv):
 
 
 def parse_csv(text):
-    lines = text.strip().splitlines()
+    lines = [line for line in text.strip().splitlines() if not line.startswith("#")]
     return lines[0].split(","), np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2)
 
 
@@ -86,7 +86,8 @@ def test_cartesian_without_robot(capsys):
     np.testing.assert_allclose(data[-1, 4:13].reshape(3, 3), T1[:3, :3], atol=1e-15)
     np.testing.assert_allclose(data[:, 1:4], np.outer(data[:, 1], [1, 2, 3]), atol=1e-12)   # straight line
     ref = traj.cartesian(np.eye(4), T1, 6, scaling="quintic")
-    np.testing.assert_allclose(data[:, 16:19], ref.w, atol=1e-12)
+    np.testing.assert_allclose(data[:, 16:19], np.rad2deg(ref.w), atol=1e-10)   # --deg: w in deg/s
+    assert out.startswith("# angles: deg (w in deg/s)\n")
 
 
 def test_cartesian_with_robot_follows_by_ik(capsys):

@@ -8,7 +8,8 @@ import sys
 
 import numpy as np
 
-__all__ = ["resolve_robot", "format_matrix", "print_json", "add_robot_argument", "parse_joint_values"]
+__all__ = ["resolve_robot", "format_matrix", "print_json", "add_robot_argument", "parse_joint_values",
+           "joint_csv", "csv_angle_unit", "angle_comment"]
 
 
 def add_robot_argument(parser) -> None:
@@ -114,3 +115,36 @@ def print_json(obj, stream=None) -> None:
         return x
     json.dump(conv(obj), stream or sys.stdout, indent=2)
     (stream or sys.stdout).write("\n")
+
+
+# the first line of a joint trajectory CSV the commands write: the angle unit travels with the numbers
+_ANGLES = ("# angles: {unit} (revolute joints: q in {unit}, qd in {unit}/s, qdd in {unit}/s^2; prismatic "
+           "joints in the model's length unit)")
+
+
+def joint_csv(tr, degrees: bool) -> str:
+    """A joint trajectory as CSV text: a ``# angles: deg|rad`` comment line, then `Trajectory.to_csv`'s table.
+
+    `tr` already holds its revolute values in the unit `degrees` names.
+    """
+    import io
+    buf = io.StringIO()
+    tr.to_csv(buf)
+    return angle_comment(degrees) + "\n" + buf.getvalue()
+
+
+def angle_comment(degrees: bool) -> str:
+    """The ``# angles: deg|rad (...)`` first line of the CSV files the commands write."""
+    return _ANGLES.format(unit="deg" if degrees else "rad")
+
+
+def csv_angle_unit(lines) -> str | None:
+    """"deg" or "rad" from the leading ``#`` comment lines of a CSV (`joint_csv`), None when none says."""
+    import re
+    for line in lines:
+        if not line.startswith("#"):
+            break
+        m = re.match(r"#\s*angles:\s*(deg|rad)\b", line)
+        if m:
+            return m.group(1)
+    return None

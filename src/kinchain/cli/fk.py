@@ -29,7 +29,8 @@ def register(subparsers) -> None:
     add_robot_argument(p)
     p.add_argument("q", nargs="+", metavar="Q", help="joint values, or one configuration name of the model "
                    "(write `--` before them if one looks like -1e-3)")
-    p.add_argument("--deg", action="store_true", help="revolute joint values are in degrees")
+    p.add_argument("--deg", action="store_true", help="revolute joint values are in degrees (also in the "
+                   "--json output)")
     p.add_argument("--all", action="store_true", help="print every link frame T0 (base) ... Tn")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_fk)
@@ -86,7 +87,10 @@ def _fk(args) -> int:
         print(f"kinchain fk: warning: {w.message}", file=sys.stderr)
     point = T[:, 3]
     if args.json:
-        out = {"robot": robot.name or args.robot, "q": q, "unit": robot.unit, "T": T, "point": point[:3]}
+        # angles in degrees exactly when --deg is given, and the JSON says so (the rule of every command)
+        shown = np.where(robot.revolute, np.rad2deg(q), q) if args.deg else q
+        out = {"robot": robot.name or args.robot, "q": shown, "degrees": args.deg, "unit": robot.unit, "T": T,
+               "point": point[:3]}
         if args.all:
             out["frames"] = frames
         print_json(out)
@@ -148,7 +152,7 @@ def _show_json(robot) -> None:
     if robot.links is not None and robot.n == len(robot.links):
         links = [{"a": lk.a, "alpha": lk.alpha, "d": lk.d, "theta": lk.theta, "joint": lk.joint,
                   "offset": lk.offset} for lk in robot.links]
-    print_json({"name": robot.name, "n": robot.n, "convention": robot.convention, "unit": robot.unit,
+    print_json({"name": robot.name, "n": robot.n, "degrees": False, "convention": robot.convention, "unit": robot.unit,
                 "joint_names": list(robot.joint_names), "revolute": robot.revolute.tolist(),
                 "qlim": robot.qlim, "links": links, "base": robot.chain.base, "tool": robot.chain.tool,
                 "configs": dict(robot.configs)})

@@ -4,8 +4,9 @@ solution with ``--all``), for one pose from the command line or many from a CSV 
 Poses are given as a position (``--xyz``, the model's length unit) and roll-pitch-yaw angles
 (``--rpy``, rad or deg with ``--deg``) about fixed axes: R = Rz(yaw) Ry(pitch) Rx(roll),
 `so3.from_rpy` (docs/conventions.md). The pose file is CSV with a header line naming the
-columns ``x,y,z,roll,pitch,yaw`` (any order, extra columns ignored); the output CSV has
-one row per pose: the joint names, then ``success,position_error,rotation_error``.
+columns ``x,y,z,roll,pitch,yaw`` (any order, extra columns ignored); the output CSV starts
+with a ``# angles: deg|rad`` line and has one row per pose: the joint names, then
+``success,position_error,rotation_error``.
 This module parses and formats only; the maths is `SerialRobot.ik` / `ik_all`.
 """
 
@@ -17,7 +18,7 @@ import sys
 import numpy as np
 
 from .. import se3, so3
-from ._common import add_robot_argument, print_json, resolve_robot
+from ._common import add_robot_argument, angle_comment, print_json, resolve_robot
 
 __all__ = ["register"]
 
@@ -136,28 +137,55 @@ def _all(robot, T, args) -> int:
     return 0 if shown else 1
 
 
-def _read_poses(path) -> np.ndarray:
+def _read_poses(path) -> tuple[np.ndarray, list[int]]:
+    """Poses (N, 6) and the file line of each; errors in the user's terms ("poses.csv line 3: ...")."""
+    import os
+    if not os.path.isfile(path):
+        raise ValueError(f"pose file {path!r} does not exist.")
     with open(path, newline="") as fh:
         reader = csv.DictReader(fh)
         header = [h.strip().lower() for h in (reader.fieldnames or [])]
         missing = [c for c in POSE_COLUMNS if c not in header]
         if missing:
-            raise ValueError(f"{path}: the header must name the columns {','.join(POSE_COLUMNS)}; "
+            raise ValueError(f"{path} line 1: the header must name the columns {','.join(POSE_COLUMNS)}; "
                              f"missing {','.join(missing)}.")
-        rows = []
-        for line, row in enumerate(reader, start=2):
+        rows, lines = [], []
+        for row in reader:
+            line = reader.line_num
             row = {k.strip().lower(): v for k, v in row.items() if k is not None}
-            try:
-                rows.append([float(row[c]) for c in POSE_COLUMNS])
-            except (TypeError, ValueError):
-                raise ValueError(f"{path}: line {line}: x,y,z,roll,pitch,yaw must be numbers.") from None
+            if not any((v or "").strip() for v in row.values()):
+                continue                     # a blank line
+            values = []
+            for c in POSE_COLUMNS:
+                text = (row.get(c) or "").strip()
+                if not text:
+                    raise ValueError(f"{path} line {line}: no value for {c} (the header names "
+                                     f"{len(header)} columns).")
+                try:
+                    v = float(text)
+                except ValueError:
+                    raise ValueError(f"{path} line {line}: {c} = {text!r} is not a number.") from None
+                if not np.isfinite(v):
+                    raise ValueError(f"{path} line {line}: {c} = {text}; poses must be finite numbers.")
+                values.append(v)
+            rows.append(values)
+            lines.append(line)
     if not rows:
         raise ValueError(f"{path}: no poses after the header.")
-    return np.array(rows)
+    return np.array(rows), lines
+
+
+def _not_solved(path, lines, success) -> None:
+    """One stderr line naming the pose-file lines that were not solved (nothing when all were)."""
+    failed = [line for line, ok in zip(lines, success) if not ok]
+    if failed:
+        shown = ", ".join(map(str, failed[:10])) + (", ..." if len(failed) > 10 else "")
+        print(f"kinchain ik: {len(failed)} of {len(lines)} poses not solved ({path} line"
+              f"{'s' if len(failed) > 1 else ''} {shown})", file=sys.stderr)
 
 
 def _pose_file(robot, args) -> int:
-    poses = _read_poses(args.pose_file)
+    poses, lines = _read_poses(args.pose_file)
     T = se3.from_rt(so3.from_rpy(poses[:, 3:], degrees=args.deg), poses[:, :3])
     opts = _options(robot, args)
     q0 = opts.pop("q0", None)
@@ -166,9 +194,11 @@ def _pose_file(robot, args) -> int:
     if args.json:
         print_json({"robot": robot.name, "unit": robot.unit, "degrees": args.deg, "q": q, "success": res.success,
                     "position_error": res.position_error, "rotation_error": res.rotation_error})
+        _not_solved(args.pose_file, lines, res.success)
         return 0
     out = open(args.output, "w", newline="") if args.output else sys.stdout
     try:
+        out.write(angle_comment(args.deg) + "\n")
         w = csv.writer(out)
         w.writerow(list(robot.joint_names) + ["success", "position_error", "rotation_error"])
         for k in range(len(q)):
@@ -177,6 +207,7 @@ def _pose_file(robot, args) -> int:
     finally:
         if args.output:
             out.close()
+    _not_solved(args.pose_file, lines, res.success)
     if args.output:
-        print(f"{int(res.success.sum())}/{len(q)} poses solved; wrote {args.output}", file=sys.stderr)
+        print(f"wrote {args.output}: {int(res.success.sum())} of {len(q)} poses solved", file=sys.stderr)
     return 0

@@ -23,7 +23,7 @@ def register(subparsers) -> None:
         "fixed axes, e.g. 'xyz' = Rz(C) Ry(B) Rx(A). Also prints the quaternion (w, x, y, z).")
     e.add_argument("seq", metavar="SEQ", help="axis sequence, e.g. ZYX, \"ZX'Z''\", xyz")
     e.add_argument("angles", nargs=3, type=float, metavar="ANGLE", help="three angles (rad, or deg with --deg)")
-    e.add_argument("--deg", action="store_true", help="angles are in degrees")
+    e.add_argument("--deg", action="store_true", help="angles are in degrees (also in the --json output)")
     e.add_argument("--json", action="store_true", help="machine-readable output")
     e.set_defaults(func=_euler)
 
@@ -33,7 +33,7 @@ def register(subparsers) -> None:
         "--scalar-last, and its RPY angles (roll about x, pitch about y, yaw about z, fixed axes).")
     q.add_argument("quat", nargs=4, type=float, metavar="Q", help="four components, scalar first")
     q.add_argument("--scalar-last", action="store_true", help="components are (x, y, z, w)")
-    q.add_argument("--deg", action="store_true", help="print the RPY angles in degrees")
+    q.add_argument("--deg", action="store_true", help="print the RPY angles in degrees (also with --json)")
     q.add_argument("--json", action="store_true", help="machine-readable output")
     q.set_defaults(func=_quat)
 
@@ -46,8 +46,7 @@ def _euler(args) -> int:
     R = so3.from_euler(args.seq, args.angles, degrees=args.deg)
     quat = so3.to_quat(R)
     if args.json:
-        angles = np.deg2rad(args.angles) if args.deg else np.asarray(args.angles)
-        print_json({"seq": args.seq, "angles": angles, "R": R, "quat": quat})
+        print_json({"seq": args.seq, "angles": np.asarray(args.angles), "degrees": args.deg, "R": R, "quat": quat})
         return 0
     unit = "deg" if args.deg else "rad"
     print(f"{args.seq}: angles = {' '.join(f'{a:g}' for a in args.angles)} ({unit})")
@@ -60,7 +59,7 @@ def _quat(args) -> int:
     R = so3.from_quat(args.quat, scalar_first=not args.scalar_last)
     rpy, singular = so3.to_rpy(R, degrees=args.deg, return_singular=True)
     if args.json:
-        print_json({"quat": so3.to_quat(R), "R": R, "rpy": so3.to_rpy(R), "singular": singular})
+        print_json({"quat": so3.to_quat(R), "R": R, "rpy": rpy, "degrees": args.deg, "singular": singular})
         return 0
     order = "(x, y, z, w)" if args.scalar_last else "(w, x, y, z)"
     print(f"quaternion {order} = {' '.join(f'{a:g}' for a in args.quat)}")

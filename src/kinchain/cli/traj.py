@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from ._common import parse_joint_values, print_json, resolve_robot
+from ._common import joint_csv, parse_joint_values, print_json, resolve_robot
 
 __all__ = ["register"]
 
@@ -26,7 +26,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "traj", help="joint or Cartesian trajectory as CSV/JSON",
         description="Sample a trajectory from --from to --to (joint values) or, with --cartesian, "
-        "from --from-pose to --to-pose (x y z roll pitch yaw). CSV columns: t, q1..qn, qd1..qdn, "
+        "from --from-pose to --to-pose (x y z roll pitch yaw). The CSV starts with a line "
+        "'# angles: deg' or '# angles: rad', then the columns t, q1..qn, qd1..qdn, "
         "qdd1..qddn (Cartesian without a robot: t, x, y, z, r11..r33, vx, vy, vz, wx, wy, wz).")
     p.add_argument("robot", metavar="ROBOT", nargs="?", default=None,
                    help="optional model name or .yaml/.json/.urdf file: checks joint count and limits, "
@@ -41,7 +42,7 @@ def register(subparsers) -> None:
     p.add_argument("--amax", type=float, nargs="+", default=None, help="trapezoidal acceleration limit(s) per s^2")
     p.add_argument("--deg", action="store_true",
                    help="angles in degrees, in and out (revolute joints only when a ROBOT is given; "
-                   "Cartesian output keeps rad/s for w)")
+                   "Cartesian output: w in deg/s); the CSV's first line and the JSON say which")
     p.add_argument("--cartesian", action="store_true", help="straight line + slerp between two poses")
     p.add_argument("--from-pose", nargs=6, type=float, metavar=("X", "Y", "Z", "R", "P", "YAW"),
                    help="start pose: position and roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll))")
@@ -109,7 +110,11 @@ def _run_cartesian(args, robot, traj) -> int:
     T0, T1 = (se3.from_rt(so3.from_rpy(p[3:], degrees=args.deg), p[:3]) for p in (args.from_pose, args.to_pose))
     path = traj.cartesian(T0, T1, args.steps, scaling=args.scaling, duration=args.duration)
     if robot is None:
-        _emit(args, path.to_csv, {"t": path.t, "T": path.T, "v": path.v, "w": path.w})
+        if args.deg:   # angles in degrees exactly when --deg is given: the angular velocity too
+            path = type(path)(path.t, path.T, path.v, np.rad2deg(path.w))
+        unit = "deg" if args.deg else "rad"
+        _emit(args, lambda: f"# angles: {unit} (w in {unit}/s)\n" + _csv_text(path.to_csv),
+              {"t": path.t, "T": path.T, "v": path.v, "w": path.w, "degrees": args.deg})
         return 0
     if args.q0 is not None:
         q0 = _joints(robot, args.q0, args.deg, "--q0")
@@ -129,27 +134,33 @@ def _run_cartesian(args, robot, traj) -> int:
 def _emit_joint(args, tr, mask, robot, problems=None) -> None:
     scale = np.where(mask, np.rad2deg(1.0), 1.0) if args.deg else np.ones(mask.shape[0])
     out = type(tr)(tr.t, tr.q * scale, tr.qd * scale, tr.qdd * scale)
-    doc = {"t": out.t, "q": out.q, "qd": out.qd, "qdd": out.qdd,
+    doc = {"t": out.t, "q": out.q, "qd": out.qd, "qdd": out.qdd, "degrees": args.deg,
            "units": "deg" if args.deg else "rad",
            "joint_names": list(robot.joint_names) if robot is not None else
            [f"q{i + 1}" for i in range(mask.shape[0])]}
     if problems is not None:
         doc["problems"] = problems
-    _emit(args, out.to_csv, doc)
+    _emit(args, lambda: joint_csv(out, args.deg), doc)
 
 
-def _emit(args, to_csv, doc) -> None:
+def _csv_text(to_csv) -> str:
+    buf = io.StringIO()
+    to_csv(buf)
+    return buf.getvalue()
+
+
+def _emit(args, csv_text, doc) -> None:
+    """`csv_text()` (the CSV) or `doc` (JSON) to stdout or to the -o file."""
     if args.output is None:
         if args.json:
             print_json(doc)
         else:
-            buf = io.StringIO()
-            to_csv(buf)
-            sys.stdout.write(buf.getvalue())
+            sys.stdout.write(csv_text())
         return
     ext = os.path.splitext(args.output)[1].lower()
     if ext == ".csv":
-        to_csv(args.output)
+        with open(args.output, "w", newline="") as fh:
+            fh.write(csv_text())
     elif ext == ".json":
         with open(args.output, "w") as fh:
             print_json(doc, fh)

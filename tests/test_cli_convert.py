@@ -65,13 +65,15 @@ def test_table_convention_change(tmp_path, rng):
 
 
 @pytest.mark.parametrize("args, match", [
-    (["missing.urdf", "x.yaml"], r"input file 'missing.urdf' does not exist"),
+    (["missing.urdf", "x.yaml"], r"robot file 'missing.urdf' does not exist"),
     (["ur5", "x.txt"], r"OUT must end in .yaml, .yml, .json or .urdf; got 'x.txt'"),
-    (["robot.stl", "x.urdf"], r"IN must be a .yaml, .yml, .json or .urdf file or a model name"),
-    (["{d}/panda.urdf", "x.yaml"], r"panda.urdf: link 'panda_link0' has 3 leaf links .*pass `tip`"),
+    (["robot.stl", "x.urdf"], r"IN must be a .yaml, .yml, .json, .urdf or .xacro file or a model name"),
+    (["{d}/panda.urdf", "x.yaml"], r"panda.urdf: link 'panda_link0' has 3 leaf links .*; choose one as "
+                                    r".*panda.urdf:TIP \(or .*panda.urdf:BASE:TIP\)\.$"),
     (["{t}/mimic.urdf", "x.yaml"], r"joint 'j1' drives 2 joint motions \(mimic coupling\)"),
-    (["{d}/panda.urdf", "x.yaml", "--tip", "nope"], r"panda.urdf: `tip` link 'nope' does not exist"),
-    (["{t}/arm.yaml", "x.urdf", "--tip", "a"], r"--base/--tip apply to URDF input only"),
+    (["{d}/panda.urdf", "x.yaml", "--tip", "nope"], r"panda.urdf: tip link \(FILE:TIP\) 'nope' does not exist"),
+    (["{t}/arm.yaml", "x.urdf", "--tip", "a"], r"arm.yaml' is a DH table: base/tip, --package-dir and "
+                                                r"--xacro-arg apply to URDF files"),
     (["{t}/bad.urdf", "x.yaml"], r"bad.urdf: joint 'j': origin xyz must be 3 numbers; got '1 2'"),
     (["{t}/arm.urdf.xacro", "x.yaml"], r"arm.urdf.xacro: \$\(find nopkg\): package 'nopkg' not found"),
 ])

@@ -85,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    from ._common import _WARNED
+    _WARNED.clear()            # each warning once per command (also when main runs several in one process)
     try:
         status = args.func(args)
         sys.stdout.flush()     # inside the try: a closed pipe shows up here, not at interpreter exit

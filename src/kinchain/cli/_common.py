@@ -8,55 +8,156 @@ import sys
 
 import numpy as np
 
-__all__ = ["resolve_robot", "format_matrix", "print_json", "add_robot_argument", "parse_joint_values",
+__all__ = ["resolve_robot", "robot_from_args", "format_matrix", "print_json", "add_robot_argument",
+           "add_file_options", "parse_joint_values", "shell_words",
            "joint_csv", "csv_angle_unit", "angle_comment"]
 
 
-def add_robot_argument(parser) -> None:
-    parser.add_argument("robot", metavar="ROBOT",
+def add_robot_argument(parser, *, optional: bool = False) -> None:
+    """The ROBOT positional (`optional`: may be left out) and the options of robot files."""
+    kwargs = {"nargs": "?", "default": None} if optional else {}
+    parser.add_argument("robot", metavar="ROBOT", **kwargs,
                         help="a model name (see `kinchain robots`; planarN for an N-link planar arm), "
                              "a .yaml/.json DH table, or a .urdf/.xacro file (FILE.urdf:TIP picks the tip "
-                             "link, FILE.urdf:BASE:TIP both ends of the chain; $(find pkg) and package:// "
-                             "resolve through ROS_PACKAGE_PATH)")
+                             "link, FILE.urdf:BASE:TIP both ends of the chain)")
+    add_file_options(parser)
 
 
-def resolve_robot(spec: str):
-    """A zoo model by name, or a robot file by path (ValueError naming both options).
+def add_file_options(parser) -> None:
+    """--package-dir DIR (repeatable) and --xacro-arg NAME:=VALUE (repeatable) for URDF/xacro files."""
+    parser.add_argument("--package-dir", metavar="DIR", action="append", default=None,
+                        help="folder holding ROS packages (or a package itself) for package:// mesh paths "
+                             "and xacro's $(find pkg); repeatable; then ROS_PACKAGE_PATH")
+    parser.add_argument("--xacro-arg", metavar="NAME:=VALUE", action="append", default=None,
+                        help="argument of a .xacro file, as xacro takes it; repeatable")
 
-    ``planarN`` builds ``models.planar(N)``; ``FILE.urdf:TIP`` and
-    ``FILE.urdf:BASE:TIP`` choose the chain of a URDF with several leaves.
-    """
-    from kinchain import models
-    if spec in models.names():
-        return getattr(models, spec)()
-    if spec.startswith("planar") and spec[6:].isdigit():
-        return models.planar(int(spec[6:]))
-    path, kwargs = spec, {}
+
+def robot_from_args(args, *, meshes: bool = False):
+    """`resolve_robot` with the ROBOT, --package-dir and --xacro-arg of parsed arguments."""
+    return resolve_robot(args.robot, getattr(args, "package_dir", None),
+                         xacro_args=parse_xacro_args(getattr(args, "xacro_arg", None)), meshes=meshes)
+
+
+def parse_xacro_args(words) -> dict | None:
+    """{name: value} from NAME:=VALUE words (ValueError naming the option)."""
+    if not words:
+        return None
+    out = {}
+    for word in words:
+        name, sep, value = word.partition(":=")
+        if not sep or not name.strip():
+            raise ValueError(f"--xacro-arg must be NAME:=VALUE; got {word!r}.")
+        out[name.strip()] = value
+    return out
+
+
+def _split_spec(spec: str):
+    """(path, base, tip) from FILE.urdf[:TIP] or FILE.urdf:BASE:TIP (also .xacro)."""
     for ext in (".urdf", ".xacro"):
         head, _, ends = spec.partition(ext + ":")
         if ends:
             base, _, tip = ends.rpartition(":")
-            path, kwargs = head + ext, {"tip": tip or None, "base": base or None}
-            break
-    if os.path.splitext(path)[1].lower() in (".yaml", ".yml", ".json", ".urdf", ".xacro"):
+            return head + ext, base or None, tip or None
+    return spec, None, None
+
+
+# the library names its parameters; the command line names what a shell user types instead
+_IN_SHELL_WORDS = (
+    ("; pass `tip` to choose one.", "; choose one as {path}:TIP (or {path}:BASE:TIP)."),
+    ("; pass `base`.", "; choose one as {path}:BASE:TIP."),
+    ("`base` link ", "base link (FILE:BASE:TIP) "),
+    ("`tip` link ", "tip link (FILE:TIP) "),
+    ("`package_dirs`", "--package-dir"),
+    ("`xacro_args` apply", "--xacro-arg applies"),
+)
+
+
+def shell_words(msg: str, path: str) -> str:
+    """An io error message with the library's parameter names replaced by the command line's forms."""
+    for lib, cli in _IN_SHELL_WORDS:
+        msg = msg.replace(lib, cli.format(path=path))
+    return msg
+
+
+_WARNED: set = set()   # warnings already printed by this command (a file loaded twice warns once)
+
+
+def _warn(text: str) -> None:
+    if text not in _WARNED:
+        _WARNED.add(text)
+        print(f"kinchain: warning: {text}", file=sys.stderr)
+
+
+def _report_urdf_warning(message, meshes: bool) -> None:
+    """One plain stderr line per URDF warning; the missing meshes only where the command uses them."""
+    notes = getattr(message, "notes", None)
+    if notes is None or not getattr(message, "source", ""):
+        _warn(str(message))
+        return
+    src = message.source
+    if notes:
+        _warn(f"{src}: " + "; ".join(notes) + ".")
+    if meshes and message.missing_meshes:
+        from kinchain.io._errors import missing_meshes_text
+        _warn(f"{src}: {missing_meshes_text(list(message.missing_meshes))}; they are not drawn (give the folder "
+              "holding their ROS package with --package-dir DIR)")
+
+
+def resolve_robot(spec: str, package_dirs=None, *, xacro_args=None, meshes: bool = False,
+                  base: str | None = None, tip: str | None = None):
+    """A zoo model by name, or a robot file by path (ValueError naming both options).
+
+    ``planarN`` builds ``models.planar(N)``; ``FILE.urdf:TIP`` and
+    ``FILE.urdf:BASE:TIP`` choose the chain of a URDF with several leaves
+    (or `base` / `tip`, ``kinchain convert``'s options). `package_dirs` and
+    `xacro_args` go to `load_robot` for URDF/xacro files. Warnings of the
+    reader are printed once per command as one plain line each, the
+    missing mesh files only when the command uses meshes (`meshes`).
+    """
+    from kinchain import models
+    if spec in models.names() or (spec.startswith("planar") and spec[6:].isdigit()):
+        if base or tip or package_dirs or xacro_args:
+            raise ValueError(f"{spec!r} is a model name: base/tip, --package-dir and --xacro-arg apply to "
+                             "URDF files.")
+        return getattr(models, spec)() if spec in models.names() else models.planar(int(spec[6:]))
+    path, spec_base, spec_tip = _split_spec(spec)
+    if (spec_base or spec_tip) and (base or tip):
+        raise ValueError(f"give the chain's ends once: {spec!r} or --base/--tip, not both.")
+    kwargs = {"base": spec_base or base, "tip": spec_tip or tip}
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".yaml", ".yml", ".json", ".urdf", ".xacro"):
         if not os.path.exists(path):
             raise ValueError(f"robot file {path!r} does not exist.")
-        import warnings
-
-        from kinchain import load_robot
-        from kinchain.io.urdf import URDFWarning
-
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", URDFWarning)
-            robot = load_robot(path, **kwargs)
-        for w in caught:   # one plain line on stderr instead of Python's warning format
-            if issubclass(w.category, URDFWarning):
-                print(f"kinchain: warning: {w.message}", file=sys.stderr)
-            else:
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        return robot
+        if ext not in (".urdf", ".xacro"):
+            if kwargs["base"] or kwargs["tip"] or package_dirs or xacro_args:
+                raise ValueError(f"{path!r} is a DH table: base/tip, --package-dir and --xacro-arg apply to "
+                                 "URDF files.")
+            kwargs = {}
+        else:
+            kwargs.update(package_dirs=package_dirs, xacro_args=xacro_args)
+        return _load(path, kwargs, meshes)
     raise ValueError(f"unknown robot {spec!r}: give a model name ({', '.join(models.names())}) "
                      "or a path to a .yaml, .json, .urdf or .xacro file.")
+
+
+def _load(path: str, kwargs: dict, meshes: bool):
+    import warnings
+
+    from kinchain import load_robot
+    from kinchain.io.urdf import URDFError, URDFWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", URDFWarning)
+        try:
+            robot = load_robot(path, **{k: v for k, v in kwargs.items() if v is not None})
+        except (URDFError, TypeError) as exc:
+            raise type(exc)(shell_words(str(exc), path)) from None
+    for w in caught:   # one plain line on stderr instead of Python's warning format
+        if issubclass(w.category, URDFWarning):
+            _report_urdf_warning(w.message, meshes)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return robot
 
 
 def parse_joint_values(robot, tokens, *, degrees: bool = False, what: str = "Q") -> np.ndarray:

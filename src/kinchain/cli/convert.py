@@ -12,6 +12,8 @@ import os
 
 import numpy as np
 
+from ._common import _split_spec, add_file_options, parse_xacro_args, resolve_robot
+
 __all__ = ["register"]
 
 _TABLES = (".yaml", ".yml", ".json")
@@ -24,11 +26,12 @@ def register(subparsers) -> None:
                     "(.yaml/.json/.urdf). URDF -> DH finds a DH table plus base and tool transforms "
                     "with the same forward kinematics.")
     p.add_argument("input", metavar="IN",
-                   help="a .yaml/.json/.urdf/.xacro file or a model name (see `kinchain robots`); xacro's "
-                        "$(find pkg) and package:// resolve through ROS_PACKAGE_PATH")
+                   help="a .yaml/.json/.urdf/.xacro file or a model name (see `kinchain robots`); "
+                        "FILE.urdf:TIP / FILE.urdf:BASE:TIP choose the chain of a URDF, as for every command")
     p.add_argument("output", metavar="OUT", help="the .yaml/.yml/.json/.urdf file to write")
     p.add_argument("--base", metavar="LINK", help="URDF input: link to use as the base (default: the root)")
     p.add_argument("--tip", metavar="LINK", help="URDF input: link to use as the tool (default: the only leaf)")
+    add_file_options(p)
     p.add_argument("--convention", choices=("standard", "modified"), default=None,
                    help="DH output: convention of the table (default: the input's, else standard)")
     p.add_argument("--angles", choices=("deg", "rad"), default=None,
@@ -37,25 +40,17 @@ def register(subparsers) -> None:
 
 
 def _load(args):
+    """The input robot, read as every command reads ROBOT (plus --base/--tip)."""
     from kinchain import models
 
     src = args.input
-    ext = os.path.splitext(src)[1].lower()
-    urdf_opts = {k: v for k, v in (("base", args.base), ("tip", args.tip)) if v is not None}
-    if ext not in _TABLES + (".urdf", ".xacro"):
-        if src in models.names() and not urdf_opts:
-            return getattr(models, src)()
-        raise ValueError(f"IN must be a .yaml, .yml, .json or .urdf file or a model name "
+    path = _split_spec(src)[0]
+    if os.path.splitext(path)[1].lower() not in _TABLES + (".urdf", ".xacro") and src not in models.names() \
+            and not (src.startswith("planar") and src[6:].isdigit()):
+        raise ValueError(f"IN must be a .yaml, .yml, .json, .urdf or .xacro file or a model name "
                          f"({', '.join(models.names())}); got {src!r}.")
-    if not os.path.isfile(src):
-        raise ValueError(f"input file {src!r} does not exist.")
-    if ext in _TABLES:
-        if urdf_opts:
-            raise ValueError(f"--base/--tip apply to URDF input only; {src!r} is a DH table.")
-        from kinchain.io import load_robot
-        return load_robot(src)
-    from kinchain.io import load_robot
-    return load_robot(src, **urdf_opts)
+    return resolve_robot(src, args.package_dir, xacro_args=parse_xacro_args(args.xacro_arg),
+                         base=args.base, tip=args.tip)
 
 
 def _convert(args) -> int:

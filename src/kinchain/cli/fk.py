@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 
 from ..robot.serial import JointLimitWarning
-from ._common import add_robot_argument, format_matrix, parse_joint_values, print_json, resolve_robot
+from ._common import add_robot_argument, format_matrix, parse_joint_values, print_json, robot_from_args
 
 __all__ = ["register"]
 
@@ -77,7 +77,7 @@ def _is_identity(T) -> bool:
 
 # -- kinchain fk ----------------------------------------------------------------
 def _fk(args) -> int:
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     q, caption = _joint_values(robot, args.q, args.deg)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", JointLimitWarning)
@@ -159,7 +159,7 @@ def _show_json(robot) -> None:
 
 
 def _show(args) -> int:
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     if args.json:
         _show_json(robot)
         return 0

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from .. import se3, so3
-from ._common import add_robot_argument, angle_comment, print_json, resolve_robot
+from ._common import add_robot_argument, angle_comment, print_json, robot_from_args
 
 __all__ = ["register"]
 
@@ -73,7 +73,7 @@ def _options(robot, args):
 
 
 def _ik(args) -> int:
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     if args.pose_file:
         if args.xyz is not None or args.all:
             raise ValueError("--pose-file cannot be combined with --xyz or --all.")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import add_robot_argument, parse_joint_values, resolve_robot
+from ._common import add_robot_argument, parse_joint_values, robot_from_args
 
 __all__ = ["register"]
 
@@ -64,7 +64,7 @@ def _figure(size: float, dpi: float):
 
 def _plot(args) -> int:
     from kinchain import plot
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     q = parse_joint_values(robot, args.q, degrees=args.deg)
     fig, ax = _figure(args.size, args.dpi)
     plot.robot(robot, q, ax=ax, frames=not args.no_frames, link_frames=args.link_frames)
@@ -84,7 +84,7 @@ def _move(q0: np.ndarray, q1: np.ndarray, steps: int) -> np.ndarray:
 
 def _animate(args) -> int:
     from kinchain import plot
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     q0 = parse_joint_values(robot, args.q_from, degrees=args.deg, what="--from")
     q1 = parse_joint_values(robot, args.q_to, degrees=args.deg, what="--to")
     if args.steps < 2:

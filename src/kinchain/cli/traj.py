@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from ._common import joint_csv, parse_joint_values, print_json, resolve_robot
+from ._common import add_file_options, joint_csv, parse_joint_values, print_json, robot_from_args
 
 __all__ = ["register"]
 
@@ -32,6 +32,7 @@ def register(subparsers) -> None:
     p.add_argument("robot", metavar="ROBOT", nargs="?", default=None,
                    help="optional model name or .yaml/.json/.urdf file: checks joint count and limits, "
                    "and follows a Cartesian path with IK")
+    add_file_options(p)
     p.add_argument("--from", dest="q_from", nargs="+", metavar="Q", help="start joint values or a config name")
     p.add_argument("--to", dest="q_to", nargs="+", metavar="Q", help="goal joint values or a config name")
     p.add_argument("--kind", choices=KINDS, default="quintic", help="joint-space profile (default quintic)")
@@ -80,7 +81,7 @@ def _limit(values, mask, degrees: bool, name: str):
 def _run(args) -> int:
     from kinchain import traj
 
-    robot = resolve_robot(args.robot) if args.robot is not None else None
+    robot = robot_from_args(args) if args.robot is not None else None
     t = args.steps
     if args.cartesian:
         return _run_cartesian(args, robot, traj)

@@ -14,7 +14,7 @@ import types
 
 import numpy as np
 
-from ._common import add_robot_argument, csv_angle_unit, parse_joint_values, resolve_robot
+from ._common import add_robot_argument, csv_angle_unit, parse_joint_values, robot_from_args
 
 __all__ = ["register"]
 
@@ -96,7 +96,7 @@ def _check_far_outside(path, robot, q, first_line: int, recorded) -> None:
 
 def _run(args) -> int:
     from kinchain import view
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args, meshes=True)
     q = parse_joint_values(robot, args.q, degrees=args.deg) if args.q else None
     trajectory = read_traj_csv(args.traj, robot, args.deg) if args.traj else None
     if args.output is not None:

@@ -10,7 +10,7 @@ import sys
 import time
 from typing import Any
 
-from ._common import add_robot_argument, print_json, resolve_robot
+from ._common import add_robot_argument, print_json, robot_from_args
 
 __all__ = ["register"]
 
@@ -90,7 +90,7 @@ def _picture(wmap, path: str) -> None:
 def _workspace(args) -> int:
     from .. import workspace
 
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     common = {"seed": args.seed, "chunk": args.chunk, "client": args.scheduler, "workers": args.workers,
                   "path": args.output, "resume": args.resume, "progress": sys.stderr.isatty()}
     if args.resume and args.output is None:

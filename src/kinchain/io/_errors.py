@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import warnings
 
-__all__ = ["URDFError", "URDFNotSupportedError", "URDFWarning", "strip_source", "warn_once", "with_context"]
+__all__ = ["URDFError", "URDFNotSupportedError", "URDFWarning", "missing_meshes_text", "strip_source", "warn_once",
+           "with_context"]
 
 
 class URDFError(ValueError):
@@ -22,10 +23,17 @@ class URDFNotSupportedError(URDFError, NotImplementedError):
 class URDFWarning(UserWarning):
     """Something in a URDF file outside the chosen chain was ignored, or a mesh file was not found.
 
-    At most one per load; the message names the file and the elements.
+    At most one per load; the message names the file and the elements. The parts are also
+    attributes, for front ends that word them their own way (the command line names its
+    ``--package-dir`` option, and mentions meshes only where it uses them): ``source`` (the file
+    name), ``notes`` (what was ignored or changed, one text each) and ``missing_meshes`` (the mesh
+    URIs that were not found).
     """
 
     __module__ = "kinchain.io.urdf"
+    source: str = ""
+    notes: tuple = ()
+    missing_meshes: tuple = ()
 
 
 def with_context(exc, notes, xacro):
@@ -41,16 +49,24 @@ def with_context(exc, notes, xacro):
     return type(exc)(msg)
 
 
+def missing_meshes_text(missing) -> str:
+    """"3 mesh file(s) not found (a.stl, b.stl, c.stl)", each file once, at most three named."""
+    missing = list(dict.fromkeys(missing))
+    shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
+    return f"{len(missing)} mesh file(s) not found ({shown})"
+
+
 def warn_once(notes, xacro, missing, src, stacklevel):
     parts = list(notes.values())
     if xacro:
         parts.append(f"ignored leftover xacro: {', '.join(dict.fromkeys(xacro))}")
+    file_notes = tuple(parts)
     if missing:
-        shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
-        parts.append(f"{len(missing)} mesh file(s) not found ({shown}); robot.visuals keeps the URIs "
-                     "(pass `package_dirs`)")
+        parts.append(missing_meshes_text(missing) + "; robot.visuals keeps the URIs (pass `package_dirs`)")
     if parts:
-        warnings.warn(f"{src}: " + "; ".join(parts) + ".", URDFWarning, stacklevel=stacklevel)
+        w = URDFWarning(f"{src}: " + "; ".join(parts) + ".")
+        w.source, w.notes, w.missing_meshes = src, file_notes, tuple(missing)
+        warnings.warn(w, stacklevel=stacklevel)
 
 
 def strip_source(msg, src):

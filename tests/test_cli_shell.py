@@ -89,3 +89,30 @@ def test_planar_words(kinchain_cmd, word):
     res = kinchain_cmd("show", word, "--json")
     import json
     assert res.returncode == 0 and json.loads(res.stdout)["n"] == (2 if word == "planar" else 3)
+
+
+def test_traj_bspline_through_via_points(kinchain_cmd):
+    """`--kind bspline` (the README's B-splines): through --from, each --via, --to; the same as traj.bspline."""
+    import json
+
+    import numpy as np
+
+    from kinchain import models, traj
+    res = kinchain_cmd("traj", "puma560", "--from", "home", "--via", "10", "20", "-30", "0", "40", "0",
+                       "--via", "-20", "40", "-10", "30", "0", "60", "--to", "0", "0", "0", "0", "0", "90",
+                       "--kind", "bspline", "--steps", "31", "--duration", "3", "--deg", "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    q = np.array(doc["q"])
+    points = np.array([[0, 0, 0, 0, 0, 0], [10, 20, -30, 0, 40, 0], [-20, 40, -10, 30, 0, 60], [0, 0, 0, 0, 0, 90]])
+    # waypoints at evenly spaced times 0, 1, 2, 3 s: samples 0, 10, 20, 30
+    np.testing.assert_allclose(q[[0, 10, 20, 30]], points, atol=1e-9)
+    np.testing.assert_allclose(np.array(doc["qd"])[[0, -1]], 0.0, atol=1e-9)     # at rest at both ends
+    ref = traj.bspline(np.deg2rad(points), 31, duration=3.0)
+    np.testing.assert_allclose(np.deg2rad(q), ref.q, atol=1e-12)
+    assert models.puma560().within_limits(ref.q).all()
+    bad = kinchain_cmd("traj", "--from", "0", "--via", "1", "--to", "2")
+    assert bad.returncode == 1
+    assert bad.stderr.splitlines() == ["kinchain traj: error: `--via` applies to --kind bspline only."]
+    bad = kinchain_cmd("traj", "--from", "0", "0", "--via", "1", "--to", "2", "2", "--kind", "bspline")
+    assert bad.stderr.splitlines() == ["kinchain traj: error: every `--via` must have 2 values like `--from`."]

@@ -19,7 +19,7 @@ from ._common import add_file_options, joint_csv, parse_joint_values, print_json
 
 __all__ = ["register"]
 
-KINDS = ("quintic", "trapezoidal", "cubic")
+KINDS = ("quintic", "trapezoidal", "cubic", "bspline")
 
 
 def register(subparsers) -> None:
@@ -35,7 +35,12 @@ def register(subparsers) -> None:
     add_file_options(p)
     p.add_argument("--from", dest="q_from", nargs="+", metavar="Q", help="start joint values or a config name")
     p.add_argument("--to", dest="q_to", nargs="+", metavar="Q", help="goal joint values or a config name")
-    p.add_argument("--kind", choices=KINDS, default="quintic", help="joint-space profile (default quintic)")
+    p.add_argument("--kind", choices=KINDS, default="quintic",
+                   help="joint-space profile (default quintic); bspline: a cubic B-spline through --from, the "
+                   "--via points and --to, at rest at both ends (extra `traj`: scipy)")
+    p.add_argument("--via", nargs="+", action="append", metavar="Q", default=None,
+                   help="--kind bspline: a point to pass through (joint values or a config name); repeatable, "
+                   "in order")
     p.add_argument("--steps", type=int, default=50, help="number of samples (default 50)")
     p.add_argument("--duration", type=float, default=None,
                    help="motion time in s (default 1; trapezoidal with limits: the shortest possible)")
@@ -92,7 +97,16 @@ def _run(args) -> int:
     if q0.shape != q1.shape:
         raise ValueError(f"`--to` must have {q0.shape[0]} values like `--from`; got {q1.shape[0]}.")
     mask = _angle_mask(robot, q0.shape[0])
-    if args.kind == "trapezoidal":
+    if args.via is not None and args.kind != "bspline":
+        raise ValueError("`--via` applies to --kind bspline only.")
+    if args.kind == "bspline":
+        via = [_joints(robot, v, args.deg, "--via") for v in args.via or []]
+        if any(v.shape != q0.shape for v in via):
+            raise ValueError(f"every `--via` must have {q0.shape[0]} values like `--from`.")
+        if args.vmax is not None or args.amax is not None:
+            raise ValueError("`--vmax`/`--amax` apply to --kind trapezoidal only.")
+        tr = traj.bspline(np.stack([q0, *via, q1]), t, duration=args.duration)
+    elif args.kind == "trapezoidal":
         tr = traj.trapezoidal(q0, q1, t, vmax=_limit(args.vmax, mask, args.deg, "--vmax"),
                               amax=_limit(args.amax, mask, args.deg, "--amax"), duration=args.duration)
     else:

@@ -1,4 +1,4 @@
-"""Import direction (STYLE.md section 1) and a light `import kinchain`."""
+"""Import direction (docs/architecture.md's layer table, docs/design.md) and a light `import kinchain`."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ LAYERS = {
     "kinchain.robot._analytic_solvers": 5,
     "kinchain.robot._analytic_kernels": 5,
     "kinchain.robot.symbolic": 4,
-    "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name
+    "kinchain.symbolic": 5,   # re-export of robot.symbolic under its public name
     "kinchain.robot.serial": 7,
     "kinchain.io": 8,         # file formats: io/tables.py (DH tables), io/urdf.py, private _xacro, _xml, ...
     "kinchain.models": 8,
@@ -44,7 +44,7 @@ LAYERS = {
     "kinchain.cli": 11,
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
-# conveniences that API.md/issues ask for (robot.save / from_dh_table / to_urdf -> io,
+# conveniences that the public API and issues ask for (robot.save / from_dh_table / to_urdf -> io,
 # robot.plot -> plot, robot.follow -> traj; robot.ik_all -> analytic and
 # from_chain_dh -> robot.dh are downward anyway).
 ALLOWED_UPWARD = {

@@ -111,3 +111,27 @@ def test_lazy_attributes_stay_lazy_and_unknown_names_raise():
         kinchain.nonexistent
     with pytest.raises(AttributeError, match="has no attribute '_checks_private'"):
         kinchain._checks_private
+
+
+# design notes that lived beside the repository once; spelled in parts so that this file does not cite them
+UNSHIPPED = ("STYLE" + ".md", "API" + ".md")
+
+
+def test_cited_design_notes_are_in_the_repository():
+    """Code, docs and pyproject.toml cite only files a clone has (docs/design.md holds the design rules).
+
+    CHANGELOG.md is history (its entries say what a release changed, in the words of the time) and
+    is edited by the maintainer only.
+    """
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if tracked.returncode:
+        pytest.skip("not a git checkout")
+    files = set(tracked.stdout.split())
+    assert "docs/design.md" in files or (ROOT / "docs" / "design.md").exists()
+    bad = []
+    for rel in sorted(files - {"CHANGELOG.md"}):
+        path = ROOT / rel
+        if path.suffix in (".py", ".md", ".toml", ".yml", ".yaml", ".cfg", ".txt", ".js", ".html"):
+            text = path.read_text(errors="replace")
+            bad += [f"{rel}: {name}" for name in UNSHIPPED if name in text and not (ROOT / name).exists()]
+    assert not bad, f"citations of files that are not in the repository: {bad}"

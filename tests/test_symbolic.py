@@ -150,7 +150,7 @@ def test_euler_xyz_is_the_slides_rpy():
 
 
 def test_public_module_name_is_kinchain_symbolic():
-    # API.md spells it kinchain.symbolic.euler_matrix / dh_matrix; both import paths give one function
+    # the public spelling is kinchain.symbolic.euler_matrix / dh_matrix; both import paths give one function
     import kinchain.robot.symbolic as impl
     import kinchain.symbolic as public
     assert kinchain.symbolic is public

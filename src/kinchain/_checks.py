@@ -2,7 +2,7 @@
 
 Every public function validates its inputs through these helpers so that error
 messages have one shape: they name the parameter as the signature spells it,
-say what was expected and what was given. See STYLE.md section 5.
+say what was expected and what was given. See docs/design.md#errors-and-warnings.
 """
 
 from __future__ import annotations

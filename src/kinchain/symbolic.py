@@ -1,7 +1,7 @@
-"""`kinchain.symbolic`: the public home of the symbolic forms (API.md).
+"""`kinchain.symbolic`: the public home of the symbolic forms.
 
 A thin re-export of `kinchain.robot.symbolic`, so that ``from kinchain.symbolic
-import euler_matrix`` works as API.md spells it. sympy still loads only inside
+import euler_matrix`` works under the short public name. sympy still loads only inside
 the functions.
 
 Examples

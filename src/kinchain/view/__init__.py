@@ -74,7 +74,7 @@ def _trajectory(robot, trajectory, degrees: bool) -> dict | None:
     return {"t": t.tolist(), "q": qs.tolist()}
 
 
-def html(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = False) -> str:
+def html(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = False, scene=None) -> str:
     """One self-contained HTML page showing `robot`, with sliders, live T6 and playback.
 
     Parameters
@@ -90,6 +90,13 @@ def html(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = 
         own time ``t``; plain rows at 30 per second). The tool's path is drawn.
     degrees : bool
         Revolute entries of `q` and `trajectory` are in degrees (default False).
+    scene : kinchain.collision.Scene, optional
+        A collision scene of `robot`: its obstacles are drawn, check boxes show
+        the robot's collision geometry and its sphere model, and the page checks
+        the sphere model itself as the sliders move (or a trajectory plays),
+        drawing the links in collision red and naming the colliding pairs. It
+        checks what ``scene.in_collision`` checks (same spheres, padding,
+        obstacles and pairs); the page stays one offline file.
 
     Returns
     -------
@@ -99,7 +106,7 @@ def html(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = 
     Raises
     ------
     ValueError
-        `q` or `trajectory` of the wrong shape or not finite.
+        `q` or `trajectory` of the wrong shape or not finite; a `scene` built for another robot.
     ModuleNotFoundError
         The renderer is not installed: ``pip install "kinchain[view]"``.
 
@@ -119,10 +126,11 @@ def html(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = 
         q0 = np.array(tr["q"][0])
     else:
         q0 = np.array(robot.configs.get("home", np.zeros(robot.n)), dtype=float)
-    return render(page_data(robot, q0, tr), title=f"kinchain view: {robot.name or 'robot'}")
+    return render(page_data(robot, q0, tr, scene), title=f"kinchain view: {robot.name or 'robot'}")
 
 
-def save(robot, path, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = False) -> pathlib.Path:
+def save(robot, path, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = False,
+         scene=None) -> pathlib.Path:
     """Write `html` (same parameters) to `path`; returns the path.
 
     Examples
@@ -135,7 +143,7 @@ def save(robot, path, q: ArrayLike | None = None, *, trajectory=None, degrees: b
     True
     """
     path = pathlib.Path(os.fspath(path))
-    path.write_text(html(robot, q, trajectory=trajectory, degrees=degrees), encoding="utf-8")
+    path.write_text(html(robot, q, trajectory=trajectory, degrees=degrees, scene=scene), encoding="utf-8")
     return path
 
 
@@ -179,7 +187,8 @@ class Page:
         return f"<kinchain.view.Page: {len(self.html)} characters>"
 
 
-def show(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = False, height: int = 560) -> Page:
+def show(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = False, height: int = 560,
+         scene=None) -> Page:
     """The page for a notebook: as the last expression of a cell it displays inline.
 
     Works in JupyterLab, classic Notebook, VS Code and Colab without any
@@ -188,7 +197,7 @@ def show(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = 
 
     Parameters
     ----------
-    robot, q, trajectory, degrees
+    robot, q, trajectory, degrees, scene
         As for `html`.
     height : int
         Height of the inline frame in pixels (default 560).
@@ -200,4 +209,4 @@ def show(robot, q: ArrayLike | None = None, *, trajectory=None, degrees: bool = 
     >>> shown._repr_html_().startswith('<iframe class="kinchain-view" srcdoc="&lt;!DOCTYPE html&gt;')
     True
     """
-    return Page(html(robot, q, trajectory=trajectory, degrees=degrees), height=height)
+    return Page(html(robot, q, trajectory=trajectory, degrees=degrees, scene=scene), height=height)

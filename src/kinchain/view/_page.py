@@ -17,7 +17,7 @@ import re
 
 import numpy as np
 
-__all__ = ["page_data", "render", "renderer_files"]
+__all__ = ["mesh_payload", "page_data", "render", "renderer_files", "rows16"]
 
 HERE = pathlib.Path(__file__).resolve().parent
 MESH_FORMATS = {".stl": "stl", ".obj": "obj", ".dae": "dae"}
@@ -39,7 +39,7 @@ def renderer_files() -> tuple[pathlib.Path, pathlib.Path]:
     return bundle, licence
 
 
-def _rows(M) -> list:
+def rows16(M) -> list:
     """A (4, 4) matrix as 16 row-major floats (json writes repr: 17 significant digits)."""
     return [float(x) for x in np.asarray(M, dtype=float).reshape(-1)]
 
@@ -66,8 +66,8 @@ def slider_ranges(robot, size: float) -> np.ndarray:
 
 
 def _chain(ch) -> dict:
-    return {"base": _rows(ch.base), "tool": _rows(ch.tool), "pre": [_rows(M) for M in ch.pre],
-            "post": [_rows(M) for M in ch.post], "axis": ch.axis.tolist(), "prismatic": ch.prismatic.tolist(),
+    return {"base": rows16(ch.base), "tool": rows16(ch.tool), "pre": [rows16(M) for M in ch.pre],
+            "post": [rows16(M) for M in ch.post], "axis": ch.axis.tolist(), "prismatic": ch.prismatic.tolist(),
             "qoffset": ch.qoffset.tolist(), "coupling": None if ch.coupling is None else ch.coupling.tolist()}
 
 
@@ -90,7 +90,8 @@ def _dh_table(robot) -> dict | None:
             "rows": rows}
 
 
-def _mesh_payload(v) -> dict | None:
+def mesh_payload(v) -> dict | None:
+    """A mesh file of a `Visual` or `Collision`, inlined for the page (None: a primitive, or not drawable)."""
     if v.geometry != "mesh" or not v.mesh_found or not v.mesh:
         return None
     fmt = MESH_FORMATS.get(os.path.splitext(v.mesh)[1].lower())
@@ -107,17 +108,17 @@ def _visuals(robot) -> list:
     last = robot.chain.n_motions
     for v in getattr(robot, "visuals", ()):
         frame = last if v.frame == -1 else int(v.frame)
-        mesh = _mesh_payload(v)
+        mesh = mesh_payload(v)
         if v.geometry == "mesh" and mesh is None:
             continue   # unresolved or unsupported mesh: the stick figure stays visible (see page_data)
-        out.append({"link": v.link, "name": v.name, "frame": frame, "T": _rows(v.T_frame_visual),
+        out.append({"link": v.link, "name": v.name, "frame": frame, "T": rows16(v.T_frame_visual),
                     "geometry": v.geometry, "size": [float(s) for s in v.size],
                     "rgba": None if v.rgba is None else [float(c) for c in v.rgba], "mesh": mesh})
     return out
 
 
-def page_data(robot, q: np.ndarray, trajectory: dict | None) -> dict:
-    """The JSON blob the page's script reads (`kinchain.js`)."""
+def page_data(robot, q: np.ndarray, trajectory: dict | None, scene=None) -> dict:
+    """The JSON blob the page's scripts read (`kinchain.js`; `scene.js` its ``scene`` entry)."""
     size = reach(robot)
     visuals = _visuals(robot)
     n_declared = len(getattr(robot, "visuals", ()))
@@ -133,7 +134,13 @@ def page_data(robot, q: np.ndarray, trajectory: dict | None) -> dict:
         "stick": not visuals or len(visuals) < n_declared,
         "trajectory": trajectory,
         "ik": {"tolPos": IK_TOL_POS, "tolRot": IK_TOL_ROT},
+        "scene": None if scene is None else _scene_data(scene, robot),
     }
+
+
+def _scene_data(scene, robot) -> dict:
+    from ._scene import scene_data
+    return scene_data(scene, robot)
 
 
 def _script_safe(text: str) -> str:
@@ -155,6 +162,9 @@ def render(data: dict, title: str) -> str:
                     + licence_text.replace("*/", "* /") + "*/\n" + _script_safe(bundle.read_text(encoding="utf-8")),
         "DATA": blob.replace("<", "\\u003c"),    # JSON has "<" only inside strings: no "</script", no "<!--"
         "JS": _script_safe((HERE / "kinchain.js").read_text(encoding="utf-8")),
+        # the collision scene's script only where there is a scene (pages without one stay as small)
+        "SCENE": "<script>\n" + _script_safe((HERE / "scene.js").read_text(encoding="utf-8")) + "\n</script>"
+                 if data.get("scene") else "",
     }
     template = (HERE / "page.html").read_text(encoding="utf-8")
     return re.sub(r"\{\{KC_([A-Z]+)\}\}", lambda m: parts[m.group(1)], template)

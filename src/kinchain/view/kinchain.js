@@ -157,31 +157,48 @@
     const col = new THREE.Color(v.rgba[0], v.rgba[1], v.rgba[2]);
     return material(col, v.rgba[3] < 1 ? { transparent: true, opacity: v.rgba[3] } : {});
   }
+  let meshCount = 0;
   function meshGeometry(mesh) {
+    const id = meshCount++;
     const json = { type: "_meshfile_geometry", format: mesh.format, uuid: THREE.MathUtils.generateUUID() };
     if (mesh.base64 !== undefined) {
       const bin = atob(mesh.base64), bytes = new Uint8Array(bin.length);
       for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
       json.data = bytes;
     } else json.data = mesh.text;
-    const path = "/kinchain_meshes/" + visuals.length;
+    const path = "/kinchain_meshes/" + id;
     viewer.handle_command({ type: "set_object", path: path, object: {
       metadata: { version: 4.5, type: "Object" }, geometries: [json],
-      materials: [{ uuid: "kc-mat-" + visuals.length, type: "MeshLambertMaterial", color: 0xb0b0b8 }],
-      object: { uuid: THREE.MathUtils.generateUUID(), type: "Mesh", geometry: json.uuid, material: "kc-mat-" + visuals.length },
+      materials: [{ uuid: "kc-mat-" + id, type: "MeshLambertMaterial", color: 0xb0b0b8 }],
+      object: { uuid: THREE.MathUtils.generateUUID(), type: "Mesh", geometry: json.uuid, material: "kc-mat-" + id },
     } });
     const node = viewer.scene_tree.find(path.split("/").filter(Boolean).concat(["<object>"]));
     const geometry = node.object.geometry;
     viewer.handle_command({ type: "delete", path: path });
     return geometry;
   }
-  for (const v of D.visuals) {
+  // a capsule along z: radius r, straight part of length h (a lathe of its outline about y, turned onto z)
+  function capsuleGeometry(r, h) {
+    const pts = [];
+    for (let k = 0; k <= 12; k++) { const a = -Math.PI / 2 + Math.PI / 2 * k / 12; pts.push(new THREE.Vector2(r * Math.cos(a), -h / 2 + r * Math.sin(a))); }
+    for (let k = 0; k <= 12; k++) { const a = Math.PI / 2 * k / 12; pts.push(new THREE.Vector2(r * Math.cos(a), h / 2 + r * Math.sin(a))); }
+    return new THREE.LatheGeometry(pts, 32);
+  }
+  // {geom, pre} for a visual or collision entry (box, cylinder, sphere, capsule, mesh); null when not drawable
+  function shapeGeometry(v) {
     let geom, pre = new THREE.Matrix4();
     if (v.geometry === "box") { geom = new THREE.BoxGeometry(v.size[0], v.size[1], v.size[2]); }
     else if (v.geometry === "cylinder") { geom = new THREE.CylinderGeometry(v.size[0], v.size[0], v.size[1], 32); pre.makeRotationX(Math.PI / 2); }
+    else if (v.geometry === "capsule") { geom = capsuleGeometry(v.size[0], v.size[1]); pre.makeRotationX(Math.PI / 2); }
     else if (v.geometry === "sphere") { geom = new THREE.SphereGeometry(v.size[0], 32, 16); }
-    else { try { geom = meshGeometry(v.mesh); } catch (e) { console.error("kinchain: mesh not drawn", e); continue; }
+    else { try { geom = meshGeometry(v.mesh); } catch (e) { console.error("kinchain: mesh not drawn", e); return null; }
       pre.makeScale(v.size[0], v.size[1], v.size[2]); }
+    return { geom: geom, pre: pre };
+  }
+  for (const v of D.visuals) {
+    const shape = shapeGeometry(v);
+    if (!shape) continue;
+    const geom = shape.geom, pre = shape.pre;
     const obj = new THREE.Mesh(geom, visualMaterial(v));
     const holder = new THREE.Group(); holder.add(obj);
     obj.matrixAutoUpdate = false; obj.matrix.copy(pre);
@@ -278,10 +295,12 @@
       outputs[i].textContent = D.revolute[i] ? (q[i] * DEG).toFixed(2) + "\u00b0" : q[i].toFixed(4) + " " + D.unit;
     }
   }
+  const updateHooks = [];            // functions (fk, q) run after every redraw (scene.js: the collision check)
   function update(moveSliders) {
     fk = fkAll(q);
     if (moveSliders) sliders.forEach((s, i) => { s.value = String(toSlider(i, q[i])); });
     draw(); readout();
+    for (const h of updateHooks) h(fk, q);
     viewer.render();                 // redraw now (meshcat would on the next animation frame)
   }
 
@@ -577,6 +596,10 @@
     viewer.controls.update();
   })();
 
+  // what the page's other scripts (scene.js) build on; not a public API
+  api._ext = { D: D, THREE: THREE, root: root, viewer: viewer, material: material, setMatrix: setMatrix, mul: mul,
+    fkAll: fkAll, shapeGeometry: shapeGeometry, visuals: visuals, L: L, updateHooks: updateHooks,
+    refresh: () => update(false) };
   update(true);
   api.readyMs = performance.now();
   api.ready = true;

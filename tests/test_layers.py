@@ -22,6 +22,7 @@ LAYERS = {
     "kinchain.robot.chain": 3,
     "kinchain.robot._jit": 3,
     "kinchain.robot.visual": 3,
+    "kinchain.robot.collision_geometry": 4,   # Collision shares Visual's field checks
     "kinchain.robot.fk": 4,
     "kinchain.robot.dh": 4,   # DH tables from a chain (works on Chain, returns Link rows)
     "kinchain.robot._kernels": 4,
@@ -39,6 +40,7 @@ LAYERS = {
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
     "kinchain.workspace": 9,
+    "kinchain.collision": 9,  # Scene (robot + obstacles + allowed pairs), sphere fit, kernels, exact tier (coal)
     "kinchain.plot": 10,
     "kinchain.view": 10,
     "kinchain.cli": 11,
@@ -53,7 +55,8 @@ ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.traj"),
 }
 HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro", "meshcat", "playwright", "IPython",
-         "dask", "distributed")
+         "dask", "distributed",
+         "trimesh", "coal", "pinocchio")
 
 
 def _module_name(path: pathlib.Path) -> str:

@@ -159,7 +159,7 @@ def test_missing_meshes_give_one_warning_and_keep_the_uri(urdf_dir, monkeypatch)
         warnings.simplefilter("always")
         robot = load_robot(urdf_dir / "kuka_iiwa.urdf")
     assert len(caught) == 1 and caught[0].category is URDFWarning
-    assert str(caught[0].message).startswith("kuka_iiwa.urdf: 8 mesh file(s) not found (meshes/link_0.obj, ")
+    assert str(caught[0].message).startswith("kuka_iiwa.urdf: 16 mesh file(s) not found (meshes/link_0.obj, ")
     meshes = [v for v in robot.visuals if v.geometry == "mesh"]
     assert len(meshes) == 8 and not any(v.mesh_found for v in meshes)
     assert meshes[0].mesh == "meshes/link_0.obj"             # as written; relative to the file, which has none

@@ -31,8 +31,8 @@ from . import se3, so3
 __version__ = "0.2.0.dev0"
 
 __all__ = ["so3", "se3", "FrameTree", "UnknownFrameError", "Link", "SerialRobot", "IKResult",
-           "IKSolutions", "JointLimitWarning", "Visual", "load_robot", "models", "traj", "plot", "io", "symbolic",
-           "view", "workspace", "__version__"]
+           "IKSolutions", "JointLimitWarning", "Visual", "Collision", "load_robot", "models", "traj", "plot", "io",
+           "symbolic", "view", "collision", "workspace", "__version__"]
 
 # Names re-exported from a submodule: name -> (module, attribute); resolved on first access.
 # Submodules themselves need no entry: any public `kinchain.<name>` module is found by name.
@@ -45,6 +45,7 @@ _LAZY = {
     "IKResult": ("kinchain.robot.ik", "IKResult"),
     "IKSolutions": ("kinchain.robot.analytic", "IKSolutions"),
     "Visual": ("kinchain.robot.visual", "Visual"),
+    "Collision": ("kinchain.robot.collision_geometry", "Collision"),
     "load_robot": ("kinchain.io", "load_robot"),
 }
 

@@ -47,8 +47,8 @@ def warn_once(notes, xacro, missing, src, stacklevel):
         parts.append(f"ignored leftover xacro: {', '.join(dict.fromkeys(xacro))}")
     if missing:
         shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
-        parts.append(f"{len(missing)} mesh file(s) not found ({shown}); robot.visuals keeps the URIs "
-                     "(pass `package_dirs`)")
+        parts.append(f"{len(missing)} mesh file(s) not found ({shown}); robot.visuals and robot.collisions keep "
+                     "the URIs (pass `package_dirs`)")
     if parts:
         warnings.warn(f"{src}: " + "; ".join(parts) + ".", URDFWarning, stacklevel=stacklevel)
 

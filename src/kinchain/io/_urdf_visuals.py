@@ -1,10 +1,12 @@
-"""``robot.visuals`` of a URDF robot: each ``<visual>`` of the links on (or hanging off) the chain.
+"""``robot.visuals`` and ``robot.collisions`` of a URDF robot: each ``<visual>`` / ``<collision>`` of the
+links on (or hanging off) the chain.
 
 Every link of the chain gets the chain frame it moves with (``fk_all`` index)
 and its fixed pose in that frame. Links attached to the chain through joints
 that are not on it (fixed ones, and moving ones such as the Panda's fingers
 when the chain ends at the hand) are placed with those joints at 0, clipped
-into their limits. Mesh files are only looked up, never read.
+into their limits. Mesh files are only looked up, never read. A file without
+any ``<collision>`` gets its visuals as collision geometry (one note in the load's warning).
 """
 
 from __future__ import annotations
@@ -15,12 +17,13 @@ import numpy as np
 
 from .. import se3
 from ..robot.chain import joint_motion
+from ..robot.collision_geometry import Collision
 from ..robot.visual import Visual
 from ._errors import URDFError
 from ._packages import resolve_uri, search_dirs
 from ._xml import numbers, origin
 
-__all__ = ["chain_visuals"]
+__all__ = ["chain_visuals", "chain_geometry"]
 
 _MOVING = ("revolute", "continuous", "prismatic")
 
@@ -58,7 +61,10 @@ def _off_chain(tree, steps, frames):
             moves.append((tree.up[link], True))
         for j, inv in moves:
             other = j.parent if inv else j.child
-            if j.name in on_path or other in frames or j.origin is None or j.broken is not None:
+            # a broken fixed joint with a readable origin still places its child (e.g. a fixed joint that
+            # "mimics", MotionBenchMaker's Panda finger): only the origin of a fixed joint matters
+            if j.name in on_path or other in frames or j.origin is None or (j.broken is not None
+                                                                            and j.type != "fixed"):
                 continue
             M = np.eye(4)
             if j.type in _MOVING:
@@ -81,12 +87,15 @@ def _materials(root, src):
 
 
 def _geometry(vis, src, where):
-    """(geometry, size, mesh URI or None) of a <visual>; URDFError when unreadable."""
+    """(geometry, size, mesh URI or None) of a <visual> or <collision>; URDFError when unreadable."""
     geo = vis.find("geometry")
     shape = None if geo is None else next((c for c in geo if isinstance(c.tag, str)), None)
     if shape is None:
-        raise URDFError(f"{src}: {where}: <visual> has no <geometry>.")
+        raise URDFError(f"{src}: {where}: <{vis.tag}> has no <geometry>.")
     kind = shape.tag
+    if kind == "capsule" and vis.tag == "collision":   # Gazebo/Drake/Bullet extension: radius, length (cylinder part)
+        return "capsule", (float(numbers(shape, "radius", 1, None, src, where)[0]),
+                           float(numbers(shape, "length", 1, None, src, where)[0])), None
     if kind == "box":
         return "box", tuple(numbers(shape, "size", 3, None, src, where)), None
     if kind == "cylinder":
@@ -101,7 +110,8 @@ def _geometry(vis, src, where):
         raw = (shape.get("scale") or "1 1 1").split()
         scale = numbers(shape, "scale", 3, (1.0, 1.0, 1.0), src, where) if len(raw) != 1 else [float(raw[0])] * 3
         return "mesh", tuple(float(v) for v in scale), uri
-    raise URDFError(f"{src}: {where}: geometry <{kind}> is not box, cylinder, sphere or mesh.")
+    extra = ", capsule" if vis.tag == "collision" else ""
+    raise URDFError(f"{src}: {where}: geometry <{kind}> is not box, cylinder, sphere{extra} or mesh.")
 
 
 def _rgba(vis, materials, src, where):
@@ -116,33 +126,53 @@ def _rgba(vis, materials, src, where):
 
 def chain_visuals(root, tree, steps, base, chain, src, base_dir, package_dirs):
     """(visuals, missing mesh URIs); unreadable <visual>s go into ``tree.notes``."""
+    visuals, _, missing = chain_geometry(root, tree, steps, base, chain, src, base_dir, package_dirs)
+    return visuals, missing
+
+
+def chain_geometry(root, tree, steps, base, chain, src, base_dir, package_dirs):
+    """(visuals, collisions, missing mesh URIs); unreadable elements go into ``tree.notes``.
+
+    Without any ``<collision>`` element on the placed links, the collisions are the visuals
+    (and ``tree.notes`` says so once).
+    """
     frames = _chain_frames(steps, base, chain)
     _off_chain(tree, steps, frames)
     materials = _materials(root, src)
     dirs = search_dirs(package_dirs)
-    visuals, missing = [], []
-    for link, el in tree.links.items():
-        if link not in frames:
-            continue
-        k, T_frame_link = frames[link]
-        for i, vis in enumerate(el.findall("visual")):
-            where = f"link {link!r}"
-            try:
-                T_link_visual = origin(vis, src, where)
-                geometry, size, uri = _geometry(vis, src, where)
-                rgba = _rgba(vis, materials, src, where)
-            except URDFError as exc:
-                msg = str(exc)[len(src) + 2:].split(": ", 1)[-1].rstrip(".")
-                tree.notes[f"link {link!r} <visual> {i + 1}"] = f"link {link!r} <visual> {i + 1}: {msg}, ignored"
-                continue
-            mesh, found = None, False
-            if uri is not None:
-                path = resolve_uri(uri, base_dir, dirs)
-                found = path is not None and os.path.isfile(path)
-                mesh = path if found else uri
-                if not found:
-                    missing.append(uri)
-            visuals.append(Visual(link=link, frame=k, T_frame_visual=T_frame_link @ T_link_visual,
-                                  origin=T_link_visual, geometry=geometry, size=size, mesh=mesh, mesh_found=found,
-                                  rgba=rgba, name=vis.get("name")))
-    return visuals, missing
+    out: dict = {"visual": [], "collision": []}
+    missing: list = []
+    placed = [(link, el) for link, el in tree.links.items() if link in frames]
+    has_collision = any(el.find("collision") is not None for _, el in placed)
+    for tag in ("visual", "collision") if has_collision else ("visual",):
+        for link, el in placed:
+            k, T_frame_link = frames[link]
+            for i, vis in enumerate(el.findall(tag)):
+                where = f"link {link!r}"
+                try:
+                    T_link_el = origin(vis, src, where)
+                    geometry, size, uri = _geometry(vis, src, where)
+                    rgba = _rgba(vis, materials, src, where) if tag == "visual" else None
+                except URDFError as exc:
+                    msg = str(exc)[len(src) + 2:].split(": ", 1)[-1].rstrip(".")
+                    tree.notes[f"link {link!r} <{tag}> {i + 1}"] = f"link {link!r} <{tag}> {i + 1}: {msg}, ignored"
+                    continue
+                mesh, found = None, False
+                if uri is not None:
+                    path = resolve_uri(uri, base_dir, dirs)
+                    found = path is not None and os.path.isfile(path)
+                    mesh = path if found else uri
+                    if not found and uri not in missing:
+                        missing.append(uri)
+                common = dict(link=link, frame=k, origin=T_link_el, geometry=geometry, size=size, mesh=mesh,
+                              mesh_found=found, name=vis.get("name"))
+                out[tag].append(Visual(T_frame_visual=T_frame_link @ T_link_el, rgba=rgba, **common)
+                                if tag == "visual" else Collision(T_frame_collision=T_frame_link @ T_link_el,
+                                                                  **common))
+    collisions = out["collision"]
+    if not has_collision and out["visual"]:
+        collisions = [Collision(link=v.link, frame=v.frame, T_frame_collision=v.T_frame_visual, origin=v.origin,
+                                geometry=v.geometry, size=v.size, mesh=v.mesh, mesh_found=v.mesh_found, name=v.name)
+                      for v in out["visual"]]
+        tree.notes["<collision>"] = "no <collision> elements: robot.collisions are the <visual> geometry"
+    return out["visual"], collisions, missing

@@ -94,7 +94,7 @@ def load_urdf(path, base: str | None = None, tip: str | None = None, *, package_
         Built with `SerialRobot.from_chain`: joint names, limits (continuous
         joints unlimited) and mimic couplings from the file, unit "m",
         ``configs["home"]`` = zero clipped into the limits, ``visuals`` (see
-        docs/urdf.md#visual-geometry).
+        docs/urdf.md#visual-geometry) and ``collisions`` (docs/collision.md).
 
     Raises
     ------
@@ -167,13 +167,13 @@ def from_urdf_string(text: str | bytes, base: str | None = None, tip: str | None
         chain, qlim, names = _compile(steps, tree.joints, src)
     except URDFError as exc:
         raise with_context(exc, tree.notes, tree.xacro) from None
-    from ._urdf_visuals import chain_visuals
+    from ._urdf_visuals import chain_geometry
 
-    visuals, missing = chain_visuals(root, tree, steps, base, chain, src, base_dir, package_dirs)
+    visuals, collisions, missing = chain_geometry(root, tree, steps, base, chain, src, base_dir, package_dirs)
     warn_once(tree.notes, tree.xacro, missing, src, _stacklevel + 1)
     home = np.clip(np.zeros(len(names)), qlim[:, 0], qlim[:, 1])
     return SerialRobot.from_chain(chain, qlim=qlim, joint_names=names, name=root.get("name") or "", unit="m",
-                                  configs={"home": home}, visuals=visuals)
+                                  configs={"home": home}, visuals=visuals, collisions=collisions)
 
 
 def _read_joint(el, link_names, src, maybe_xacro=True):

@@ -23,6 +23,7 @@ from . import jacobian as _jacobian
 from .chain import Chain, chain_from_dh
 from .dh import dh_from_chain
 from .link import Link
+from .collision_geometry import Collision, check_collisions
 from .visual import Visual, check_visuals
 
 __all__ = ["SerialRobot", "JointLimitWarning"]
@@ -61,7 +62,7 @@ class SerialRobot:
     """
 
     __slots__ = ("_chain", "_links", "_convention", "_name", "_unit", "_qlim",
-                 "_joint_names", "_configs", "_visuals", "_frozen", "_packed", "_qshape", "__weakref__")
+                 "_joint_names", "_configs", "_visuals", "_collisions", "_frozen", "_packed", "_qshape", "__weakref__")
     # the slots' types, for mypy (set once in _setup through object.__setattr__)
     _chain: Chain
     _links: tuple[Link, ...] | None
@@ -72,6 +73,7 @@ class SerialRobot:
     _joint_names: tuple[str, ...]
     _configs: Mapping[str, np.ndarray]
     _visuals: tuple[Visual, ...]
+    _collisions: tuple[Collision, ...]
     _frozen: bool
     _packed: np.ndarray
     _qshape: tuple[int, ...]
@@ -96,10 +98,11 @@ class SerialRobot:
     @classmethod
     def from_chain(cls, chain: Chain, *, qlim: ArrayLike | None = None, joint_names: Sequence[str] | None = None,
                    name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None,
-                   visuals: Sequence[Visual] = ()) -> "SerialRobot":
+                   visuals: Sequence[Visual] = (), collisions: Sequence[Collision] = ()) -> "SerialRobot":
         """Build a robot directly from a compiled `Chain` (URDF import, conversions).
 
-        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`.
+        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`,
+        `collisions` (`kinchain.Collision`) as `robot.collisions`.
 
         Examples
         --------
@@ -119,7 +122,7 @@ class SerialRobot:
             raise ValueError(f"`qlim` must have shape ({n}, 2); got {qlim.shape}.")
         names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
         self = object.__new__(cls)
-        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals)
+        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals, collisions)
         return self
 
     @classmethod
@@ -151,7 +154,7 @@ class SerialRobot:
         return robot_from_rows(rows, convention=convention, angles=angles, unit=unit, base=base,
                                tool=tool, name=name, configs=configs)
 
-    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=()):
+    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=(), collisions=()):
         set_ = object.__setattr__
         if not isinstance(name, str):
             raise TypeError(f"`name` must be a str; got {type(name).__name__}.")
@@ -170,9 +173,11 @@ class SerialRobot:
             v.setflags(write=False)
             cfg[str(key)] = v
         visuals = check_visuals(visuals, chain.n_motions + 1)
+        collisions = check_collisions(collisions, chain.n_motions + 1)
         for attr, val in (("_chain", chain), ("_links", links), ("_convention", convention), ("_name", name),
                           ("_unit", unit), ("_qlim", qlim), ("_joint_names", names),
                           ("_configs", types.MappingProxyType(cfg)), ("_visuals", visuals),
+                          ("_collisions", collisions),
                           ("_packed", _fk.pack(chain, qlim)),
                           ("_qshape", (n,)), ("_frozen", True)):
             set_(self, attr, val)
@@ -182,7 +187,7 @@ class SerialRobot:
 
     def __reduce__(self):  # pickle / copy / multiprocessing: rebuild through _setup
         return (_restore, (self._chain, self._qlim, self._joint_names, self._name, self._unit, dict(self._configs),
-                           self._links, self._convention, self._visuals))
+                           self._links, self._convention, self._visuals, self._collisions))
 
     # -- description -------------------------------------------------------
     @property
@@ -235,6 +240,21 @@ class SerialRobot:
         World pose at q: ``robot.fk_all(q)[..., v.frame, :, :] @ v.T_frame_visual`` (docs/urdf.md#visual-geometry).
         """
         return self._visuals
+
+    @property
+    def collisions(self) -> tuple[Collision, ...]:
+        """Collision geometry (`kinchain.Collision`): one per URDF ``<collision>``; ``()`` for DH robots.
+
+        World pose at q: ``robot.fk_all(q)[..., c.frame, :, :] @ c.T_frame_collision``; `kinchain.collision`
+        builds its checks from these (docs/collision.md).
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> models.puma560().collisions
+        ()
+        """
+        return self._collisions
 
     @property
     def revolute(self) -> np.ndarray:
@@ -750,9 +770,9 @@ class SerialRobot:
                    configs=robot.configs)
 
 
-def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=()) -> SerialRobot:
+def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=(), collisions=()) -> SerialRobot:
     robot = object.__new__(SerialRobot)
-    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention, visuals)
+    robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention, visuals, collisions)
     return robot
 
 

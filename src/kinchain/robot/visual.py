@@ -17,7 +17,6 @@ import numpy as np
 __all__ = ["GEOMETRIES", "Visual", "check_visuals"]
 
 GEOMETRIES = ("box", "cylinder", "sphere", "mesh")
-_SIZE_LEN = {"box": 3, "cylinder": 2, "sphere": 1, "mesh": 3}
 
 
 def _pose(T, name: str) -> np.ndarray:
@@ -28,6 +27,37 @@ def _pose(T, name: str) -> np.ndarray:
         raise ValueError(f"`{name}` must be finite.")
     arr.setflags(write=False)
     return arr
+
+
+_SIZE_LEN = {"box": 3, "cylinder": 2, "sphere": 1, "capsule": 2, "mesh": 3}
+
+
+def validate_attached(obj, pose_field: str, geometries: Sequence[str]) -> None:
+    """Normalise and check the fields `Visual` and `kinchain.Collision` share (in place on a frozen dataclass)."""
+    set_ = object.__setattr__
+    if obj.geometry not in geometries:
+        raise ValueError(f"`geometry` must be one of {', '.join(map(repr, geometries))}; got {obj.geometry!r}.")
+    if isinstance(obj.frame, bool) or not isinstance(obj.frame, (int, np.integer)):
+        raise TypeError(f"`frame` must be an int; got {type(obj.frame).__name__}.")
+    set_(obj, "frame", int(obj.frame))
+    set_(obj, pose_field, _pose(getattr(obj, pose_field), pose_field))
+    set_(obj, "origin", _pose(obj.origin, "origin"))
+    size = tuple(float(v) for v in obj.size)
+    if len(size) != _SIZE_LEN[obj.geometry]:
+        raise ValueError(f"`size` of a {obj.geometry} must have {_SIZE_LEN[obj.geometry]} numbers; got {size!r}.")
+    set_(obj, "size", size)
+    if obj.geometry != "mesh" and (obj.mesh is not None or obj.mesh_found):
+        raise ValueError(f"a {obj.geometry} has no `mesh`; got mesh={obj.mesh!r}, mesh_found={obj.mesh_found}.")
+    set_(obj, "mesh_found", bool(obj.mesh_found))
+
+
+def fields_equal(a, b):
+    """Dataclass equality with array fields compared by value (NotImplemented for another type)."""
+    if type(a) is not type(b):
+        return NotImplemented
+    return all(np.array_equal(getattr(a, f.name), getattr(b, f.name))
+               if isinstance(getattr(a, f.name), np.ndarray) else getattr(a, f.name) == getattr(b, f.name)
+               for f in dataclasses.fields(a))
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,34 +113,15 @@ class Visual:
     name: str | None = None
 
     def __post_init__(self):
-        set_ = object.__setattr__
-        if self.geometry not in GEOMETRIES:
-            raise ValueError(f"`geometry` must be one of {', '.join(map(repr, GEOMETRIES))}; got {self.geometry!r}.")
-        if isinstance(self.frame, bool) or not isinstance(self.frame, (int, np.integer)):
-            raise TypeError(f"`frame` must be an int; got {type(self.frame).__name__}.")
-        set_(self, "frame", int(self.frame))
-        set_(self, "T_frame_visual", _pose(self.T_frame_visual, "T_frame_visual"))
-        set_(self, "origin", _pose(self.origin, "origin"))
-        size = tuple(float(v) for v in self.size)
-        if len(size) != _SIZE_LEN[self.geometry]:
-            raise ValueError(f"`size` of a {self.geometry} must have {_SIZE_LEN[self.geometry]} numbers; "
-                             f"got {size!r}.")
-        set_(self, "size", size)
+        validate_attached(self, "T_frame_visual", GEOMETRIES)
         if self.rgba is not None:
             rgba = tuple(float(v) for v in self.rgba)
             if len(rgba) != 4:
                 raise ValueError(f"`rgba` must have 4 numbers; got {rgba!r}.")
-            set_(self, "rgba", rgba)
-        if self.geometry != "mesh" and (self.mesh is not None or self.mesh_found):
-            raise ValueError(f"a {self.geometry} has no `mesh`; got mesh={self.mesh!r}, mesh_found={self.mesh_found}.")
-        set_(self, "mesh_found", bool(self.mesh_found))
+            object.__setattr__(self, "rgba", rgba)
 
     def __eq__(self, other):
-        if not isinstance(other, Visual):
-            return NotImplemented
-        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name))
-                   if isinstance(getattr(self, f.name), np.ndarray) else getattr(self, f.name) == getattr(other, f.name)
-                   for f in dataclasses.fields(self))
+        return fields_equal(self, other)
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -125,15 +136,20 @@ def check_visuals(visuals: Sequence[Visual], n_frames: int) -> tuple[Visual, ...
     >>> [w.frame for w in check_visuals([v], n_frames=3)]
     [2]
     """
-    if isinstance(visuals, (str, bytes)):
-        raise TypeError("`visuals` must be a sequence of kinchain.Visual; got a string.")
+    return check_attached(visuals, n_frames, Visual, "visuals")
+
+
+def check_attached(items, n_frames: int, cls, what: str) -> tuple:
+    """`items` (each a `cls`) as a tuple with ``frame`` normalised into ``0 .. n_frames - 1``."""
+    if isinstance(items, (str, bytes)):
+        raise TypeError(f"`{what}` must be a sequence of kinchain.{cls.__name__}; got a string.")
     out = []
-    for i, v in enumerate(visuals):
-        if not isinstance(v, Visual):
-            raise TypeError(f"`visuals[{i}]` must be a kinchain.Visual; got {type(v).__name__}.")
+    for i, v in enumerate(items):
+        if not isinstance(v, cls):
+            raise TypeError(f"`{what}[{i}]` must be a kinchain.{cls.__name__}; got {type(v).__name__}.")
         frame = v.frame + n_frames if v.frame < 0 else v.frame
         if not 0 <= frame < n_frames:
-            raise ValueError(f"`visuals[{i}]` (link {v.link!r}) has frame {v.frame}; the robot has frames "
+            raise ValueError(f"`{what}[{i}]` (link {v.link!r}) has frame {v.frame}; the robot has frames "
                              f"0..{n_frames - 1}.")
         out.append(v if frame == v.frame else dataclasses.replace(v, frame=frame))
     return tuple(out)

@@ -40,7 +40,10 @@ LAYERS = {
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
     "kinchain.workspace": 9,
-    "kinchain.collision": 9,  # Scene (robot + obstacles + allowed pairs), sphere fit, kernels, exact tier (coal)
+    "kinchain.collision": 9.9,  # the package: Scene, allowed_collisions, SRDF; private sphere fit, kernels, coal
+    "kinchain.collision.srdf": 9.1,     # AllowedCollisions, read_srdf
+    "kinchain.collision.scene": 9.2,    # Scene (robot + obstacles + allowed pairs)
+    "kinchain.collision.allowed": 9.3,  # allowed_collisions samples a Scene
     "kinchain.plot": 10,
     "kinchain.view": 10,
     "kinchain.cli": 11,

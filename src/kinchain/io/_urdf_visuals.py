@@ -175,4 +175,25 @@ def chain_geometry(root, tree, steps, base, chain, src, base_dir, package_dirs):
                                 geometry=v.geometry, size=v.size, mesh=v.mesh, mesh_found=v.mesh_found, name=v.name)
                       for v in out["visual"]]
         tree.notes["<collision>"] = "no <collision> elements: robot.collisions are the <visual> geometry"
-    return out["visual"], collisions, missing
+    return out["visual"], _with_parents(tree, collisions), missing
+
+
+def _with_parents(tree, collisions):
+    """Each Collision with ``parent`` = its nearest URDF ancestor that has collision geometry too."""
+    import dataclasses
+
+    having = {c.link for c in collisions}
+    out = []
+    for c in collisions:
+        link, seen = c.link, {c.link}
+        parent = None
+        while link in tree.up:
+            link = tree.up[link].parent
+            if link in seen:
+                break
+            seen.add(link)
+            if link in having:
+                parent = link
+                break
+        out.append(dataclasses.replace(c, parent=parent))
+    return out

@@ -52,6 +52,10 @@ class Collision:
         True when `mesh` is an existing file (always False for primitives).
     name : str or None
         The ``<collision name="...">``, if any.
+    parent : str or None
+        The nearest link toward the URDF root that has collision geometry too (through links
+        without any, such as the Panda's ``panda_link8``); None for the root. Links joined this way
+        count as adjacent: a collision scene never checks them against each other (MoveIt's rule).
 
     Examples
     --------
@@ -72,6 +76,7 @@ class Collision:
     mesh: str | None
     mesh_found: bool
     name: str | None = None
+    parent: str | None = None
 
     def __post_init__(self):
         validate_attached(self, "T_frame_collision", COLLISION_GEOMETRIES)

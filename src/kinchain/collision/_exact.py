@@ -125,6 +125,10 @@ class ExactModel:
         self.req.enable_contact = False
         return best - self._margin(a, b)
 
+    def raw_distance(self, F, a, b) -> float:
+        """Exact signed distance of links / obstacle a and b at frames F, without padding."""
+        return self.pair_distance(F, a, b, {}) + self._margin(a, b)
+
     def in_collision(self, Q) -> np.ndarray:
         out = np.zeros(len(Q), dtype=bool)
         scene = self.scene

@@ -19,6 +19,11 @@ index  name        contents
                    cylinder and capsule (r, half-length of the straight part)
 9      ``pairs``   (P, 2) int64 checked self pairs (link indices)
 10     ``lomask``  (L, K) uint8: 1 where link l is checked against obstacle k
+11     ``ptab``    (P,) int64: for each self pair a distance-table record (``_tables.py``), or -1:
+                   spheres
+12     ``trec``    (T, 12) table records: j1, j2, then (lowest node, step, nodes, Lipschitz constant)
+                   per joint, the distance a hit needs, the offset of the values
+13     ``tval``    flat table values (exact distances at the nodes)
 =====  ==========  ================================================================================
 
 Numba-callable from other kernels (the planner's): ``config_free(model, q) -> bool`` and
@@ -162,6 +167,21 @@ def _link_spheres(model, l, F, W, done):
     done[l] = 1
 
 
+def table_hit(rec, tval, q):
+    """True when the distance table `rec` cannot rule out contact at q (nearest node minus the bound)."""
+    j1, j2 = int(rec[0]), int(rec[1])
+    n1, n2 = int(rec[4]), int(rec[8])
+    i1, d1 = 0, 0.0
+    if n1 > 1:
+        x = (q[j1] - rec[2]) / rec[3]
+        i1 = min(max(int(math.floor(x + 0.5)), 0), n1 - 1)
+        d1 = abs(q[j1] - (rec[2] + i1 * rec[3]))
+    x = (q[j2] - rec[6]) / rec[7]
+    i2 = min(max(int(math.floor(x + 0.5)), 0), n2 - 1) if n2 > 1 else 0
+    d2 = abs(q[j2] - (rec[6] + i2 * rec[7]))
+    return tval[int(rec[11]) + i1 * n2 + i2] - rec[5] * d1 - rec[9] * d2 <= rec[10]
+
+
 def scan(model, q, F, W, WB, done, hits):
     """True when q is free under the sphere model.
 
@@ -189,7 +209,15 @@ def scan(model, q, F, W, WB, done, hits):
                     hits[P + l * K + k] = 1
                     free = False
                     break
+    ptab, trec, tval = model[11], model[12], model[13]
     for p in range(P):
+        if ptab[p] >= 0:
+            if table_hit(trec[ptab[p]], tval, q):
+                if early:
+                    return False
+                hits[p] = 1
+                free = False
+            continue
         a, b = pairs[p, 0], pairs[p, 1]
         dx, dy, dz = WB[a, 0] - WB[b, 0], WB[a, 1] - WB[b, 1], WB[a, 2] - WB[b, 2]
         rr = lbs[a, 3] + lbs[b, 3]
@@ -293,5 +321,6 @@ def hits_batch(model, Q, counts):
 
 
 _ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_batch", "config_free", "motion_free")
-_INTERNAL = ("_mul", "_motion", "frames_into", "_place", "obstacle_distance", "_link_spheres", "scan", "_buffers",
+_INTERNAL = ("_mul", "_motion", "frames_into", "_place", "obstacle_distance", "_link_spheres", "table_hit", "scan",
+             "_buffers",
              "_segment_free")

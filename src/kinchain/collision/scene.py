@@ -93,6 +93,11 @@ class Scene:
         Only the fitted model is guaranteed conservative; ``scene.spheres`` reports coverage.
     padding : float
         Inflates the robot by this distance (model unit) in both tiers.
+    tables : bool
+        Link pairs one or two joints apart (the sphere model's weak spot: e.g. the Panda's
+        ``panda_link5`` and ``panda_link7``, 2 cm apart in every configuration) are checked against a
+        table of exact distances over those joints with a Lipschitz bound (still conservative; needs coal
+        to build, cached on disk). False: spheres for every pair.
 
     Examples
     --------
@@ -108,7 +113,7 @@ class Scene:
     [False, True]
     """
 
-    def __init__(self, robot, *, srdf=None, allowed=None, spheres=None, padding: float = 0.0):
+    def __init__(self, robot, *, srdf=None, allowed=None, spheres=None, padding: float = 0.0, tables: bool = True):
         from ..robot.serial import SerialRobot
 
         if not isinstance(robot, SerialRobot):
@@ -147,6 +152,7 @@ class Scene:
         self._obstacles: dict[str, _Obstacle] = {}
         self._model: tuple | None = None
         self._exact_model = None
+        self._tables = tables
 
     # -- description -------------------------------------------------------------------------------
     @property
@@ -424,11 +430,16 @@ class Scene:
         index = {k: i for i, k in enumerate(self._links)}
         pairs = np.array([(index[a], index[b]) for a, b in self.self_pairs], dtype=np.int64).reshape(-1, 2)
         L = len(self._links)
+        from ._tables import pair_tables
+
+        trec, tval, ptab = pair_tables(self) if self._tables else (np.zeros((0, 12)), np.zeros(0),
+                                                                    np.full(len(pairs), -1, dtype=np.int64))
         self._model = (base, mot, cpl, qoff, np.ascontiguousarray(np.concatenate(rows)),
                        np.array(lstart, dtype=np.int64), np.array(lframe, dtype=np.int64), np.array(lbs, dtype=float),
                        np.ascontiguousarray(np.concatenate(obs_rows)) if obs_rows else np.zeros((0, 16)),
                        pairs, np.ascontiguousarray(np.concatenate(lomask_cols, axis=1)) if lomask_cols
-                       else np.zeros((L, 0), dtype=np.uint8))
+                       else np.zeros((L, 0), dtype=np.uint8),
+                       ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
         return self._model
 
     def _obstacle_of_row(self) -> list[str]:

@@ -62,7 +62,8 @@ def warn_once(notes, xacro, missing, src, stacklevel):
         parts.append(f"ignored leftover xacro: {', '.join(dict.fromkeys(xacro))}")
     file_notes = tuple(parts)
     if missing:
-        parts.append(missing_meshes_text(missing) + "; robot.visuals keeps the URIs (pass `package_dirs`)")
+        parts.append(missing_meshes_text(missing) + "; robot.visuals and robot.collisions keep the URIs "
+                     "(pass `package_dirs`)")
     if parts:
         w = URDFWarning(f"{src}: " + "; ".join(parts) + ".")
         w.source, w.notes, w.missing_meshes = src, file_notes, tuple(missing)

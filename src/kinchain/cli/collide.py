@@ -13,7 +13,7 @@ import sys
 
 from ._common import add_robot_argument, parse_joint_values, print_json, robot_from_args
 
-__all__ = ["register"]
+__all__ = ["register", "add_scene_options", "scene_from_args", "wants_scene"]
 
 
 def register(subparsers) -> None:
@@ -27,13 +27,7 @@ def register(subparsers) -> None:
     p.add_argument("q", nargs="+", metavar="Q", help="joint values (rad, or deg with --deg) or one configuration "
                    "name (write `--` before them if one looks like -1e-3)")
     p.add_argument("--deg", action="store_true", help="revolute joint values are in degrees (also in --json)")
-    p.add_argument("--scene", metavar="SCENE.yaml", default=None,
-                   help="obstacles: a MoveIt PlanningScene YAML file (world.collision_objects)")
-    p.add_argument("--srdf", metavar="FILE", default=None,
-                   help="the robot's SRDF: its <disable_collisions> pairs are not checked")
-    p.add_argument("--spheres", metavar="FILE", default=None,
-                   help="sphere model from a spherized URDF (default: fitted to the collision geometry)")
-    p.add_argument("--padding", type=float, default=0.0, help="inflate the robot by this much (model unit)")
+    add_scene_options(p)
     p.add_argument("--exact", action="store_true", help="check the collision geometry itself (meshes, primitives)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_collide)
@@ -55,15 +49,35 @@ def register(subparsers) -> None:
     s.set_defaults(func=_srdf)
 
 
+def add_scene_options(p) -> None:
+    """--scene, --srdf, --spheres, --padding: what `scene_from_args` builds a `collision.Scene` from."""
+    p.add_argument("--scene", metavar="SCENE.yaml", default=None,
+                   help="obstacles: a MoveIt PlanningScene YAML file (world.collision_objects)")
+    p.add_argument("--srdf", metavar="FILE", default=None,
+                   help="the robot's SRDF: its <disable_collisions> pairs are not checked")
+    p.add_argument("--spheres", metavar="FILE", default=None,
+                   help="sphere model from a spherized URDF (default: fitted to the collision geometry)")
+    p.add_argument("--padding", type=float, default=0.0, help="inflate the robot by this much (model unit)")
+
+
+def wants_scene(args) -> bool:
+    """True when any scene option was given."""
+    return any(getattr(args, k, None) for k in ("scene", "srdf", "spheres", "padding"))
+
+
 def _existing(path, option: str):
     if path is not None and not os.path.isfile(path):
         raise ValueError(f"{option} file {path!r} does not exist.")
     return path
 
 
-def _scene(robot, args):
+def scene_from_args(robot, args):
+    """`collision.Scene` of `robot` from the --scene/--srdf/--spheres/--padding options (ValueError naming them)."""
     from .. import collision
 
+    if not getattr(robot, "collisions", ()):
+        raise ValueError(f"{robot.name or args.robot} has no collision geometry (DH models have none: give a "
+                         "URDF file with <collision> or <visual> elements).")
     srdf = _existing(args.srdf, "--srdf")
     options = {"srdf": srdf, "spheres": _existing(args.spheres, "--spheres"), "padding": args.padding}
     if not args.padding >= 0:
@@ -76,11 +90,8 @@ def _scene(robot, args):
 
 def _collide(args) -> int:
     robot = robot_from_args(args, meshes=True)
-    if not getattr(robot, "collisions", ()):
-        raise ValueError(f"{robot.name or args.robot} has no collision geometry (DH models have none: give a "
-                         "URDF file with <collision> or <visual> elements).")
     q = parse_joint_values(robot, args.q, degrees=args.deg)
-    scene = _scene(robot, args)
+    scene = scene_from_args(robot, args)
     pairs = scene.colliding_pairs(q, exact=args.exact)
     model = "exact geometry" if args.exact else "sphere model"
     if args.json:

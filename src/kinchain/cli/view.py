@@ -34,6 +34,8 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", default=None, help="page to write (default: ROBOT.html here; "
                    "a temporary file with --open)")
     p.add_argument("--open", action="store_true", help="open the page in the default web browser")
+    from .collide import add_scene_options
+    add_scene_options(p)      # a collision scene: obstacles drawn, the sphere model checked in the page
     p.set_defaults(func=_run)
 
 
@@ -105,7 +107,9 @@ def _run(args) -> int:
         out = pathlib.Path(tempfile.mkdtemp(prefix="kinchain-view-")) / "view.html"
     else:
         out = pathlib.Path(f"{robot.name or 'robot'}.html")
-    view.save(robot, out, q, trajectory=trajectory)
+    from .collide import scene_from_args, wants_scene
+    scene = scene_from_args(robot, args) if wants_scene(args) else None
+    view.save(robot, out, q, trajectory=trajectory, scene=scene)
     print(f"wrote {out}")
     if args.open:
         _open(out)

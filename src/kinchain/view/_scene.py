@@ -2,12 +2,15 @@
 
 The sphere model travels as the scene's kernel model (the arrays `kinchain.collision`'s
 compiled check reads: spheres per link in the frame it moves with, radii with the padding,
-obstacle rows, checked pairs), so the page checks exactly what ``scene.in_collision`` checks.
+obstacle rows, checked pairs, the distance tables of close link pairs), so the page checks
+exactly what ``scene.in_collision`` checks.
 Obstacles are drawn from their rows (primitives, point clouds) or their triangles (meshes);
 the robot's collision geometry from ``robot.collisions``, like its visuals.
 """
 
 from __future__ import annotations
+
+import base64
 
 import numpy as np
 
@@ -53,6 +56,8 @@ def scene_data(scene, robot) -> dict:
     _same_robot(scene, robot)
     model = scene._kernel_model()
     sph, lstart, lframe, obs, pairs, lomask = model[4], model[5], model[6], model[8], model[9], model[10]
+    ptab, trec, tval = (model[11], model[12], model[13]) if len(model) > 11 else \
+        (np.full(len(pairs), -1), np.zeros((0, 12)), np.zeros(0))
     row_names = scene._obstacle_of_row()
     described = scene.to_dict()
     drawn = []
@@ -69,4 +74,7 @@ def scene_data(scene, robot) -> dict:
         "obsName": list(row_names), "pairs": np.asarray(pairs, dtype=int).tolist(),
         "lomask": np.asarray(lomask, dtype=int).tolist(), "padding": float(described.get("padding", 0.0)),
         "drawn": drawn, "collisions": _collisions(robot),
+        # distance tables of link pairs one or two joints apart (exact values, packed: ~10^5 numbers)
+        "ptab": [int(x) for x in ptab], "trec": np.asarray(trec, dtype=float).tolist(),
+        "tval": base64.b64encode(np.ascontiguousarray(tval, dtype="<f8").tobytes()).decode("ascii"),
     }

@@ -10,6 +10,11 @@
   if (!X || !X.D.scene) return;
   const S = X.D.scene, THREE = X.THREE, root = X.root, L = X.L;
   const nl = S.links.length, ns = S.spheres.length, nk = S.obs.length;
+  const tval = (function () {            // the distance tables' values: float64, little-endian, base64
+    const bin = atob(S.tval || ""), bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    return new Float64Array(bytes.buffer);
+  })();
   const $ = id => document.getElementById(id);
 
   // -- the check (pure functions of the link frames) -----------------------------------------------------
@@ -29,6 +34,22 @@
     if (kind === 2) { er = Math.max(er - ob[13], 0); return Math.sqrt(er * er + ez * ez); }
     return Math.max(Math.sqrt(er * er + ez * ez) - ob[13], 0);          // capsule
   }
+  // distance-table pairs (links one or two joints apart): the nearest node's exact distance minus the
+  // Lipschitz bound of the step to it; a hit when that is at most the needed distance (_kernels.table_hit).
+  // Returns that difference (<= 0: collision).
+  function tableMargin(rec, qq) {
+    const j1 = rec[0], j2 = rec[1], n1 = rec[4], n2 = rec[8];
+    let i1 = 0, d1 = 0;
+    if (n1 > 1) {
+      const x = (qq[j1] - rec[2]) / rec[3];
+      i1 = Math.min(Math.max(Math.floor(x + 0.5), 0), n1 - 1);
+      d1 = Math.abs(qq[j1] - (rec[2] + i1 * rec[3]));
+    }
+    const x2 = (qq[j2] - rec[6]) / rec[7];
+    const i2 = n2 > 1 ? Math.min(Math.max(Math.floor(x2 + 0.5), 0), n2 - 1) : 0;
+    const d2 = Math.abs(qq[j2] - (rec[6] + i2 * rec[7]));
+    return tval[rec[11] + i1 * n2 + i2] - rec[5] * d1 - rec[9] * d2 - rec[10];
+  }
   function centres(frames) {                 // world centres of every robot sphere, (ns * 3)
     const W = new Float64Array(3 * ns);
     for (let l = 0; l < nl; l++) {
@@ -44,7 +65,7 @@
   }
   // {free, pairs: [[a, b], ...] (link, link) and (link, obstacle), links: Set, obstacles: Set, margin}
   // margin: the smallest (distance - radius sum) over every checked sphere test (< 0 somewhere = collision)
-  function check(frames) {
+  function check(frames, qq) {
     const W = centres(frames);
     const pairs = [], links = new Set(), obstacles = new Set(), seen = new Set();
     let margin = Infinity;
@@ -63,7 +84,13 @@
         }
       }
     }
-    for (const [a, b] of S.pairs) {
+    S.pairs.forEach(([a, b], p) => {
+      if (S.ptab[p] >= 0) {
+        const d = tableMargin(S.trec[S.ptab[p]], qq);
+        if (d < margin) margin = d;
+        if (d <= 0) { pairs.push([S.links[a], S.links[b]]); links.add(S.links[a]); links.add(S.links[b]); }
+        return;
+      }
       let hit = false;
       for (let i = S.lstart[a]; i < S.lstart[a + 1]; i++) {
         for (let j = S.lstart[b]; j < S.lstart[b + 1]; j++) {
@@ -75,10 +102,10 @@
         }
       }
       if (hit) { pairs.push([S.links[a], S.links[b]]); links.add(S.links[a]); links.add(S.links[b]); }
-    }
+    });
     return { free: pairs.length === 0, pairs: pairs, links: links, obstacles: obstacles, margin: margin, W: W };
   }
-  const framesOf = qq => X.fkAll(qq).frames;
+  const verdict = qq => check(X.fkAll(qq).frames, qq);
 
   // -- drawing ------------------------------------------------------------------------------------------------
   const RED = X.material(0xe01010, { transparent: true, opacity: 0.85 });
@@ -147,8 +174,8 @@
   const visualMaterial = new Map(X.visuals.map(v => [v, v.holder.children[0].material]));
 
   let last = null;
-  function paint(fk) {
-    const res = check(fk.frames);
+  function paint(fk, qq) {
+    const res = check(fk.frames, qq);
     last = res;
     for (const v of X.visuals) v.holder.children[0].material = res.links.has(v.data.link) ? RED : visualMaterial.get(v);
     for (const c of collisionParts) {
@@ -183,13 +210,15 @@
 
   // -- API (window.kinchain) ------------------------------------------------------------------------------------
   const asQ = qq => (qq === undefined ? api.getQ() : Array.from(qq, Number));
-  api.inCollision = qq => !check(framesOf(asQ(qq))).free;
-  api.inCollisionBatch = Q => Q.map(qq => !check(framesOf(qq)).free);
-  api.collisionMarginBatch = Q => Q.map(qq => check(framesOf(qq)).margin);
-  api.collidingPairs = qq => check(framesOf(asQ(qq))).pairs;
+  api.inCollision = qq => !verdict(asQ(qq)).free;
+  api.inCollisionBatch = Q => Q.map(qq => !verdict(qq).free);
+  api.collisionMarginBatch = Q => Q.map(qq => verdict(qq).margin);
+  api.collidingPairs = qq => verdict(asQ(qq)).pairs;
   api.collidingLinks = () => (last ? Array.from(last.links) : []);
   api.redLinks = () => X.visuals.filter(v => v.holder.children[0].material === RED).map(v => v.data.link)
     .concat(collisionParts.filter(c => c.holder.children[0].material === RED).map(c => c.data.link));
+  api.sceneLayers = () => ({ obstacles: obstacleGroup.visible, collision: collisionGroup.visible,
+    spheres: sphereGroup.visible });
   api.sceneInfo = { links: S.links.slice(), obstacles: S.drawn.map(o => o.name), spheres: ns, pairs: S.pairs.length,
     collisionShapes: collisionParts.length };
   X.updateHooks.push(paint);

@@ -1,0 +1,124 @@
+"""The collision scene in the browser view (view.html(robot, scene=...)), in a real headless Chromium.
+
+The page checks the sphere model itself (scene.js); here its verdicts are compared with
+`scene.in_collision` on random configurations of the MotionBenchMaker Panda among obstacles of
+every kind, the links it draws red with `scene.colliding_pairs(q, exact=False)`, and its toggles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kinchain import load_robot, se3, so3, traj
+
+collision = pytest.importorskip("kinchain.collision")
+pytest.importorskip("trimesh")
+from test_view_browser import ARGS, CHROMIUM, Opened, sync_api  # noqa: E402  (skips there skip here)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        context = b.new_context(viewport={"width": 1000, "height": 640})
+        yield context
+        context.close()
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def panda(data_dir):
+    folder = data_dir / "mbm" / "panda"
+    with pytest.warns(UserWarning):    # its visual meshes are not shipped (README): one URDF warning
+        return load_robot(folder / "panda.urdf", tip="panda_link8", package_dirs=[folder])
+
+
+@pytest.fixture(scope="module")
+def scene(panda, data_dir):
+    """Every obstacle kind the sphere check knows (box, sphere, cylinder, capsule, mesh, points), around the arm."""
+    s = collision.Scene(panda, srdf=data_dir / "mbm" / "panda" / "panda.srdf", padding=0.01)
+    s.add_box("table", se3.from_rt(so3.rotz(0.3), [0.6, 0.0, 0.1]), (0.3, 0.6, 0.05))
+    s.add_sphere("ball", [0.0, 0.5, 0.5], 0.15)
+    s.add_cylinder("post", se3.from_rt(so3.rotx(0.4), [-0.4, -0.3, 0.4]), 0.8, 0.06)
+    s.add_capsule("bar", se3.from_rt(so3.roty(1.2), [0.3, -0.45, 0.6]), 0.5, 0.05)
+    V = np.array([[0, 0, 0], [0.3, 0, 0], [0, 0.3, 0], [0, 0, 0.3]], dtype=float)
+    F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    s.add_mesh("wedge", se3.transl([-0.5, 0.3, 0.3]), (V, F))
+    s.add_points("cloud", np.random.default_rng(5).uniform([0.2, 0.3, 0.8], [0.5, 0.6, 1.0], (40, 3)), 0.02)
+    return s
+
+
+def _q(panda, count, seed):
+    return panda.random_q(count, rng=seed)
+
+
+def test_page_checks_what_the_scene_checks(browser, tmp_path, panda, scene):
+    page = Opened(browser, tmp_path / "p", panda, scene=scene)
+    info = page.js("window.kinchain.sceneInfo")
+    assert info["obstacles"] == list(scene.names) and info["links"] == list(scene.links)
+    Q = _q(panda, 600, 1)
+    want = scene.in_collision(Q)
+    got = np.array(page.js("Q => window.kinchain.inCollisionBatch(Q)", Q.tolist()))
+    margin = np.array(page.js("Q => window.kinchain.collisionMarginBatch(Q)", Q.tolist()))
+    clear = np.abs(margin) > 1e-9          # away from the touching boundary, where rounding may differ
+    assert clear.mean() > 0.99
+    np.testing.assert_array_equal(got[clear], want[clear])
+    np.testing.assert_array_equal(got, margin <= 0)           # the verdict is the margin's sign
+    assert min(want.sum(), (~want).sum()) >= 20, want.mean()  # both verdicts are exercised
+    # each obstacle kind is hit somewhere
+    hit = {b for q in Q[want][:200] for _, b in page.js("q => window.kinchain.collidingPairs(q)", q.tolist())}
+    assert set(scene.names) <= hit | set(scene.links), hit
+    page.close()
+
+
+def test_links_in_collision_turn_red_as_the_sliders_move(browser, tmp_path, panda, scene):
+    page = Opened(browser, tmp_path / "p", panda, scene=scene)
+    Q = _q(panda, 60, 2)
+    states = scene.in_collision(Q)
+    for q in (Q[np.flatnonzero(states)[:3]].tolist() + Q[np.flatnonzero(~states)[:2]].tolist()):
+        page.js("q => window.kinchain.setQ(q)", q)
+        pairs = scene.colliding_pairs(np.array(q), exact=False)
+        red = set(page.js("window.kinchain.redLinks()"))
+        want = {a for a, _ in pairs} | {b for _, b in pairs if b in scene.links}
+        assert set(page.js("window.kinchain.collidingLinks()")) == want
+        assert red == want & {c.link for c in panda.collisions}
+        status = page.page.inner_text("#kc-collide-status")
+        assert status.startswith("free") if not pairs else status.startswith("in collision (sphere model): ")
+        assert sorted(map(tuple, page.js("window.kinchain.collidingPairs()"))) == sorted(pairs)
+    # a slider drag (a real input event) re-checks too
+    slider = page.page.locator('input.kc-joint[data-joint="1"]')
+    slider.fill(str(float(np.rad2deg(panda.qlim[1, 1]))))
+    q = np.array(page.js("window.kinchain.getQ()"))
+    assert page.js("window.kinchain.inCollision()") == bool(scene.in_collision(q))
+    page.close()
+
+
+def test_toggles_show_the_layers(browser, tmp_path, panda, scene):
+    page = Opened(browser, tmp_path / "p", panda, scene=scene)
+    assert page.js("window.kinchain.sceneLayers()") == {"obstacles": True, "collision": False, "spheres": False}
+    for box in ("#kc-show-collision", "#kc-show-spheres", "#kc-show-obstacles"):
+        page.page.click(box)
+    assert page.js("window.kinchain.sceneLayers()") == {"obstacles": False, "collision": True, "spheres": True}
+    assert page.js("window.kinchain.sceneInfo.collisionShapes") == len(panda.collisions)
+    page.page.screenshot(path=str(tmp_path / "layers.png"))
+    page.close()
+
+
+def test_a_planned_trajectory_plays_in_its_scene(browser, tmp_path, panda, scene):
+    free = _q(panda, 200, 3)
+    free = free[~scene.in_collision(free)]
+    move = traj.quintic(free[0], free[1], 25)
+    page = Opened(browser, tmp_path / "p", panda, scene=scene, trajectory=move)
+    last = page.page.evaluate("window.kinchain.play()")
+    assert last == 24
+    np.testing.assert_allclose(page.js("window.kinchain.getQ()"), move.q[-1], atol=1e-12)
+    assert page.js("window.kinchain.inCollision()") == bool(scene.in_collision(move.q[-1]))
+    assert page.page.inner_text("#kc-collide-status").startswith("free")
+    page.close()
+
+
+def test_scene_of_another_robot_is_refused(panda, scene):
+    from kinchain import models, view
+    with pytest.raises(ValueError, match=r"`scene` was built for panda \(7 joints\), not for puma560"):
+        view.html(models.puma560(), scene=scene)

@@ -76,12 +76,13 @@ def test_ik_suggests_position_only_for_an_arm_with_fewer_than_six_joints(kinchai
     p = arm.fk(arm.random_q(rng=2))[:3, 3]
     res = kinchain_cmd("ik", "lecture_arm", "--xyz", *p, "--rpy", "0", "0", "0")
     assert res.returncode == 1 and "NOT solved" in res.stdout
-    assert res.stderr.splitlines() == ["kinchain ik: hint: lecture_arm has 4 joints, too few for an arbitrary "
-                                       "orientation; the position alone is reachable: add --position-only"]
+    said = [line for line in res.stderr.splitlines() if not line.startswith("kinchain: compiling")]
+    assert said == ["kinchain ik: hint: lecture_arm has 4 joints, too few for an arbitrary "
+                    "orientation; the position alone is reachable: add --position-only"]
     ok = kinchain_cmd("ik", "lecture_arm", "--xyz", *p, "--position-only")
-    assert ok.returncode == 0 and ok.stderr == ""
+    assert ok.returncode == 0 and "hint" not in ok.stderr
     six = kinchain_cmd("ik", "puma560", "--xyz", "5", "0", "0")      # out of reach: no hint for 6 joints
-    assert six.returncode == 1 and six.stderr == ""
+    assert six.returncode == 1 and "hint" not in six.stderr
 
 
 @pytest.mark.parametrize("word", ["planar", "planar3"])

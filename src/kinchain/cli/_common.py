@@ -32,7 +32,7 @@ def add_file_options(parser) -> None:
                         help="argument of a .xacro file, as xacro takes it; repeatable")
 
 
-def robot_from_args(args, *, meshes: bool = False):
+def robot_from_args(args, *, meshes: tuple = ()):
     """`resolve_robot` with the ROBOT, --package-dir and --xacro-arg of parsed arguments."""
     return resolve_robot(args.robot, getattr(args, "package_dir", None),
                          xacro_args=parse_xacro_args(getattr(args, "xacro_arg", None)), meshes=meshes)
@@ -88,8 +88,15 @@ def _warn(text: str) -> None:
         print(f"kinchain: warning: {text}", file=sys.stderr)
 
 
-def _report_urdf_warning(message, meshes: bool) -> None:
-    """One plain stderr line per URDF warning; the missing meshes only where the command uses them."""
+_USES = {"visuals": "they are not drawn", "collisions": "collision checks cannot use them"}
+
+
+def _report_urdf_warning(message, robot, meshes: tuple) -> None:
+    """One plain stderr line per URDF warning; missing mesh files only of the kinds the command uses.
+
+    `meshes` names them: "visuals" (the command draws ``robot.visuals``), "collisions" (it checks
+    ``robot.collisions``); a command that uses neither mentions no mesh file.
+    """
     notes = getattr(message, "notes", None)
     if notes is None or not getattr(message, "source", ""):
         _warn(str(message))
@@ -97,13 +104,15 @@ def _report_urdf_warning(message, meshes: bool) -> None:
     src = message.source
     if notes:
         _warn(f"{src}: " + "; ".join(notes) + ".")
-    if meshes and message.missing_meshes:
-        from kinchain.io._errors import missing_meshes_text
-        _warn(f"{src}: {missing_meshes_text(list(message.missing_meshes))}; they are not drawn (give the folder "
-              "holding their ROS package with --package-dir DIR)")
+    from kinchain.io._errors import missing_meshes_text
+    for kind in meshes:
+        missing = [g.mesh for g in getattr(robot, kind, ()) if g.geometry == "mesh" and not g.mesh_found]
+        if missing:
+            _warn(f"{src}: {missing_meshes_text(missing)}; {_USES[kind]} (give the folder holding their ROS "
+                  "package with --package-dir DIR)")
 
 
-def resolve_robot(spec: str, package_dirs=None, *, xacro_args=None, meshes: bool = False,
+def resolve_robot(spec: str, package_dirs=None, *, xacro_args=None, meshes: tuple = (),
                   base: str | None = None, tip: str | None = None):
     """A zoo model by name, or a robot file by path (ValueError naming both options).
 
@@ -112,7 +121,7 @@ def resolve_robot(spec: str, package_dirs=None, *, xacro_args=None, meshes: bool
     (or `base` / `tip`, ``kinchain convert``'s options). `package_dirs` and
     `xacro_args` go to `load_robot` for URDF/xacro files. Warnings of the
     reader are printed once per command as one plain line each, the
-    missing mesh files only when the command uses meshes (`meshes`).
+    missing mesh files only of the kinds the command uses (`meshes`: "visuals", "collisions").
     """
     from kinchain import models
     if spec in models.names() or (spec.startswith("planar") and spec[6:].isdigit()):
@@ -140,7 +149,7 @@ def resolve_robot(spec: str, package_dirs=None, *, xacro_args=None, meshes: bool
                      "or a path to a .yaml, .json, .urdf or .xacro file.")
 
 
-def _load(path: str, kwargs: dict, meshes: bool):
+def _load(path: str, kwargs: dict, meshes: tuple):
     import warnings
 
     from kinchain import load_robot
@@ -154,7 +163,7 @@ def _load(path: str, kwargs: dict, meshes: bool):
             raise type(exc)(shell_words(str(exc), path)) from None
     for w in caught:   # one plain line on stderr instead of Python's warning format
         if issubclass(w.category, URDFWarning):
-            _report_urdf_warning(w.message, meshes)
+            _report_urdf_warning(w.message, robot, meshes)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return robot
@@ -249,3 +258,43 @@ def csv_angle_unit(lines) -> str | None:
         if m:
             return m.group(1)
     return None
+
+
+# -- a collision scene from the command line (kinchain collide, kinchain view) ------------------------
+def add_scene_options(p) -> None:
+    """--scene, --srdf, --spheres, --padding: what `scene_from_args` builds a `collision.Scene` from."""
+    p.add_argument("--scene", metavar="SCENE.yaml", default=None,
+                   help="obstacles: a MoveIt PlanningScene YAML file (world.collision_objects)")
+    p.add_argument("--srdf", metavar="FILE", default=None,
+                   help="the robot's SRDF: its <disable_collisions> pairs are not checked")
+    p.add_argument("--spheres", metavar="FILE", default=None,
+                   help="sphere model from a spherized URDF (default: fitted to the collision geometry)")
+    p.add_argument("--padding", type=float, default=0.0, help="inflate the robot by this much (model unit)")
+
+
+def wants_scene(args) -> bool:
+    """True when any scene option was given."""
+    return any(getattr(args, k, None) for k in ("scene", "srdf", "spheres", "padding"))
+
+
+def _existing(path, option: str):
+    if path is not None and not os.path.isfile(path):
+        raise ValueError(f"{option} file {path!r} does not exist.")
+    return path
+
+
+def scene_from_args(robot, args):
+    """`collision.Scene` of `robot` from the --scene/--srdf/--spheres/--padding options (ValueError naming them)."""
+    from kinchain import collision
+
+    if not getattr(robot, "collisions", ()):
+        raise ValueError(f"{robot.name or args.robot} has no collision geometry (DH models have none: give a "
+                         "URDF file with <collision> or <visual> elements).")
+    srdf = _existing(args.srdf, "--srdf")
+    options = {"srdf": srdf, "spheres": _existing(args.spheres, "--spheres"), "padding": args.padding}
+    if not args.padding >= 0:
+        raise ValueError(f"--padding must be >= 0; got {args.padding}.")
+    if args.scene is None:
+        return collision.Scene(robot, **options)
+    path = _existing(args.scene, "--scene")
+    return collision.Scene.from_moveit(robot, path, **options)

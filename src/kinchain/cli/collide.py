@@ -8,12 +8,12 @@ calls and formats. ``collide`` exits 0 when the configuration is free, 1 when it
 
 from __future__ import annotations
 
-import os
 import sys
 
-from ._common import add_robot_argument, parse_joint_values, print_json, robot_from_args
+from ._common import add_robot_argument, add_scene_options, parse_joint_values, print_json, robot_from_args, \
+    scene_from_args
 
-__all__ = ["register", "add_scene_options", "scene_from_args", "wants_scene"]
+__all__ = ["register"]
 
 
 def register(subparsers) -> None:
@@ -49,47 +49,8 @@ def register(subparsers) -> None:
     s.set_defaults(func=_srdf)
 
 
-def add_scene_options(p) -> None:
-    """--scene, --srdf, --spheres, --padding: what `scene_from_args` builds a `collision.Scene` from."""
-    p.add_argument("--scene", metavar="SCENE.yaml", default=None,
-                   help="obstacles: a MoveIt PlanningScene YAML file (world.collision_objects)")
-    p.add_argument("--srdf", metavar="FILE", default=None,
-                   help="the robot's SRDF: its <disable_collisions> pairs are not checked")
-    p.add_argument("--spheres", metavar="FILE", default=None,
-                   help="sphere model from a spherized URDF (default: fitted to the collision geometry)")
-    p.add_argument("--padding", type=float, default=0.0, help="inflate the robot by this much (model unit)")
-
-
-def wants_scene(args) -> bool:
-    """True when any scene option was given."""
-    return any(getattr(args, k, None) for k in ("scene", "srdf", "spheres", "padding"))
-
-
-def _existing(path, option: str):
-    if path is not None and not os.path.isfile(path):
-        raise ValueError(f"{option} file {path!r} does not exist.")
-    return path
-
-
-def scene_from_args(robot, args):
-    """`collision.Scene` of `robot` from the --scene/--srdf/--spheres/--padding options (ValueError naming them)."""
-    from .. import collision
-
-    if not getattr(robot, "collisions", ()):
-        raise ValueError(f"{robot.name or args.robot} has no collision geometry (DH models have none: give a "
-                         "URDF file with <collision> or <visual> elements).")
-    srdf = _existing(args.srdf, "--srdf")
-    options = {"srdf": srdf, "spheres": _existing(args.spheres, "--spheres"), "padding": args.padding}
-    if not args.padding >= 0:
-        raise ValueError(f"--padding must be >= 0; got {args.padding}.")
-    if args.scene is None:
-        return collision.Scene(robot, **options)
-    path = _existing(args.scene, "--scene")
-    return collision.Scene.from_moveit(robot, path, **options)
-
-
 def _collide(args) -> int:
-    robot = robot_from_args(args, meshes=True)
+    robot = robot_from_args(args, meshes=("collisions",))
     q = parse_joint_values(robot, args.q, degrees=args.deg)
     scene = scene_from_args(robot, args)
     pairs = scene.colliding_pairs(q, exact=args.exact)
@@ -119,7 +80,7 @@ def _collide(args) -> int:
 def _srdf(args) -> int:
     from .. import collision
 
-    robot = robot_from_args(args, meshes=True)
+    robot = robot_from_args(args, meshes=("collisions",))
     if not getattr(robot, "collisions", ()):
         raise ValueError(f"{robot.name or args.robot} has no collision geometry (DH models have none: give a "
                          "URDF file with <collision> or <visual> elements).")

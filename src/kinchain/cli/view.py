@@ -14,7 +14,8 @@ import types
 
 import numpy as np
 
-from ._common import add_robot_argument, csv_angle_unit, parse_joint_values, robot_from_args
+from ._common import add_robot_argument, add_scene_options, csv_angle_unit, parse_joint_values, robot_from_args, \
+    scene_from_args, wants_scene
 
 __all__ = ["register"]
 
@@ -34,7 +35,6 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", default=None, help="page to write (default: ROBOT.html here; "
                    "a temporary file with --open)")
     p.add_argument("--open", action="store_true", help="open the page in the default web browser")
-    from .collide import add_scene_options
     add_scene_options(p)      # a collision scene: obstacles drawn, the sphere model checked in the page
     p.set_defaults(func=_run)
 
@@ -98,7 +98,7 @@ def _check_far_outside(path, robot, q, first_line: int, recorded) -> None:
 
 def _run(args) -> int:
     from kinchain import view
-    robot = robot_from_args(args, meshes=True)
+    robot = robot_from_args(args, meshes=("visuals", "collisions") if wants_scene(args) else ("visuals",))
     q = parse_joint_values(robot, args.q, degrees=args.deg) if args.q else None
     trajectory = read_traj_csv(args.traj, robot, args.deg) if args.traj else None
     if args.output is not None:
@@ -107,7 +107,6 @@ def _run(args) -> int:
         out = pathlib.Path(tempfile.mkdtemp(prefix="kinchain-view-")) / "view.html"
     else:
         out = pathlib.Path(f"{robot.name or 'robot'}.html")
-    from .collide import scene_from_args, wants_scene
     scene = scene_from_args(robot, args) if wants_scene(args) else None
     view.save(robot, out, q, trajectory=trajectory, scene=scene)
     print(f"wrote {out}")

@@ -119,6 +119,27 @@ VIEW_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disabl
              "--disable-component-update", "--no-first-run", "--disable-sync"]
 
 
+def _scene_shot() -> list:
+    """view_scene.png: the MotionBenchMaker Panda in its table_pick problem 1, sphere model shown, in collision."""
+    import json
+    try:
+        from kinchain import collision, load_robot
+        import trimesh  # noqa: F401  (the collision extra)
+    except ImportError:
+        print("view_scene.png skipped: needs the collision extra")
+        return []
+    mbm = pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "mbm" / "panda"
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # the MBM files leave out the visual meshes
+        panda = load_robot(mbm / "panda.urdf", tip="panda_link8", package_dirs=[mbm])
+    problem = json.loads((mbm / "table_pick.json").read_text())["problems"][0]
+    scene = collision.Scene.from_mbm(panda, problem, srdf=mbm / "panda.srdf")
+    q = [0.0, 1.2, 0.0, -0.8, 0.0, 2.6, 0.785]           # the hand reaching into the table top
+    return [("view_scene.png", panda, {"q": q, "scene": scene},
+             "document.getElementById('kc-show-spheres').click()")]
+
+
 def view_pictures() -> list[pathlib.Path]:
     """Screenshots of kinchain.view pages: the lecture arm, a Puma trajectory, a URDF's visual geometry.
 
@@ -151,6 +172,7 @@ def view_pictures() -> list[pathlib.Path]:
         shots.append(("view_visuals.png", prims, {"q": np.array([0.6, 0.5, -1.1])}, None))
     else:
         print("view_visuals.png skipped: robot.visuals is not available in this build")
+    shots += _scene_shot()
     written = []
     with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
         browser = pw.chromium.launch(executable_path=chromium, args=VIEW_ARGS)

@@ -579,9 +579,10 @@
   api.visualVertexCounts = () => visuals.map(v => v.holder.children[0].geometry.attributes.position.count);
 
   // camera: look at the arm (frame origins at the start, the trajectory's path) from azimuth -60, elevation 30 deg
-  (function frameCamera() {
+  // (extra: more points to keep in view, e.g. a scene's obstacles)
+  function frameCamera(extra) {
     const pts = fk.frames.map(origin).concat(fk.joints.map(origin), pathPoints,
-      visuals.map(v => origin(mul(fk.frames[v.data.frame], v.data.T))));
+      visuals.map(v => origin(mul(fk.frames[v.data.frame], v.data.T))), extra || []);
     const lo3 = [0, 1, 2].map(k => Math.min(...pts.map(p => p[k]))), hi3 = [0, 1, 2].map(k => Math.max(...pts.map(p => p[k])));
     floor.position.z = Math.min(0, lo3[2]);
     const c = [0, 1, 2].map(k => (lo3[k] + hi3[k]) / 2 / L);
@@ -594,11 +595,12 @@
     viewer.controls.target.set(c[0], c[2], -c[1]);
     viewer.camera.near = 0.01 * r; viewer.camera.far = 100 * r; viewer.camera.updateProjectionMatrix();
     viewer.controls.update();
-  })();
+  }
+  frameCamera();
 
   // what the page's other scripts (scene.js) build on; not a public API
   api._ext = { D: D, THREE: THREE, root: root, viewer: viewer, material: material, setMatrix: setMatrix, mul: mul,
-    fkAll: fkAll, shapeGeometry: shapeGeometry, visuals: visuals, L: L, updateHooks: updateHooks,
+    fkAll: fkAll, shapeGeometry: shapeGeometry, visuals: visuals, L: L, updateHooks: updateHooks, frameCamera: frameCamera,
     refresh: () => update(false) };
   update(true);
   api.readyMs = performance.now();

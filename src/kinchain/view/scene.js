@@ -221,6 +221,9 @@
     spheres: sphereGroup.visible });
   api.sceneInfo = { links: S.links.slice(), obstacles: S.drawn.map(o => o.name), spheres: ns, pairs: S.pairs.length,
     collisionShapes: collisionParts.length };
+  // the camera frames the obstacles too: the centre of each row and its extent along the axes
+  const extent = ob => (ob[0] === 1 ? Math.hypot(ob[13], ob[14], ob[15]) : ob[13] + (ob[0] >= 2 ? ob[14] : 0));
+  X.frameCamera(S.obs.flatMap(ob => [-1, 1].map(s => [ob[1] + s * extent(ob), ob[2] + s * extent(ob), ob[3] + s * extent(ob)])));
   X.updateHooks.push(paint);
   X.refresh();
   api.sceneReady = true;

@@ -2,7 +2,8 @@
 
     python bench/view.py [--repeat 7]
 
-Per robot: the page size, the time until ``window.kinchain.ready`` (wall clock from
+Per robot (and the MotionBenchMaker Panda in a collision scene, whose page checks the sphere
+model at every move): the page size, the time until ``window.kinchain.ready`` (wall clock from
 ``page.goto`` in Python, and the page's own ``performance.now()`` at ready, i.e.
 from navigation start), and one slider move: the ``input`` handler's time (FK +
 scene update + a synchronous WebGL render, ``performance.now()`` inside the page)
@@ -57,11 +58,23 @@ def _only(url: str):
 
 
 def robots():
+    """(label, robot, view.save keywords): the zoo, a URDF, and the MBM Panda in a collision scene."""
+    import json
+
     from kinchain import load_robot, models
-    out = [models.lecture_arm(), models.puma560(), models.panda()]
+    out = [(r.name, r, {}) for r in (models.lecture_arm(), models.puma560(), models.panda())]
+    mbm = ROOT / "tests" / "data" / "mbm" / "panda"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        out.append(load_robot(ROOT / "tests" / "data" / "urdf" / "kuka_iiwa.urdf"))
+        out.append(("kuka_iiwa.urdf", load_robot(ROOT / "tests" / "data" / "urdf" / "kuka_iiwa.urdf"), {}))
+        panda = load_robot(mbm / "panda.urdf", tip="panda_link8", package_dirs=[mbm])
+    try:
+        from kinchain import collision
+        problem = json.loads((mbm / "table_pick.json").read_text())["problems"][0]
+        scene = collision.Scene.from_mbm(panda, problem, srdf=mbm / "panda.srdf")
+        out.append(("MBM panda + table_pick scene (sphere check per move)", panda, {"scene": scene}))
+    except ImportError:
+        print("the scene row needs the collision extra", file=sys.stderr)
     return out
 
 
@@ -80,8 +93,8 @@ def main() -> int:
     rows = []
     with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
         browser = pw.chromium.launch(executable_path=chromium, args=ARGS)
-        for robot in robots():
-            path = view.save(robot, pathlib.Path(tmp) / f"{robot.name or 'robot'}.html")
+        for k_robot, (label, robot, kwargs) in enumerate(robots()):
+            path = view.save(robot, pathlib.Path(tmp) / f"page{k_robot}.html", **kwargs)
             url = path.resolve().as_uri()
             wall, page_ready, handler, finished, frame = [], [], [], [], []
             for _ in range(args.repeat):
@@ -98,7 +111,7 @@ def main() -> int:
                     finished.append(g)
                     frame.append(f)
                 page.close()
-            rows.append([robot.name, f"{os.path.getsize(path) / 1e6:.2f} MB", statistics.median(wall),
+            rows.append([label, f"{os.path.getsize(path) / 1e6:.2f} MB", statistics.median(wall),
                          statistics.median(page_ready), statistics.median(handler), statistics.median(finished),
                          statistics.median(frame)])
         browser.close()

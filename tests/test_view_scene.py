@@ -115,6 +115,16 @@ def test_a_planned_trajectory_plays_in_its_scene(browser, tmp_path, panda, scene
     np.testing.assert_allclose(page.js("window.kinchain.getQ()"), move.q[-1], atol=1e-12)
     assert page.js("window.kinchain.inCollision()") == bool(scene.in_collision(move.q[-1]))
     assert page.page.inner_text("#kc-collide-status").startswith("free")
+    assert page.js("window.kinchain.trajectoryCollisions()") == np.flatnonzero(scene.in_collision(move.q)).tolist()
+    page.close()
+    # a move through a collision: the frames in collision are the ones the scene finds
+    hit = _q(panda, 200, 4)
+    hit = hit[scene.in_collision(hit)]
+    through = traj.via_points([free[0], hit[0], free[1]], durations=1.0, t=31)
+    page = Opened(browser, tmp_path / "q", panda, scene=scene, trajectory=through)
+    frames = page.js("window.kinchain.trajectoryCollisions()")
+    assert frames and frames == np.flatnonzero(scene.in_collision(through.q)).tolist()
+    assert f"{len(frames)} of 31 frames in collision" in page.page.inner_text("#kc-scene-info")
     page.close()
 
 

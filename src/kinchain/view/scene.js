@@ -196,10 +196,24 @@
       "in collision (sphere model): " + res.pairs.map(p => p[0] + " \u2013 " + p[1]).join(", ");
   }
 
+  // a trajectory: its frames in collision (sphere model), marked on the tool's path by red balls
+  const traj = X.D.trajectory;
+  const trajHits = traj ? traj.q.map((row, k) => (verdict(row).free ? -1 : k)).filter(k => k >= 0) : [];
+  if (trajHits.length) {
+    const g = new THREE.Group(), ball = new THREE.SphereGeometry(0.012 * L, 12, 8);
+    for (const k of trajHits) {
+      const F = X.fkAll(traj.q[k]).frames, T = F[F.length - 1];
+      const b = new THREE.Mesh(ball, RED); b.position.set(T[3], T[7], T[11]); g.add(b);
+    }
+    root.add(g);
+  }
+
   // -- panel ----------------------------------------------------------------------------------------------------
   $("kc-scene-box").hidden = false;
   $("kc-scene-info").textContent = S.drawn.length + " obstacle(s), " + nl + " link(s) with " + ns +
-    " sphere(s)" + (S.padding ? ", padding " + S.padding + " " + X.D.unit : "") + ", " + S.pairs.length + " self pair(s) checked";
+    " sphere(s)" + (S.padding ? ", padding " + S.padding + " " + X.D.unit : "") + ", " + S.pairs.length + " self pair(s) checked" +
+    (traj ? "; trajectory: " + (trajHits.length ? trajHits.length + " of " + traj.q.length + " frames in collision (red on the path)"
+      : "free at all " + traj.q.length + " frames") : "");
   const boxes = { "kc-show-obstacles": [obstacleGroup], "kc-show-collision": [collisionGroup], "kc-show-spheres": [sphereGroup, coverGroup] };
   for (const [id, groups] of Object.entries(boxes)) {
     const box = $(id);
@@ -217,6 +231,7 @@
   api.collidingLinks = () => (last ? Array.from(last.links) : []);
   api.redLinks = () => X.visuals.filter(v => v.holder.children[0].material === RED).map(v => v.data.link)
     .concat(collisionParts.filter(c => c.holder.children[0].material === RED).map(c => c.data.link));
+  api.trajectoryCollisions = () => trajHits.slice();
   api.sceneLayers = () => ({ obstacles: obstacleGroup.visible, collision: collisionGroup.visible,
     spheres: sphereGroup.visible });
   api.sceneInfo = { links: S.links.slice(), obstacles: S.drawn.map(o => o.name), spheres: ns, pairs: S.pairs.length,

@@ -125,18 +125,27 @@ class ExactModel:
         self.req.enable_contact = False
         return best - self._margin(a, b)
 
-    def raw_distance(self, F, a, b) -> float:
-        """Exact signed distance of links / obstacle a and b at frames F, without padding."""
-        return self.pair_distance(F, a, b, {}) + self._margin(a, b)
+    def table_distance(self, F, a, b) -> float:
+        """Exact distance of links a and b at frames F, without padding; 0 when they touch."""
+        coal = self.coal
+        best = np.inf
+        for ga, ta in self._placed(F, a):
+            for gb, tb in self._placed(F, b):
+                self.dres.clear()
+                best = min(best, coal.distance(ga, ta, gb, tb, self.dreq, self.dres))
+        return max(best, 0.0)
 
     def in_collision(self, Q) -> np.ndarray:
         out = np.zeros(len(Q), dtype=bool)
         scene = self.scene
-        F_all = _frames(scene, Q)
-        for i in range(len(Q)):
-            flagged = scene._sphere_pairs(Q[i])
+        H = scene._sphere_hits(Q)
+        rows = np.flatnonzero(H.any(1))       # the spheres cover the geometry: the other rows are free
+        if len(rows) == 0:
+            return out
+        F_all = _frames(scene, Q[rows])
+        for i, flagged in zip(range(len(rows)), scene._flagged(H[rows])):
             cache: dict = {}
-            out[i] = any(self.pair_collides(F_all[i], a, b, cache) for a, b in flagged)
+            out[rows[i]] = any(self.pair_collides(F_all[i], a, b, cache) for a, b in flagged)
         return out
 
     def colliding_pairs(self, q, flagged) -> list:

@@ -31,7 +31,7 @@ import numpy as np
 
 __all__ = ["cache_dir", "load_mesh", "link_pieces", "fit_link", "sphere_report", "robot_spheres"]
 
-FIT_VERSION = "kinchain-spheres-1"
+FIT_VERSION = "kinchain-spheres-2"
 H_DIV = 20            # pieces: at most a 20th of the link's extent long (a piece must fit in one sphere)
 PENALTY = 0.02        # score = union volume * (1 + PENALTY * spheres): more spheres cost check time
 SLABS = ((1, 10), (2, 6))   # (across, along): 1..along slabs along the main axis, times 1 or 2 across
@@ -299,7 +299,7 @@ def coverage(S, samples):
     if len(S) == 0:
         return 0.0
     d2 = ((samples[:, None, :] - S[None, :, :3]) ** 2).sum(-1)
-    return float((d2 <= S[None, :, 3] ** 2).any(1).mean())
+    return float((d2 <= (S[None, :, 3] * (1 + 1e-9)) ** 2).any(1).mean())   # samples on a sphere: rounding
 
 
 def volume_excess(S, samples, n=20000):

@@ -308,6 +308,15 @@ def hits_one(model, q, hits):
     return scan(model, q, F, W, WB, done, hits)
 
 
+def hits_rows(model, Q, H):
+    """H (N, P + L * K) uint8 <- the pairs the spheres flag at each row of Q (zeroed first)."""
+    F, W, WB, done = _buffers(model)
+    for i in range(Q.shape[0]):
+        for j in range(H.shape[1]):
+            H[i, j] = 0
+        scan(model, Q[i], F, W, WB, done, H[i])
+
+
 def hits_batch(model, Q, counts):
     """counts (P + L * K,) int64 += per pair the number of rows of Q whose spheres collide on it."""
     F, W, WB, done = _buffers(model)
@@ -320,7 +329,7 @@ def hits_batch(model, Q, counts):
             counts[j] += hits[j]
 
 
-_ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_batch", "config_free", "motion_free")
+_ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "config_free", "motion_free")
 _INTERNAL = ("_mul", "_motion", "frames_into", "_place", "obstacle_distance", "_link_spheres", "table_hit", "scan",
              "_buffers",
              "_segment_free")

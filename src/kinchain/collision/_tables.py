@@ -26,8 +26,9 @@ from . import _fit
 __all__ = ["pair_tables"]
 
 TABLE_VERSION = "kinchain-pair-tables-1"
-MARGIN = 0.08     # the bound's largest loss at the middle of a cell, as a fraction of the second link's size
-MAX_NODES = 160   # per joint
+MARGIN = 0.05     # the bound's largest loss at the middle of a cell, as a fraction of the second link's size
+MAX_NODES = 64    # per joint (a coal mesh-mesh distance costs ~0.5 ms: 4096 nodes ~2 s)
+OFTEN = 0.05      # only pairs whose spheres touch in more than this fraction of random configurations
 
 
 def pair_tables(scene):
@@ -45,7 +46,10 @@ def pair_tables(scene):
     if chain.coupling is not None:
         return np.zeros((0, 12)), np.zeros(0), ptab
     sph = scene._link_spheres()
+    often = _often(scene, pairs)
     for p, (a, b) in enumerate(pairs):
+        if not often[p]:
+            continue
         fa, fb = scene._frame[a], scene._frame[b]
         if fa > fb:
             a, b, fa, fb = b, a, fb, fa
@@ -68,6 +72,19 @@ def pair_tables(scene):
     if not records:
         return np.zeros((0, 12)), np.zeros(0), ptab
     return np.array(records), np.concatenate(flat), ptab
+
+
+def _often(scene, pairs):
+    """Per checked pair: do its spheres touch in more than OFTEN of 2,000 random configurations?"""
+    from . import _kernels
+
+    model = scene._kernel_model(tables=False)
+    k = _kernels.load() or _kernels
+    counts = np.zeros(model[9].shape[0] + model[7].shape[0] * model[8].shape[0], dtype=np.int64)
+    Q = scene.robot.random_q(2000, rng=np.random.default_rng(0))
+    Q = np.ascontiguousarray(np.nan_to_num(Q), dtype=float)
+    k.hits_batch(model, Q, counts)
+    return counts[:len(pairs)] > OFTEN * len(Q)
 
 
 def _table(scene, a, b, fa, fb, joints, lim, S_b):
@@ -143,5 +160,5 @@ def _compute(scene, a, b, fa, joints, grids):
     F = np.asarray(robot.fk_all(Q)).reshape(len(Q), -1, 4, 4)
     out = np.empty(len(Q))
     for i in range(len(Q)):
-        out[i] = ex.raw_distance(F[i], a, b)
+        out[i] = ex.table_distance(F[i], a, b)
     return out.reshape([len(g) for g in grids])

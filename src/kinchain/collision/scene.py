@@ -153,6 +153,7 @@ class Scene:
         self._model: tuple | None = None
         self._exact_model = None
         self._tables = tables
+        self._pairs: tuple | None = None
 
     # -- description -------------------------------------------------------------------------------
     @property
@@ -190,6 +191,11 @@ class Scene:
     def self_pairs(self) -> tuple[tuple[str, str], ...]:
         """The robot link pairs that are checked: not adjacent (joined by one joint, or through links
         without geometry) and not disabled by `allowed`."""
+        if self._pairs is None:
+            self._pairs = self._checked_pairs()
+        return self._pairs
+
+    def _checked_pairs(self) -> tuple[tuple[str, str], ...]:
         out = []
         for i, a in enumerate(self._links):
             for b in self._links[i + 1:]:
@@ -397,9 +403,9 @@ class Scene:
         self._exact_model = None
 
     # -- kernel model ---------------------------------------------------------------------------------
-    def _kernel_model(self) -> tuple:
+    def _kernel_model(self, tables: bool = True) -> tuple:
         """The one tuple of contiguous arrays the sphere kernels take (layout: collision/_kernels.py)."""
-        if self._model is not None:
+        if self._model is not None and tables:
             return self._model
         chain = self._robot.chain
         m, n = chain.n_motions, chain.n
@@ -432,15 +438,17 @@ class Scene:
         L = len(self._links)
         from ._tables import pair_tables
 
-        trec, tval, ptab = pair_tables(self) if self._tables else (np.zeros((0, 12)), np.zeros(0),
-                                                                    np.full(len(pairs), -1, dtype=np.int64))
-        self._model = (base, mot, cpl, qoff, np.ascontiguousarray(np.concatenate(rows)),
+        trec, tval, ptab = pair_tables(self) if self._tables and tables else (
+            np.zeros((0, 12)), np.zeros(0), np.full(len(pairs), -1, dtype=np.int64))
+        model = (base, mot, cpl, qoff, np.ascontiguousarray(np.concatenate(rows)),
                        np.array(lstart, dtype=np.int64), np.array(lframe, dtype=np.int64), np.array(lbs, dtype=float),
                        np.ascontiguousarray(np.concatenate(obs_rows)) if obs_rows else np.zeros((0, 16)),
                        pairs, np.ascontiguousarray(np.concatenate(lomask_cols, axis=1)) if lomask_cols
                        else np.zeros((L, 0), dtype=np.uint8),
                        ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
-        return self._model
+        if tables:
+            self._model = model
+        return model
 
     def _obstacle_of_row(self) -> list[str]:
         return [ob.name for ob in self._obstacles.values() for _ in range(len(ob.rows))]
@@ -576,21 +584,38 @@ class Scene:
 
     def _sphere_pairs(self, q) -> list[tuple[str, str]]:
         """Pairs the sphere model flags at q (one configuration)."""
+        return self._flagged(self._sphere_hits(q[None]))[0]
+
+    def _sphere_hits(self, Q) -> np.ndarray:
+        """(N, P + L * K) uint8: the self pairs, then link-obstacle rows, the spheres flag per configuration."""
         from . import _kernels
 
         model = self._kernel_model()
         P, L, K = model[9].shape[0], model[7].shape[0], model[8].shape[0]
-        hits = np.zeros(P + L * K, dtype=np.uint8)
-        k = _kernels.load() or _kernels
-        k.hits_one(model, q, hits)
+        H = np.zeros((len(Q), P + L * K), dtype=np.uint8)
+        k = _kernels.load()
+        if k is None:
+            for i in range(len(Q)):
+                _kernels.hits_one(model, Q[i], H[i])
+            return H
+        from ..robot._jit import run_split
+
+        run_split(lambda a, b: k.hits_rows(model, Q[a:b], H[a:b]), len(Q), _MIN_ROWS)
+        return H
+
+    def _flagged(self, H) -> list[list[tuple[str, str]]]:
+        """Per row of a hit matrix, the flagged (link, link) / (link, obstacle) name pairs, self pairs first."""
         names, rows = self.self_pairs, self._obstacle_of_row()
-        out = [names[p] for p in np.flatnonzero(hits[:P])]
-        seen = set()
-        for j in np.flatnonzero(hits[P:]):
-            pair = (self._links[j // K], rows[j % K])
-            if pair not in seen:
-                seen.add(pair)
-                out.append(pair)
+        P, K = len(names), len(rows)
+        out = []
+        for h in H:
+            idx = np.flatnonzero(h)
+            got = []
+            for j in idx:
+                pair = names[j] if j < P else (self._links[(j - P) // K], rows[(j - P) % K])
+                if j < P or pair not in got:
+                    got.append(pair)
+            out.append(got)
         return out
 
     # -- serialisation -----------------------------------------------------------------------------------

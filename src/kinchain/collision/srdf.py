@@ -146,7 +146,7 @@ class AllowedCollisions:
         for link, S in self.spheres.items():
             el = ET.SubElement(root, "link_sphere_approximation", link=link)
             for x, y, z, r in S:
-                ET.SubElement(el, "sphere", center=f"{x!r} {y!r} {z!r}", radius=repr(float(r)))
+                ET.SubElement(el, "sphere", center=" ".join(repr(float(v)) for v in (x, y, z)), radius=repr(float(r)))
         ET.indent(root, "  ")
         text = '<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode") + "\n"
         if path is not None:

@@ -6,8 +6,8 @@ Every kernel takes ``model``, ONE tuple of contiguous arrays built by ``Scene._k
 index  name        contents
 =====  ==========  ================================================================================
 0      ``base``    (12,) the base pose, top 3x4 rows row-major (``fk_all`` frame 0)
-1      ``mot``     (m, 28) per joint motion: pre (12), post (12; the tool folded into the last one),
-                   axis (3), kind (1.0 prismatic, 0.0 revolute)
+1      ``mot``     (m, 30) per joint motion: pre (12), post (12; the tool folded into the last one),
+                   axis (3), kind (1.0 prismatic, 0.0 revolute), 1.0 where pre / post is the identity
 2      ``cpl``     (m, n) coupling (identity for a plain chain): joint values v = cpl @ q + qoff
 3      ``qoff``    (m,)
 4      ``sph``     (S, 4) robot spheres: centre in the frame the link moves with, radius (padding included)
@@ -95,6 +95,9 @@ def _motion(A, row, v):
                 a10, a11, a12, a13 + v * (a10 * ax + a11 * ay + a12 * az),
                 a20, a21, a22, a23 + v * (a20 * ax + a21 * ay + a22 * az))
     c, s = math.cos(v), math.sin(v)
+    if ax == 0.0 and ay == 0.0 and az == 1.0:       # about z (every URDF joint with axis 0 0 1): 2 columns
+        return (c * a00 + s * a01, c * a01 - s * a00, a02, a03, c * a10 + s * a11, c * a11 - s * a10, a12, a13,
+                c * a20 + s * a21, c * a21 - s * a20, a22, a23)
     t = 1.0 - c
     r00, r01, r02 = t * ax * ax + c, t * ax * ay - s * az, t * ax * az + s * ay
     r10, r11, r12 = t * ax * ay + s * az, t * ay * ay + c, t * ay * az - s * ax
@@ -118,7 +121,11 @@ def frames_into(model, q, F):
         v = qoff[i]
         for j in range(n):
             v += cpl[i, j] * q[j]
-        T = _mul(_motion(_mul(T, 0, row), row, v), 12, row)
+        if row[28] == 0.0:
+            T = _mul(T, 0, row)
+        T = _motion(T, row, v)
+        if row[29] == 0.0:
+            T = _mul(T, 12, row)
         for k in range(12):
             F[i + 1, k] = T[k]
 
@@ -227,6 +234,10 @@ def scan(model, q, F, W, WB, done, hits):
         _link_spheres(model, b, F, W, done)
         hit = False
         for i in range(lstart[a], lstart[a + 1]):
+            dx, dy, dz = W[i, 0] - WB[b, 0], W[i, 1] - WB[b, 1], W[i, 2] - WB[b, 2]
+            rr = sph[i, 3] + lbs[b, 3]
+            if dx * dx + dy * dy + dz * dz > rr * rr:   # sphere i misses b's bounding sphere
+                continue
             for j in range(lstart[b], lstart[b + 1]):
                 dx, dy, dz = W[i, 0] - W[j, 0], W[i, 1] - W[j, 1], W[i, 2] - W[j, 2]
                 rr = sph[i, 3] + sph[j, 3]

@@ -410,11 +410,13 @@ class Scene:
         chain = self._robot.chain
         m, n = chain.n_motions, chain.n
         base = np.ascontiguousarray(chain.base[:3].reshape(12))
-        mot = np.zeros((m, 28))
+        mot = np.zeros((m, 30))
         for i in range(m):
             post = chain.post[i] @ chain.tool if i == m - 1 else chain.post[i]
             mot[i, :12], mot[i, 12:24] = chain.pre[i][:3].reshape(12), post[:3].reshape(12)
             mot[i, 24:27], mot[i, 27] = chain.axis[i], float(chain.prismatic[i])
+            mot[i, 28], mot[i, 29] = float(np.array_equal(chain.pre[i], np.eye(4))), float(np.array_equal(post,
+                                                                                                         np.eye(4)))
         cpl = np.ascontiguousarray(chain.coupling if chain.coupling is not None else np.eye(n))
         qoff = np.ascontiguousarray(chain.qoffset, dtype=float)
         sph = self._link_spheres()

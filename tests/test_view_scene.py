@@ -37,7 +37,7 @@ def panda(data_dir):
 @pytest.fixture(scope="module")
 def scene(panda, data_dir):
     """Every obstacle kind the sphere check knows (box, sphere, cylinder, capsule, mesh, points), around the arm."""
-    s = collision.Scene(panda, srdf=data_dir / "mbm" / "panda" / "panda.srdf", padding=0.01)
+    s = collision.Scene(panda, srdf=data_dir / "mbm" / "panda" / "panda.srdf", padding=0.003)
     s.add_box("table", se3.from_rt(so3.rotz(0.3), [0.6, 0.0, 0.1]), (0.3, 0.6, 0.05))
     s.add_sphere("ball", [0.0, 0.5, 0.5], 0.15)
     s.add_cylinder("post", se3.from_rt(so3.rotx(0.4), [-0.4, -0.3, 0.4]), 0.8, 0.06)

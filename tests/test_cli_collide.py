@@ -150,3 +150,18 @@ def test_robot_without_geometry_and_bad_srdf_options(kinchain_cmd, mbm, tmp_path
         res = kinchain_cmd(*argv, *([] if "-o" in extra else ["-o", tmp_path / "x.srdf"]))
         errors = [line for line in res.stderr.splitlines() if not line.startswith("kinchain: warning:")]
         assert res.returncode == 1 and errors == [f"kinchain srdf: error: {message}"], res.stderr
+
+
+def test_view_takes_the_scene_options(kinchain_cmd, mbm, panda, tmp_path):
+    q, hand = _down(panda)
+    inside = tmp_path / "inside.yaml"
+    inside.write_text(TABLE % {"z": repr(float(hand[2]) + 0.025)})
+    page = tmp_path / "scene.html"
+    robot, *options = _robot_args(mbm)     # Q right after ROBOT: view's Q is optional (nargs="*")
+    res = kinchain_cmd("view", robot, *_words(q), *options, "--scene", inside, "-o", page)
+    assert res.returncode == 0 and res.stdout.splitlines() == [f"wrote {page}"], res.stderr
+    blob = json.loads(re.search(r'<script type="application/json" id="kc-data">(.*?)</script>', page.read_text(),
+                                re.DOTALL).group(1))
+    assert [o["name"] for o in blob["scene"]["drawn"]] == ["table"] and blob["scene"]["links"][0] == "panda_link0"
+    res = kinchain_cmd("view", "puma560", "--scene", inside, "-o", tmp_path / "x.html")
+    assert res.returncode == 1 and res.stderr.startswith("kinchain view: error: puma560 has no collision geometry")

@@ -115,3 +115,15 @@ def test_convert_xacro_args(kinchain_cmd, urdf_dir, tmp_path, rng):
     assert bad.stderr.splitlines() == ["kinchain convert: error: --xacro-arg must be NAME:=VALUE; got 'reach=0.5'."]
     nopkg = kinchain_cmd("convert", xacro, out)
     assert nopkg.returncode == 1 and "not found in --package-dir or ROS_PACKAGE_PATH" in nopkg.stderr
+
+
+def test_collision_fallback_is_mentioned_only_where_collisions_are_checked(kinchain_cmd, urdf_dir):
+    """A URDF without <collision>: its visuals are the collision geometry; `fk` does not care, `collide` says so."""
+    pytest.importorskip("kinchain.collision")
+    pytest.importorskip("trimesh")
+    urdf = urdf_dir / "view_primitives.urdf"              # boxes, cylinders, spheres as visuals only
+    assert kinchain_cmd("fk", urdf, "0", "0", "0").stderr == ""
+    res = kinchain_cmd("collide", urdf, "0", "0", "0")
+    assert res.returncode in (0, 1), res.stderr
+    assert res.stderr.splitlines() == ["kinchain: warning: view_primitives.urdf: no <collision> elements: "
+                                       "robot.collisions are the <visual> geometry."]

@@ -104,6 +104,9 @@ def _report_urdf_warning(message, robot, meshes: tuple) -> None:
     src = message.source
     if notes:
         _warn(f"{src}: " + "; ".join(notes) + ".")
+    fallback = str(getattr(message, "collision_note", None) or "")
+    if "collisions" in meshes and fallback:
+        _warn(f"{src}: {fallback}.")
     from kinchain.io._errors import missing_meshes_text
     for kind in meshes:
         missing = [g.mesh for g in getattr(robot, kind, ()) if g.geometry == "mesh" and not g.mesh_found]

@@ -26,14 +26,16 @@ class URDFWarning(UserWarning):
     At most one per load; the message names the file and the elements. The parts are also
     attributes, for front ends that word them their own way (the command line names its
     ``--package-dir`` option, and mentions meshes only where it uses them): ``source`` (the file
-    name), ``notes`` (what was ignored or changed, one text each) and ``missing_meshes`` (the mesh
-    URIs that were not found).
+    name), ``notes`` (what was ignored or changed, one text each), ``collision_note`` (the file has
+    no ``<collision>`` elements: its visuals serve as collision geometry; "" otherwise) and
+    ``missing_meshes`` (the mesh URIs that were not found).
     """
 
     __module__ = "kinchain.io.urdf"
     source: str = ""
     notes: tuple = ()
     missing_meshes: tuple = ()
+    collision_note: str = ""
 
 
 def with_context(exc, notes, xacro):
@@ -60,13 +62,15 @@ def warn_once(notes, xacro, missing, src, stacklevel):
     parts = list(notes.values())
     if xacro:
         parts.append(f"ignored leftover xacro: {', '.join(dict.fromkeys(xacro))}")
-    file_notes = tuple(parts)
+    # the notes about the file, and the one about its geometry (what only collision checks care about)
+    file_notes = tuple(v for k, v in notes.items() if k != "<collision>") + tuple(parts[len(notes):])
     if missing:
         parts.append(missing_meshes_text(missing) + "; robot.visuals and robot.collisions keep the URIs "
                      "(pass `package_dirs`)")
     if parts:
         w = URDFWarning(f"{src}: " + "; ".join(parts) + ".")
         w.source, w.notes, w.missing_meshes = src, file_notes, tuple(missing)
+        w.collision_note = notes.get("<collision>", "")
         warnings.warn(w, stacklevel=stacklevel)
 
 

@@ -11,6 +11,9 @@
 - ``docs/img/lecture_arm_move.gif``: a short ``kinchain animate`` move.
 - ``docs/img/workspace_*.png``: the Puma 560's reachability and capability maps
   (docs/workspace.md); ``python docs/make_pictures.py workspace`` makes only these.
+- ``docs/img/collision_panda_spheres.png``: the MotionBenchMaker Panda's collision meshes next to
+  the fitted sphere model and VAMP's 59 reference spheres (docs/collision.md);
+  ``python docs/make_pictures.py collision`` makes only this one.
 - ``docs/img/view_*.png``: the browser view (``kinchain.view``) screenshotted by
   headless Chromium through playwright (``view`` and ``test`` extras, Debian's
   ``chromium``; skipped with a note when either is missing), see docs/view.md.
@@ -172,6 +175,57 @@ def view_pictures() -> list[pathlib.Path]:
     return written
 
 
+def collision_pictures() -> list[pathlib.Path]:
+    """docs/collision.md: the MBM Panda's meshes, its fitted spheres and VAMP's spheres at "ready"."""
+    import warnings
+
+    import matplotlib.pyplot as plt
+    import numpy as np
+    import trimesh
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from kinchain import collision, load_robot
+
+    mbm = pathlib.Path(__file__).resolve().parents[1] / "tests" / "data" / "mbm" / "panda"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        panda = load_robot(mbm / "panda.urdf", tip="panda_hand", package_dirs=[mbm])
+    q = np.array([0, -0.785, 0, -2.356, 0, 1.571, 0.785])
+    F = panda.fk_all(q)
+    fig = plt.figure(figsize=(12.0, 4.6))
+    u, v = np.mgrid[0:2 * np.pi:14j, 0:np.pi:8j]
+    ball = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
+    panels = [("collision meshes", None), ("fitted spheres (cover every triangle)", None),
+              ("VAMP's 59 spheres (reference, not covering)", mbm / "panda_spherized.urdf")]
+    for k, (title, src) in enumerate(panels):
+        ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+        for c in panda.collisions:
+            mesh = trimesh.load(c.mesh, force="mesh")
+            V = mesh.vertices @ (F[c.frame] @ c.T_frame_collision)[:3, :3].T + (F[c.frame] @ c.T_frame_collision)[:3, 3]
+            ax.add_collection3d(Poly3DCollection(V[mesh.faces], facecolor=(0.8, 0.8, 0.85, 0.35 if k else 0.9),
+                                                 edgecolor="none"))
+        if k:
+            scene = collision.Scene(panda, spheres=src)
+            for link, info in scene.spheres.items():
+                T = F[info["frame"]]
+                for x, y, z, r in info["spheres"]:
+                    c = T[:3, :3] @ [x, y, z] + T[:3, 3]
+                    P = c + r * ball
+                    ax.plot_wireframe(P[..., 0], P[..., 1], P[..., 2], color="tab:red" if k == 1 else "tab:blue",
+                                      linewidth=0.3)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlim(-0.3, 0.6), ax.set_ylim(-0.45, 0.45), ax.set_zlim(0.0, 0.9)
+        ax.set_box_aspect((0.9, 0.9, 0.9))
+        ax.view_init(elev=15, azim=-60)
+        ax.set_axis_off()
+    fig.tight_layout()
+    out = IMG / "collision_panda_spheres.png"
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    _shrink(out)
+    return [out]
+
+
 def main() -> int:
     from kinchain import models
     IMG.mkdir(exist_ok=True)
@@ -179,11 +233,14 @@ def main() -> int:
         written = view_pictures()
     elif sys.argv[1:] == ["workspace"]:   # only the workspace pictures (they take a minute)
         written = workspace_pictures()
+    elif sys.argv[1:] == ["collision"]:
+        written = collision_pictures()
     else:
         written = [lecture_picture(), lecture_move()]
         written += [gallery_picture(name) for name in models.names()]
         written += view_pictures()
         written += workspace_pictures()
+        written += collision_pictures()
     for path in written:
         print(f"{path.relative_to(IMG.parent.parent)}  {path.stat().st_size // 1024} KB")
     return 0

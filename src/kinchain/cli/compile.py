@@ -37,7 +37,25 @@ def _steps():
                                       arm.ik_path(T[:3], q[0]))),
         ("closed-form IK (ik_all)", lambda: arm.ik_all(T[:2])),
         ("closed-form IK, 7 joints (ik_all, ik)", lambda: _seven()),
+        ("collision (sphere checks)", lambda: _collision()),
     ]
+
+
+def _collision():
+    """Every sphere kernel entry on a two-sphere arm (the signatures do not depend on the robot)."""
+    import numpy as np
+
+    from kinchain import SerialRobot, collision, models
+    from kinchain.robot.collision_geometry import Collision
+
+    cols = [Collision(link=f"l{i}", frame=i, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere",
+                      size=(0.1,), mesh=None, mesh_found=False, parent="l0" if i else None) for i in range(3)]
+    arm = SerialRobot.from_chain(models.planar(2).chain, qlim=[[-3, 3], [-3, 3]], collisions=cols)
+    scene = collision.Scene(arm, tables=False)
+    scene.add_box("box", [1.5, 0.0, 0.0], (0.2, 0.2, 0.2))
+    q = arm.random_q(8, rng=0)
+    scene.in_collision(q), scene.check_motion(q[:4], q[4:]), scene._sphere_hits(q)
+    collision.allowed_collisions(arm, samples=64)
 
 
 def _seven():
@@ -66,7 +84,7 @@ def _compile(args) -> int:
         return 1
     from kinchain.robot import _jit
 
-    _jit._ANNOUNCED.update({"FK", "IK"})  # this command's own lines say it
+    _jit._ANNOUNCED.update({"FK", "IK", "collision"})  # this command's own lines say it
     t_all = time.perf_counter()
     for name, step in _steps():
         t0 = time.perf_counter()

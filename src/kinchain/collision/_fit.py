@@ -31,10 +31,10 @@ import numpy as np
 
 __all__ = ["cache_dir", "load_mesh", "link_pieces", "fit_link", "sphere_report", "robot_spheres"]
 
-FIT_VERSION = "kinchain-spheres-2"
+FIT_VERSION = "kinchain-spheres-3"
 H_DIV = 20            # pieces: at most a 20th of the link's extent long (a piece must fit in one sphere)
 PENALTY = 0.02        # score = union volume * (1 + PENALTY * spheres): more spheres cost check time
-SLABS = ((1, 10), (2, 6))   # (across, along): 1..along slabs along the main axis, times 1 or 2 across
+SLABS = ((1, (2, 3, 4, 5, 6, 8, 10)), (2, (2, 3, 4)))   # slabs along the main axis, times 1 or 2 across
 
 
 def cache_dir() -> str:
@@ -239,7 +239,7 @@ def _slab_centres(pieces, axes, k1, k2):
 def fit_link(pieces, exact, samples, *, seed=0):
     """Spheres (k, 4) that cover every piece (and the exact spheres, kept as they are).
 
-    Candidates: 1 to 8 slabs along the main axis of the pieces, or 1 to 5 times 2 across it; each is
+    Candidates: 2 to 10 slabs along the main axis of the pieces, or 2 to 4 times 2 across it; each is
     refined (assign, move every centre to its pieces' enclosing-ball centre, twice) and scored by the
     union's volume (Monte Carlo) times (1 + 0.05 per sphere); the best one is kept. The radii always
     come from `_cover`, so every candidate covers every piece.
@@ -253,8 +253,8 @@ def fit_link(pieces, exact, samples, *, seed=0):
     pad = 0.5 * float(np.linalg.norm(hi - lo))
     probe = lo - pad + rng.random((4000, 3)) * (hi - lo + 2 * pad)
     best = None
-    for k2, k1max in SLABS:
-        for k1 in range(1, k1max + 1):
+    for k2, k1s in SLABS:
+        for k1 in k1s:
             centres = _slab_centres(pieces, axes, k1, k2)
             for _ in range(2):
                 own, _r = _cover(pieces, centres)

@@ -182,8 +182,15 @@ class Scene:
 
         Examples
         --------
-        >>> scene = Scene.__new__(Scene); scene._obstacles = {"table": None}; scene.names
-        ('table',)
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
+        >>> s.add_box("table", [0.5, 0, -0.05], (1.0, 1.0, 0.1)); s.add_sphere("ball", [0.5, 0, 0.5], 0.1)
+        >>> s.names
+        ('table', 'ball')
         """
         return tuple(self._obstacles)
 
@@ -287,7 +294,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_box("table", [0.5, 0, -0.05], (1.0, 1.0, 0.1)); s.names
         ('table',)
         """
@@ -303,7 +315,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_sphere("ball", [0.5, 0, 0.5], 0.1); s.names
         ('ball',)
         """
@@ -315,7 +332,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_cylinder("post", [0.5, 0, 0.5], 1.0, 0.05); s.names
         ('post',)
         """
@@ -327,7 +349,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_capsule("bar", np.eye(4), 0.5, 0.05); s.names
         ('bar',)
         """
@@ -347,7 +374,12 @@ class Scene:
         >>> import tempfile, os
         >>> path = os.path.join(tempfile.mkdtemp(), "tri.obj")
         >>> _ = open(path, "w").write("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nf 1 2 3\\n")
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_mesh("plate", np.eye(4), path); s.names
         ('plate',)
         """
@@ -376,7 +408,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_points("cloud", [[0.5, 0, 0], [0.5, 0.1, 0]], 0.01); s.names
         ('cloud',)
         """
@@ -392,7 +429,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_sphere("ball", [0, 0, 1], 0.1); s.remove("ball"); s.names
         ()
         """

@@ -31,7 +31,7 @@ import numpy as np
 
 __all__ = ["cache_dir", "load_mesh", "link_pieces", "fit_link", "sphere_report", "robot_spheres"]
 
-FIT_VERSION = "kinchain-spheres-3"
+FIT_VERSION = "kinchain-spheres-4"
 H_DIV = 20            # pieces: at most a 20th of the link's extent long (a piece must fit in one sphere)
 PENALTY = 0.02        # score = union volume * (1 + PENALTY * spheres): more spheres cost check time
 SLABS = ((1, (2, 3, 4, 5, 6, 8, 10)), (2, (2, 3, 4)))   # slabs along the main axis, times 1 or 2 across
@@ -185,25 +185,33 @@ def _solid_surface(g, s, n):
     return np.stack([rad * np.cos(a), rad * np.sin(a), z], axis=-1)
 
 
-def _cover(pieces, centres):
-    """Assign each piece to the centre whose farthest vertex is nearest; radii that contain them exactly."""
-    far = np.zeros((len(pieces), len(centres)))
-    for j, c in enumerate(centres):
-        far[:, j] = np.sqrt(((pieces - c) ** 2).sum(-1)).max(-1)
-    own = far.argmin(1)
+def _cover(pieces, centres, p2=None):
+    """Assign each piece to the centre whose farthest vertex is nearest; radii that contain them exactly.
+
+    The assignment uses |p|^2 - 2 p.c + |c|^2 (fast, rounding does not matter there); the radii are
+    computed from the differences themselves, so they contain every vertex of every assigned piece.
+    """
+    p2 = (pieces ** 2).sum(-1) if p2 is None else p2
+    far2 = (p2[:, :, None] - 2.0 * pieces @ centres.T + (centres ** 2).sum(-1)[None, None, :]).max(1)
+    own = far2.argmin(1)
+    exact = np.sqrt(((pieces - centres[own][:, None, :]) ** 2).sum(-1)).max(-1)
     radii = np.zeros(len(centres))
-    np.maximum.at(radii, own, far[np.arange(len(pieces)), own])
+    np.maximum.at(radii, own, exact)
     return own, radii
 
 
-def _centres(pieces, labels, iters=20):
+def _balls(pieces):
+    """Per piece its vertex mean and the largest vertex distance from it (a ball containing it)."""
+    pc = pieces.mean(1)
+    return pc, np.sqrt(((pieces - pc[:, None]) ** 2).sum(-1)).max(1)
+
+
+def _centres(pieces, labels, iters=16, balls=None):
     """Approximate enclosing-ball centres (Badoiu-Clarkson) of the groups of pieces by `labels` (0..k-1, all used).
 
-    Each piece is its vertex mean plus the largest vertex distance from it (a ball containing it); the
-    centres need not be optimal: the radii come from `_cover`.
+    Each piece counts as its ball (`_balls`); the centres need not be optimal: the radii come from `_cover`.
     """
-    pc = pieces.mean(1)
-    pr = np.sqrt(((pieces - pc[:, None]) ** 2).sum(-1)).max(1)
+    pc, pr = _balls(pieces) if balls is None else balls
     order = np.argsort(labels, kind="stable")
     pc, pr, lab = pc[order], pr[order], labels[order]
     starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
@@ -222,18 +230,18 @@ def _centres(pieces, labels, iters=20):
     return c
 
 
-def _group_centres(pieces, cell):
+def _group_centres(pieces, cell, balls=None):
     _, lab = np.unique(cell, return_inverse=True)
-    return _centres(pieces, lab)
+    return _centres(pieces, lab, balls=balls)
 
 
-def _slab_centres(pieces, axes, k1, k2):
+def _slab_centres(pieces, axes, k1, k2, balls=None):
     """Centres of a k1 x k2 grid of slabs along the two main axes of the pieces."""
-    cent = pieces.mean(1)
+    cent = pieces.mean(1) if balls is None else balls[0]
     u, v = cent @ axes[0], cent @ axes[1]
     cu = np.minimum((k1 * (u - u.min()) / max(np.ptp(u), 1e-300)).astype(int), k1 - 1)
     cv = np.minimum((k2 * (v - v.min()) / max(np.ptp(v), 1e-300)).astype(int), k2 - 1)
-    return _group_centres(pieces, cu * k2 + cv)
+    return _group_centres(pieces, cu * k2 + cv, balls)
 
 
 def fit_link(pieces, exact, samples, *, seed=0):
@@ -246,8 +254,11 @@ def fit_link(pieces, exact, samples, *, seed=0):
     """
     if len(pieces) == 0:
         return exact.copy()
+    if np.all(pieces[:, 3:] == pieces[:, 2:3]):     # triangles padded to 8 vertices: 3 are enough
+        pieces = np.ascontiguousarray(pieces[:, :3])
     V = pieces.reshape(-1, 3)
     axes = np.linalg.svd(V[::7] - V.mean(0), full_matrices=False)[2]
+    balls, p2 = _balls(pieces), (pieces ** 2).sum(-1)
     rng = np.random.default_rng(seed)
     lo, hi = V.min(0), V.max(0)
     pad = 0.5 * float(np.linalg.norm(hi - lo))
@@ -255,11 +266,11 @@ def fit_link(pieces, exact, samples, *, seed=0):
     best = None
     for k2, k1s in SLABS:
         for k1 in k1s:
-            centres = _slab_centres(pieces, axes, k1, k2)
+            centres = _slab_centres(pieces, axes, k1, k2, balls)
             for _ in range(2):
-                own, _r = _cover(pieces, centres)
-                centres = _group_centres(pieces, own)
-            own, radii = _cover(pieces, centres)
+                own, _r = _cover(pieces, centres, p2)
+                centres = _group_centres(pieces, own, balls)
+            own, radii = _cover(pieces, centres, p2)
             used = radii > 0
             S = np.concatenate([centres[used], radii[used, None] * (1 + 1e-9) + 1e-12], axis=1)
             S = np.concatenate([S, exact]) if len(exact) else S

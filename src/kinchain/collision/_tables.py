@@ -25,7 +25,7 @@ from . import _fit
 
 __all__ = ["pair_tables"]
 
-TABLE_VERSION = "kinchain-pair-tables-1"
+TABLE_VERSION = "kinchain-pair-tables-2"
 MARGIN = 0.05     # the bound's largest loss at the middle of a cell, as a fraction of the second link's size
 MAX_NODES = 64    # per joint (a coal mesh-mesh distance costs ~0.5 ms: 4096 nodes ~2 s)
 OFTEN = 0.05      # only pairs whose spheres touch in more than this fraction of random configurations
@@ -122,7 +122,8 @@ def _table(scene, a, b, fa, fb, joints, lim, S_b):
         except (OSError, ValueError):
             values = None
     if values is None or values.size != int(np.prod(n)):
-        values = _compute(scene, a, b, fa, joints, grids)
+        loss = sum(Lj * _step(g) / 2 for Lj, g in zip(L, grids))
+        values = _compute(scene, a, b, fa, joints, grids, loss + 2.0 * scene.padding)
         try:
             os.makedirs(_fit.cache_dir(), exist_ok=True)
             tmp = path + f".{os.getpid()}.tmp.npy"
@@ -144,8 +145,13 @@ def _step(g):
     return float(g[1] - g[0]) if len(g) > 1 else 1.0
 
 
-def _compute(scene, a, b, fa, joints, grids):
-    """Exact distances between links a and b on the grid (other joints at 0: they do not matter)."""
+def _compute(scene, a, b, fa, joints, grids, enough):
+    """Lower bounds of the distance between links a and b on the grid (other joints at 0: they do not matter).
+
+    A node where the two sphere covers are more than `enough` apart stores that distance (a lower
+    bound, and already enough for every query near it to count as free); the others the exact coal
+    distance.
+    """
     ex = scene._exact()
     robot = scene.robot
     mesh = np.meshgrid(*grids, indexing="ij")
@@ -158,7 +164,11 @@ def _compute(scene, a, b, fa, joints, grids):
         if j not in joints:
             Q[:, j] = rest[j]
     F = np.asarray(robot.fk_all(Q)).reshape(len(Q), -1, 4, 4)
-    out = np.empty(len(Q))
-    for i in range(len(Q)):
+    sph = scene._link_spheres()
+    Wa, Wb = (np.einsum("nij,sj->nsi", F[:, scene._frame[k], :3, :3], sph[k][:, :3]) + F[:, scene._frame[k], None,
+                                                                                           :3, 3] for k in (a, b))
+    gap = np.sqrt(((Wa[:, :, None] - Wb[:, None]) ** 2).sum(-1)) - sph[a][None, :, None, 3] - sph[b][None, None, :, 3]
+    out = gap.min((1, 2))
+    for i in np.flatnonzero(out <= enough):
         out[i] = ex.table_distance(F[i], a, b)
     return out.reshape([len(g) for g in grids])

@@ -114,6 +114,7 @@ def test_traj_bspline_through_via_points(kinchain_cmd):
     assert models.puma560().within_limits(ref.q).all()
     bad = kinchain_cmd("traj", "--from", "0", "--via", "1", "--to", "2")
     assert bad.returncode == 1
-    assert bad.stderr.splitlines() == ["kinchain traj: error: `--via` applies to --kind bspline only."]
+    assert bad.stderr.splitlines() == ["kinchain traj: error: `--via` applies to --time-optimal and --kind bspline "
+                                       "only."]
     bad = kinchain_cmd("traj", "--from", "0", "0", "--via", "1", "--to", "2", "2", "--kind", "bspline")
     assert bad.stderr.splitlines() == ["kinchain traj: error: every `--via` must have 2 values like `--from`."]

@@ -221,6 +221,7 @@ def test_cli_time_optimal(capsys):
     assert main(["traj", "--from", "0", "0", "--to", "1", "1", "--time-optimal", "--vmax", "1",
                  "--amax", "2", "--steps", "3"]) == 0
     rows = capsys.readouterr().out.splitlines()
+    assert rows.pop(0).startswith("# angles: rad ")                   # the CSV says its angle unit first
     assert rows[0].startswith("t,q1,q2,qd1,qd2,qdd1,qdd2") and float(rows[-1].split(",")[0]) == pytest.approx(1.5)
     assert main(["traj", "ur5", "--from", "home", "--to", "upright", "--time-optimal"]) != 0
     assert "acceleration limit" in capsys.readouterr().err

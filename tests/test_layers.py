@@ -1,4 +1,4 @@
-"""Import direction (STYLE.md section 1) and a light `import kinchain`."""
+"""Import direction (docs/architecture.md's layer table, docs/design.md) and a light `import kinchain`."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ LAYERS = {
     "kinchain.robot.chain": 3,
     "kinchain.robot._jit": 3,
     "kinchain.robot.visual": 3,
+    "kinchain.robot.collision_geometry": 4,   # Collision shares Visual's field checks
     "kinchain.robot.fk": 4,
     "kinchain.robot.dh": 4,   # DH tables from a chain (works on Chain, returns Link rows)
     "kinchain.robot._kernels": 4,
@@ -41,7 +42,7 @@ LAYERS = {
     "kinchain.ik.numerical": 6,     # robot.ik: closed form first (_nearest), then the LM solver
     "kinchain.ik": 6,               # the package (__init__ re-exports its own modules)
     "kinchain.robot.symbolic": 4,
-    "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name
+    "kinchain.symbolic": 5,   # re-export of robot.symbolic under its public name
     "kinchain.robot.serial": 7,
     "kinchain.io": 8,         # file formats: io/tables.py (DH tables), io/urdf.py, private _xacro, _xml, ...
     "kinchain.models": 8,
@@ -51,12 +52,16 @@ LAYERS = {
     "kinchain._timing": 9,        # time_optimal's paths, time laws and evaluator (traj imports it lazily)
     "kinchain._topp_kernels": 4,  # its compiled reachability kernel (numpy + robot._jit only)
     "kinchain.workspace": 9,
+    "kinchain.collision": 9.9,  # the package: Scene, allowed_collisions, SRDF; private sphere fit, kernels, coal
+    "kinchain.collision.srdf": 9.1,     # AllowedCollisions, read_srdf
+    "kinchain.collision.scene": 9.2,    # Scene (robot + obstacles + allowed pairs)
+    "kinchain.collision.allowed": 9.3,  # allowed_collisions samples a Scene
     "kinchain.plot": 10,
     "kinchain.view": 10,
     "kinchain.cli": 11,
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
-# conveniences that API.md/issues ask for (robot.save / from_dh_table / to_urdf -> io,
+# conveniences that the public API and issues ask for (robot.save / from_dh_table / to_urdf -> io,
 # robot.plot -> plot, robot.follow -> traj; robot.ik/ik_all/ik_path -> kinchain.ik and
 # from_chain_dh -> robot.dh are downward anyway).
 ALLOWED_UPWARD = {
@@ -65,7 +70,8 @@ ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.traj"),
 }
 HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro", "meshcat", "playwright", "IPython",
-         "dask", "distributed")
+         "dask", "distributed",
+         "trimesh", "coal", "pinocchio")
 
 
 def _module_name(path: pathlib.Path) -> str:

@@ -1,0 +1,278 @@
+"""Collision-free IK on a scene: `plan.ik` and `plan.ik_all`.
+
+Closed-form arms: every closed-form solution (7-joint arms: the free joint at q0's value
+first, then swept over its range) is a candidate; candidates within the limits are ranked
+by their largest joint difference to q0 (as ``robot.ik`` ranks them), screened with the
+conservative sphere model (batched, compiled), and the nearest one that passes is
+confirmed with the exact geometry; candidates only the spheres reject are tried exactly
+next. Anything left (or a chain without a closed form) goes to ``robot.ik`` with random
+restarts, answers that collide are rejected and retried from a new random start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import se3
+from ..robot.analytic import IKSolutions
+
+__all__ = ["ik", "ik_all", "SceneIKSolutions"]
+
+SWEEP = 24  # values of a 7-joint arm's free joint tried after q0's own value
+EXACT_TRIES = 8  # sphere-rejected candidates per target checked with the exact geometry
+
+
+class SceneIKSolutions(IKSolutions):
+    """`IKSolutions` with ``collision_free (..., k)``: valid and free in the scene (exact geometry).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from kinchain import plan
+    >>> issubclass(plan.SceneIKSolutions, __import__("kinchain").IKSolutions)
+    True
+    """
+
+    __slots__ = ("_C",)
+
+    @property
+    def collision_free(self) -> np.ndarray:
+        return self._C.reshape(self._shape)
+
+
+def _robot(scene):
+    robot = getattr(scene, "robot", None)
+    if robot is None or not hasattr(scene, "in_collision"):
+        raise TypeError(f"`scene` must be a kinchain.collision.Scene; got {type(scene).__name__}.")
+    return robot
+
+
+def _exact_free(scene, q: np.ndarray) -> np.ndarray:
+    """Exact check of the rows of `q` (…, n): True = free."""
+    if q.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    return ~np.asarray(scene.in_collision(q, exact=True), dtype=bool)
+
+
+def ik_all(scene, T, free=None, free_joint=None) -> SceneIKSolutions:
+    """Every closed-form IK solution of `T`, with which of them are free in `scene`.
+
+    Parameters
+    ----------
+    scene : collision.Scene
+        The robot and its obstacles.
+    T : array_like, shape (..., 4, 4)
+        Target tool poses in the base frame.
+    free, free_joint :
+        As ``robot.ik_all`` (7-joint arms: the fixed joint's value(s) and index).
+
+    Returns
+    -------
+    SceneIKSolutions
+        ``robot.ik_all``'s solutions plus ``collision_free (..., k)``: valid and free under
+        the exact geometry (joint limits are ``within_limits``, separately).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from kinchain import collision, models, plan
+    >>> ur5 = models.ur5()
+    >>> scene = collision.Scene(ur5)
+    >>> sols = plan.ik_all(scene, ur5.fk([0.3, -1.2, 1.0, -1.4, -1.5, 0.2]))
+    >>> bool((sols.collision_free <= sols.valid).all())
+    True
+    """
+    robot = _robot(scene)
+    kw = {} if free is None and free_joint is None else {"free": free, "free_joint": free_joint}
+    sols = robot.ik_all(T, **kw)
+    valid = sols._B[..., 0]
+    cf = np.zeros(valid.shape, dtype=bool)
+    cf[valid] = _exact_free(scene, sols._Q[valid])
+    out = SceneIKSolutions.__new__(SceneIKSolutions)
+    for name in IKSolutions.__slots__:
+        setattr(out, name, getattr(sols, name))
+    out._C = cf
+    return out
+
+
+def _rank(cand: np.ndarray, ok: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """Candidate order per target: usable ones by max-joint distance to q0, unusable last (N, k)."""
+    d = np.abs(cand - q0[:, None, :]).max(axis=-1)
+    d[~ok] = np.inf
+    return np.argsort(d, axis=1, kind="stable")
+
+
+def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray):
+    """Nearest collision-free candidate per target: (q (N, n), found (N,))."""
+    N, k, n = cand.shape
+    order = _rank(cand, ok, q0)
+    cand = np.take_along_axis(cand, order[..., None], axis=1)
+    ok = np.take_along_axis(ok, order, axis=1)
+    sphere_free = np.zeros((N, k), dtype=bool)
+    sphere_free[ok] = ~np.asarray(scene.in_collision(cand[ok]), dtype=bool)
+    q = np.zeros((N, n))
+    found = np.zeros(N, dtype=bool)
+    first = np.where(sphere_free.any(axis=1), sphere_free.argmax(axis=1), -1)
+    rows = np.flatnonzero(first >= 0)
+    if rows.size:  # confirm with the exact geometry (the spheres are conservative: this is the audit)
+        qs = cand[rows, first[rows]]
+        good = _exact_free(scene, qs)
+        q[rows[good]], found[rows[good]] = qs[good], True
+    for i in np.flatnonzero(~found):  # only the spheres object (or the audit failed): exact, nearest first
+        idx = np.flatnonzero(ok[i] & ~sphere_free[i])[:EXACT_TRIES]
+        if idx.size:
+            good = _exact_free(scene, cand[i, idx])
+            if good.any():
+                q[i], found[i] = cand[i, idx[good.argmax()]], True
+    return q, found
+
+
+def _closed_form(scene, robot, Tf: np.ndarray, q0: np.ndarray, sweep: int):
+    """Closed-form stage: (q (N, n), found (N,)) or None for a chain without a closed form."""
+    N, n = q0.shape
+    q = np.zeros((N, n))
+    found = np.zeros(N, dtype=bool)
+    try:
+        sols = robot.ik_all(Tf[:1])
+    except (NotImplementedError, ValueError):
+        return None
+    fj = sols.free_joint
+    if fj is None:
+        sols = robot.ik_all(Tf)
+        return _pick(scene, sols.q, sols.within_limits, q0)
+    lo, hi = np.asarray(robot.qlim, dtype=float)[fj]
+    lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
+    grid = np.linspace(lo, hi, sweep + 2)[1:-1]
+    rest = np.arange(N)
+    for free in (q0[:, fj:fj + 1], np.broadcast_to(grid, (N, sweep))):
+        if rest.size == 0:
+            break
+        f = free[rest]
+        s = robot.ik_all(np.broadcast_to(Tf[rest, None], (rest.size, f.shape[1], 4, 4)), free=f, free_joint=fj)
+        qi, fi = _pick(scene, s.q.reshape(rest.size, -1, n), s.within_limits.reshape(rest.size, -1), q0[rest])
+        q[rest[fi]], found[rest[fi]] = qi[fi], True
+        rest = rest[~fi]
+    return q, found
+
+
+def ik(scene, T, q0=None, *, rng=None, attempts: int = 6, sweep: int = SWEEP, **ik_options):
+    """IK that is free in `scene`: like ``robot.ik``, success only for an exact-free answer.
+
+    Parameters
+    ----------
+    scene : collision.Scene
+        The robot and its obstacles.
+    T : array_like, shape (..., 4, 4)
+        Target tool poses in the base frame.
+    q0 : array_like, shape (n,) or (..., n), optional
+        Preferred configuration (default: the middle of the limits); closed-form arms
+        return the collision-free solution nearest to it (largest joint difference).
+    rng : numpy.random.Generator or int, optional
+        Seeds the numerical restarts (deterministic for an int).
+    attempts : int
+        Numerical rounds: each retries, from a new random start, the targets whose answer
+        failed or collided.
+    sweep : int
+        7-joint arms: values of the free joint tried (over its range) after q0's value.
+    **ik_options
+        Passed to ``robot.ik`` (``tol_pos``, ``tol_rot``, ``max_iter``, ``restarts``, ...).
+
+    Returns
+    -------
+    IKResult
+        As ``robot.ik``: ``q`` within the limits, ``success`` only where ``q`` reaches T
+        (FK re-check) and is free under the exact geometry.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from kinchain import collision, models, plan
+    >>> ur5 = models.ur5()
+    >>> scene = collision.Scene(ur5)
+    >>> scene.add_box("wall", [0.0, -0.6, 0.3], [2.0, 0.1, 2.0])
+    >>> res = plan.ik(scene, ur5.fk([0.3, -1.2, 1.0, -1.4, -1.5, 0.2]))
+    >>> bool(res.success), bool(scene.in_collision(res.q, exact=True))
+    (True, False)
+    """
+    import kinchain
+
+    robot = _robot(scene)
+    Tf = np.asarray(T, dtype=np.float64)
+    if Tf.shape[-2:] != (4, 4):
+        raise ValueError(f"`T` must have shape (..., 4, 4); got {Tf.shape}.")
+    batch = Tf.shape[:-2]
+    Tf = np.ascontiguousarray(Tf.reshape(-1, 4, 4))
+    N, n = Tf.shape[0], robot.n
+    if q0 is None:
+        lo, hi = np.asarray(robot.qlim, dtype=float).T
+        mid = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, 0.0)
+        Q0 = np.broadcast_to(mid, (N, n)).copy()
+    else:
+        Q0 = np.broadcast_to(np.asarray(q0, dtype=np.float64), batch + (n,)).reshape(N, n).copy()
+    out = np.zeros((N, n + 5))
+    out[:, :n] = np.clip(Q0, robot.qlim[:, 0], robot.qlim[:, 1])
+    numerical_only = ik_options.get("method") in ("numerical", "numeric") or ik_options.get("mask") is not None
+    closed = None if numerical_only else _closed_form(scene, robot, Tf, Q0, sweep)
+    if closed is not None:
+        ik_options = {**ik_options, "method": "numerical"}  # the closed form's branches are all tried already
+    found = np.zeros(N, dtype=bool)
+    if closed is not None:
+        q, found = closed
+        out[found, :n] = q[found]
+    gen = np.random.default_rng(rng)
+    rest = np.flatnonzero(~found)
+    start = Q0[rest]
+    for _ in range(max(int(attempts), 0)):
+        if rest.size == 0:
+            break
+        res = robot.ik(Tf[rest], start, rng=int(gen.integers(2**31)), **ik_options)
+        ok = np.asarray(res.success, dtype=bool).reshape(-1)
+        rq = np.asarray(res.q).reshape(-1, n)
+        ok[ok] = _exact_free(scene, rq[ok])
+        out[rest[ok], :n] = rq[ok]
+        out[rest, n] += np.asarray(res.iterations).reshape(-1)
+        found[rest[ok]] = True
+        rest = rest[~ok]
+        start = robot.random_q(rest.size, rng=gen).reshape(-1, n)
+        out[rest, n + 1] += 1
+    p_err, r_err = se3.distance(robot.fk(out[:, :n]), Tf)
+    out[:, n + 2] = found
+    out[:, n + 3] = p_err
+    out[:, n + 4] = r_err
+    return kinchain.IKResult(out, n, batch)
+
+
+def goal_set(scene, T, q0, *, sweep: int = SWEEP, limit: int = 64) -> np.ndarray:
+    """Collision-free IK solutions of one pose `T` within the limits, nearest to `q0` first (k, n).
+
+    Closed form: every branch (7-joint arms: the free joint swept as in `ik`); those the
+    sphere model passes are free (it is conservative); when none does, the others are
+    checked exactly. Without a closed form: `ik` from `q0` and from random starts.
+    """
+    robot = _robot(scene)
+    n = robot.n
+    T = np.asarray(T, dtype=np.float64).reshape(4, 4)
+    try:
+        s = robot.ik_all(T)
+    except (NotImplementedError, ValueError):
+        s = None
+    if s is None:
+        starts = np.vstack([q0, robot.random_q(limit - 1, rng=0).reshape(-1, n)])
+        res = ik(scene, np.broadcast_to(T, (limit, 4, 4)), starts, rng=0, attempts=2)
+        q = np.asarray(res.q)[np.asarray(res.success, dtype=bool)]
+    else:
+        if s.free_joint is not None:
+            fj = s.free_joint
+            lo, hi = np.asarray(robot.qlim, dtype=float)[fj]
+            lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
+            free = np.concatenate([[q0[fj]], np.linspace(lo, hi, sweep + 2)[1:-1]])
+            s = robot.ik_all(np.broadcast_to(T, (free.size, 4, 4)), free=free, free_joint=fj)
+        q = s.q.reshape(-1, n)[s.within_limits.reshape(-1)]
+        if q.shape[0]:
+            ok = ~np.asarray(scene.in_collision(q), dtype=bool)
+            if not ok.any():
+                ok = _exact_free(scene, q[:limit])
+                q = q[:limit]
+            q = q[ok]
+    q = q[np.argsort(np.abs(q - q0).max(axis=1), kind="stable")]
+    return q[:limit]

@@ -1,0 +1,222 @@
+"""Numba kernels of the planner: RRT-Connect and path shortcutting over a validity checker.
+
+Plain Python at import (nothing here imports numba); `plan/_loader.py` compiles them.
+The checker is a pair of Numba functions ``cf(model, q) -> bool`` (the configuration is
+free) and ``mf(model, q0, q1, step) -> bool`` (the straight joint-space segment is free,
+states at most ``step`` apart), ``model`` one tuple of arrays (interface of
+``collision/_kernels.py``). The ``*_with`` kernels take the pair as first-class arguments
+(compiled without disk cache: Numba cannot key a cache on a function argument; the tests
+drive them with joint-space boxes); ``rrt`` / ``shortcut`` call them with the global
+names ``config_free`` / ``motion_free`` that the loader binds to the collision kernels
+before compiling, and are cached under a key that includes the collision kernels' source.
+
+Trees live in caller-owned arrays so a run resumes: ``nodes (2, cap, n)``, ``parent
+(2, cap)`` (-1 for a root), ``count (2,)``; tree 0 grows from the start, tree 1 from
+every goal. ``info (4,) int64``: [side to extend next, iterations so far, node of tree 0,
+node of tree 1 where they connected]. Random numbers: L'Ecuyer's combined multiplicative
+generator on two int64 states (exact in Numba and in plain Python alike).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+config_free = None  # bound by the loader to collision/_kernels.py's config_free
+motion_free = None  # ... and motion_free
+
+RUNNING, CONNECTED, FULL = 0, 1, 2
+
+
+def rand01(rng):
+    """Uniform in (0, 1) from the two-state generator `rng` (int64 (2,)), advanced in place."""
+    s1 = (40014 * rng[0]) % 2147483563
+    s2 = (40692 * rng[1]) % 2147483399
+    rng[0] = s1
+    rng[1] = s2
+    z = (s1 - s2) % 2147483562
+    return (z + 1) / 2147483563.0
+
+
+def nearest(nodes, k, q):
+    """Index of the node among ``nodes[:k]`` closest to `q` (squared Euclidean, brute force)."""
+    n = q.shape[0]
+    best = 0
+    bd = np.inf
+    for i in range(k):
+        d = 0.0
+        for j in range(n):
+            e = nodes[i, j] - q[j]
+            d += e * e
+            if d >= bd:
+                break
+        if d < bd:
+            bd = d
+            best = i
+    return best
+
+
+def steer(a, b, reach, out):
+    """`out` = the point at most `reach` from `a` towards `b`; True when that is `b` itself."""
+    n = a.shape[0]
+    d = 0.0
+    for j in range(n):
+        d += (b[j] - a[j]) ** 2
+    d = np.sqrt(d)
+    if d <= reach:
+        for j in range(n):
+            out[j] = b[j]
+        return True
+    f = reach / d
+    for j in range(n):
+        out[j] = a[j] + f * (b[j] - a[j])
+    return False
+
+
+def rrt_with(cf, mf, model, nodes, parent, count, lo, hi, rng, reach, step, budget, info):
+    """Run RRT-Connect for at most `budget` more iterations; RUNNING, CONNECTED or FULL.
+
+    One iteration: sample uniformly in [lo, hi], extend the tree on ``info[0]`` by at most
+    `reach` (rejected unless the new state and the edge are free), then grow the other tree
+    towards the new state in steps of `reach` until it gets there (CONNECTED, the two node
+    indices in ``info[2:4]``) or is blocked; then the trees swap roles.
+    """
+    n = lo.shape[0]
+    cap = nodes.shape[1]
+    qr = np.empty(n)
+    qn = np.empty(n)
+    for _ in range(budget):
+        if count[0] >= cap - 1 or count[1] >= cap - 1:
+            return FULL
+        a = info[0]
+        b = 1 - a
+        info[1] += 1
+        info[0] = b
+        for j in range(n):
+            qr[j] = lo[j] + (hi[j] - lo[j]) * rand01(rng)
+        ia = nearest(nodes[a], count[a], qr)
+        steer(nodes[a, ia], qr, reach, qn)
+        if not cf(model, qn) or not mf(model, nodes[a, ia], qn, step):
+            continue
+        na = count[a]
+        for j in range(n):
+            nodes[a, na, j] = qn[j]
+        parent[a, na] = ia
+        count[a] = na + 1
+        ib = nearest(nodes[b], count[b], qn)
+        while count[b] < cap - 1:
+            reached = steer(nodes[b, ib], qn, reach, qr)
+            if not reached and not cf(model, qr):
+                break
+            if not mf(model, nodes[b, ib], qr, step):
+                break
+            nb = count[b]
+            for j in range(n):
+                nodes[b, nb, j] = qr[j]
+            parent[b, nb] = ib
+            count[b] = nb + 1
+            ib = nb
+            if reached:
+                info[2 + a] = na
+                info[2 + b] = nb
+                return CONNECTED
+    return RUNNING
+
+
+def reduce_with(cf, mf, model, path, m, step):
+    """Drop waypoints greedily in place: from each kept one, jump to the farthest reachable; new m.
+
+    Compaction by original indices: row ``k`` is only written after every row ``< j`` was read.
+    """
+    n = path.shape[1]
+    k = 1
+    i = 0
+    while i < m - 1:
+        j = m - 1
+        while j > i + 1 and not mf(model, path[i], path[j], step):
+            j -= 1
+        for c in range(n):
+            path[k, c] = path[j, c]
+        k += 1
+        i = j
+    return k
+
+
+def shortcut_with(cf, mf, model, path, m, step, rng, tries, patience):
+    """Shortcut `path` (rows ``[:m]``, capacity >= m + 2 * tries) in place; the new row count.
+
+    Greedy vertex reduction first, then up to `tries` random shortcuts (two points on
+    different segments joined straight when that segment is free; stops after `patience`
+    failures in a row), then the reduction again. Every segment of the result is one that
+    `mf` accepted or a piece of one.
+    """
+    n = path.shape[1]
+    m = reduce_with(cf, mf, model, path, m, step)
+    a = np.empty(n)
+    b = np.empty(n)
+    fails = 0
+    for _ in range(tries):
+        if m < 3 or fails >= patience:
+            break
+        # positions along the polygon by segment index + fraction
+        u = rand01(rng) * (m - 1)
+        v = rand01(rng) * (m - 1)
+        if u > v:
+            u, v = v, u
+        i = int(u)
+        jv = int(v)
+        if jv >= m - 1:
+            jv = m - 2
+        if i >= m - 1:
+            i = m - 2
+        if jv - i < 1:
+            fails += 1
+            continue
+        fu = u - i
+        fv = v - jv
+        for c in range(n):
+            a[c] = path[i, c] + fu * (path[i + 1, c] - path[i, c])
+            b[c] = path[jv, c] + fv * (path[jv + 1, c] - path[jv, c])
+        if not mf(model, a, b, step):
+            fails += 1
+            continue
+        # new polygon: 0..i, a, b, jv+1..m-1  (rows i+1..jv are replaced by a, b)
+        old = jv - i
+        keep_tail = m - (jv + 1)
+        shift = 2 - old
+        if shift > 0:
+            for r in range(keep_tail - 1, -1, -1):
+                for c in range(n):
+                    path[jv + 1 + shift + r, c] = path[jv + 1 + r, c]
+        elif shift < 0:
+            for r in range(keep_tail):
+                for c in range(n):
+                    path[jv + 1 + shift + r, c] = path[jv + 1 + r, c]
+        for c in range(n):
+            path[i + 1, c] = a[c]
+            path[i + 2, c] = b[c]
+        m += shift
+        fails = 0
+    return reduce_with(cf, mf, model, path, m, step)
+
+
+def rrt(model, nodes, parent, count, lo, hi, rng, reach, step, budget, info):
+    """`rrt_with` on the collision kernels (cached; see the module docstring)."""
+    return rrt_with(config_free, motion_free, model, nodes, parent, count, lo, hi, rng, reach, step, budget, info)
+
+
+def shortcut(model, path, m, step, rng, tries, patience):
+    """`shortcut_with` on the collision kernels (cached)."""
+    return shortcut_with(config_free, motion_free, model, path, m, step, rng, tries, patience)
+
+
+def edges_free(model, path, m, step):
+    """True when every segment of ``path[:m]`` passes the collision kernels' motion check."""
+    for i in range(m - 1):
+        if not motion_free(model, path[i], path[i + 1], step):
+            return False
+    return True
+
+
+HELPERS = ("rand01", "nearest", "steer")
+GENERIC = ("rrt_with", "reduce_with", "shortcut_with")
+BOUND = ("rrt", "shortcut", "edges_free")

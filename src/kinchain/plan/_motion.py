@@ -1,0 +1,287 @@
+"""`plan.motion`: RRT-Connect in joint space on a `collision.Scene`, and the `MotionPlan` it returns.
+
+The search and the shortcutting run in the compiled kernels of ``plan/_kernels.py`` on the
+scene's sphere model (``scene._kernel_model()``, checked by the collision kernels
+``config_free`` / ``motion_free``); the exact geometry decides what counts as "in
+collision" for the start and the goals (API.md), and a start or goal that only the
+conservative spheres flag is joined to the sphere-free space by a short segment that is
+checked exactly. docs/plan.md describes the algorithm and how it is checked.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _search
+
+__all__ = ["MotionPlan", "motion", "DEFAULT_RESOLUTION"]
+
+DEFAULT_RESOLUTION = 1.0 / 32.0  # max joint-space distance (rad) between checked states on an edge
+REACH_FRACTION = 0.2  # RRT extension length: this fraction of the diagonal of the sampled box (OMPL's default)
+EXACT_FACTOR = 4  # exact checks of bridge segments run at resolution / EXACT_FACTOR
+BRIDGE_TRIES = 200
+
+
+@dataclass(frozen=True)
+class MotionPlan:
+    """Outcome of `motion`: a joint-space path (or why there is none) and what it cost.
+
+    Attributes
+    ----------
+    success : bool
+        True when `path` runs from the start to a goal and every segment is free.
+    path : ndarray, shape (m, n)
+        Waypoints, start first, goal last (the simplified path when ``simplify=True``);
+        shape (0, n) on failure. Straight joint-space segments between them.
+    planning_time : float
+        Seconds from the call to the returned path, simplification included.
+    iterations : int
+        RRT-Connect iterations (0 when the direct segment was free).
+    message : str
+        "solved" or the reason for the failure.
+    simplify_time : float
+        Seconds spent shortcutting.
+    initial_length, length : float
+        Joint-space length (sum of segment norms, rad) of the raw and the returned path.
+    raw_path : ndarray, shape (k, n)
+        The path as the search found it.
+    goal_index : int
+        Row of the goal set that was reached (-1 on failure).
+    """
+
+    success: bool
+    path: np.ndarray
+    planning_time: float
+    iterations: int
+    message: str
+    simplify_time: float = 0.0
+    initial_length: float = float("nan")
+    length: float = float("nan")
+    raw_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    goal_index: int = -1
+    nodes: int = 0
+    resolution: float = DEFAULT_RESOLUTION
+    scene: object = field(default=None, repr=False, compare=False)
+
+    def trajectory(self, **limits):
+        """Time the path as fast as the robot's limits allow (`traj.time_optimal`).
+
+        Parameters
+        ----------
+        **limits
+            Passed to `traj.time_optimal` (``vmax``, ``amax``, ``jmax``, ``blend``); the
+            defaults come from the scene's robot (``robot.vlim`` / ``alim`` / ``jlim``).
+            With ``blend > 0`` the rounded corners are re-checked on the scene; where a
+            blend would collide the corner is taken with half the blend, down to 0
+            (stopping at the corner, exactly the checked polygon).
+
+        Returns
+        -------
+        Trajectory
+            ``t``, ``q``, ``qd``, ``qdd`` and ``s`` (the path parameter).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from kinchain import plan
+        >>> res = plan.MotionPlan(False, np.zeros((0, 2)), 0.0, 0, "start in collision")
+        >>> res.trajectory()
+        Traceback (most recent call last):
+        ...
+        ValueError: `trajectory` needs a successful plan; this one failed: start in collision
+        """
+        if not self.success:
+            raise ValueError(f"`trajectory` needs a successful plan; this one failed: {self.message}")
+        from .. import traj
+
+        robot = getattr(self.scene, "robot", None)
+        blend = float(limits.pop("blend", 0.0))
+        while True:
+            tr = traj.time_optimal(self.path, robot=robot, blend=blend, **limits)
+            if blend <= 0.0 or self.scene is None or not np.asarray(self.scene.in_collision(tr.q)).any():
+                return tr
+            blend = blend / 2 if blend > 1e-4 else 0.0
+
+
+def _fail(t0: float, message: str, n: int, iterations: int = 0, scene=None) -> MotionPlan:
+    return MotionPlan(False, np.zeros((0, n)), time.perf_counter() - t0, iterations, message, scene=scene)
+
+
+def sample_box(robot) -> tuple[np.ndarray, np.ndarray]:
+    """Where the planner samples: the joint limits, (-pi, pi] for an unlimited revolute joint."""
+    qlim = np.asarray(robot.qlim, dtype=np.float64)
+    lo, hi = qlim[:, 0].copy(), qlim[:, 1].copy()
+    lo[~np.isfinite(lo)] = -np.pi
+    hi[~np.isfinite(hi)] = np.pi
+    return lo, hi
+
+
+def _as_goals(robot, goal) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(goal set (k, n), pose (4, 4)): exactly one is not None."""
+    n = robot.n
+    g = np.asarray(goal, dtype=np.float64)
+    is_pose = g.shape == (4, 4) and (n != 4 or np.allclose(g[3], [0.0, 0.0, 0.0, 1.0]))
+    if is_pose:
+        return None, g
+    if g.shape == (n,):
+        g = g[None]
+    if g.ndim != 2 or g.shape[1] != n or g.shape[0] == 0:
+        raise ValueError(f"`goal` must be a configuration ({n},), a set of them (k, {n}) or a pose (4, 4); "
+                         f"got shape {g.shape}.")
+    if not np.isfinite(g).all():
+        raise ValueError("`goal` must be finite.")
+    return g, None
+
+
+def _bridge(scene, chk, q: np.ndarray, lo, hi, step: float, rng) -> np.ndarray | None:
+    """A sphere-free state joined to `q` (free only under the exact geometry) by an exactly free segment."""
+    n = q.shape[0]
+    fine = step / EXACT_FACTOR
+    for radius in (0.05, 0.1, 0.2, 0.4):
+        cand = np.clip(q + rng.uniform(-radius, radius, size=(BRIDGE_TRIES // 4, n)), lo, hi)
+        free = ~np.asarray(scene.in_collision(cand), dtype=bool)
+        for c in cand[free]:
+            k = int(np.ceil(np.linalg.norm(c - q) / fine)) + 1
+            states = q + np.linspace(0.0, 1.0, max(k, 2))[:, None] * (c - q)
+            if not np.asarray(scene.in_collision(states, exact=True)).any():
+                return c
+    return None
+
+
+def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simplify: bool = True,
+           resolution: float | None = None, reach: float | None = None) -> MotionPlan:
+    """Plan a collision-free joint-space path in `scene` with RRT-Connect.
+
+    Parameters
+    ----------
+    scene : collision.Scene
+        The robot, its obstacles and the checked pairs.
+    start : array_like, shape (n,)
+        Start configuration.
+    goal : array_like, shape (n,), (k, n) or (4, 4)
+        A goal configuration, a set of them (any one will do; the search grows one tree
+        from all of them) or a tool pose (its collision-free IK solutions, `plan.ik_all`
+        with a sweep of a 7-joint arm's free joint, form the goal set).
+    time_limit : float
+        Seconds for the whole call (checked between chunks of iterations); when it runs
+        out the plan fails with a message.
+    seed : int
+        Seeds the sampling and the shortcutting: the same seed gives the same path.
+    simplify : bool
+        Shortcut the path (vertex reduction and random shortcuts, every new segment
+        checked); the raw path stays in ``raw_path``.
+    resolution : float, optional
+        Largest joint-space distance (rad) between the checked states of an edge
+        (default 1/32).
+    reach : float, optional
+        Longest RRT extension (rad; default 0.2 of the diagonal of the sampled box).
+
+    Returns
+    -------
+    MotionPlan
+        ``success``, ``path (m, n)``, ``planning_time``, ``iterations``, ``message`` and more.
+        A start or goal in collision (exact geometry), outside the limits, or no path in
+        time: ``success=False``, never an exception.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from kinchain import collision, models, plan
+    >>> ur5 = models.ur5()
+    >>> scene = collision.Scene(ur5)
+    >>> scene.add_box("post", [0.45, 0.0, 0.4], [0.1, 0.1, 0.8])
+    >>> a, b = np.array([-0.8, -1.2, 1.2, -1.5, -1.5, 0.0]), np.array([0.8, -1.2, 1.2, -1.5, -1.5, 0.0])
+    >>> res = plan.motion(scene, a, b, time_limit=30.0)
+    >>> res.success, bool(np.allclose(res.path[0], a) and np.allclose(res.path[-1], b))
+    (True, True)
+    >>> bool(scene.check_motion(res.path[:-1], res.path[1:]).all())
+    True
+    """
+    t0 = time.perf_counter()
+    robot = getattr(scene, "robot", None)
+    if robot is None or not hasattr(scene, "_kernel_model"):
+        raise TypeError(f"`scene` must be a kinchain.collision.Scene; got {type(scene).__name__}.")
+    n = robot.n
+    start = np.asarray(start, dtype=np.float64)
+    if start.shape != (n,) or not np.isfinite(start).all():
+        raise ValueError(f"`start` must be a finite configuration of shape ({n},); got shape {start.shape}.")
+    goals, pose = _as_goals(robot, goal)
+    step = DEFAULT_RESOLUTION if resolution is None else float(resolution)
+    if not step > 0:
+        raise ValueError(f"`resolution` must be positive; got {resolution!r}.")
+    if not time_limit > 0:
+        raise ValueError(f"`time_limit` must be positive; got {time_limit!r}.")
+    lo, hi = sample_box(robot)
+    if not robot.within_limits(start):
+        return _fail(t0, "start outside the joint limits", n, scene=scene)
+    if scene.in_collision(start, exact=True):
+        return _fail(t0, f"start in collision: {_pairs(scene, start)}", n, scene=scene)
+    if pose is not None:
+        from ._ik import goal_set
+
+        goals = goal_set(scene, pose, start)
+        if goals.shape[0] == 0:
+            return _fail(t0, "goal pose: no collision-free IK solution within the limits", n, scene=scene)
+    else:
+        inside = np.asarray(robot.within_limits(goals), dtype=bool).reshape(-1)
+        if not inside.any():
+            return _fail(t0, "goal outside the joint limits", n, scene=scene)
+        goals = goals[inside]
+        free = ~np.asarray(scene.in_collision(goals, exact=True), dtype=bool).reshape(-1)
+        if not free.any():
+            return _fail(t0, f"goal in collision: {_pairs(scene, goals[0])}", n, scene=scene)
+        goals = goals[free]
+    chk = _search.Checker(scene._kernel_model())
+    rng = np.random.default_rng(seed)
+    head = None
+    s = start
+    if scene.in_collision(start):  # only the spheres object: a short exactly-checked first segment
+        s = _bridge(scene, chk, start, lo, hi, step, rng)
+        if s is None:
+            return _fail(t0, "start: the sphere model collides near it and no exactly free way out was found",
+                         n, scene=scene)
+        head = start
+    roots, ends = [], []
+    sphere_hit = np.asarray(scene.in_collision(goals), dtype=bool).reshape(-1)
+    for g, hit in zip(goals, sphere_hit):
+        if not hit:
+            roots.append(g)
+            ends.append(None)
+        else:
+            b = _bridge(scene, chk, g, lo, hi, step, rng)
+            if b is not None:
+                roots.append(b)
+                ends.append(g)
+    if not roots:
+        return _fail(t0, "goal: the sphere model collides near every goal and no exactly free way in was found",
+                     n, scene=scene)
+    roots_a = np.array(roots)
+    r = float(reach) if reach is not None else REACH_FRACTION * float(np.linalg.norm(hi - lo))
+    raw, iterations, nodes = _search.search(chk, s, roots_a, lo, hi, reach=r, step=step,
+                                            time_limit=time_limit, seed=seed, t0=t0)
+    if raw is None:
+        return MotionPlan(False, np.zeros((0, n)), time.perf_counter() - t0, iterations,
+                          f"no path found within the time limit ({time_limit:g} s)", nodes=nodes, resolution=step,
+                          scene=scene)
+    gi = int(np.argmin(np.abs(roots_a - raw[-1]).max(axis=1)))
+    t1 = time.perf_counter()
+    path = _search.simplify(chk, raw, step=step, seed=seed) if simplify else raw
+    t2 = time.perf_counter()
+    pieces = ([head[None]] if head is not None else []) + [path] + ([ends[gi][None]] if ends[gi] is not None else [])
+    raw_pieces = ([head[None]] if head is not None else []) + [raw] + (
+        [ends[gi][None]] if ends[gi] is not None else [])
+    path, raw = np.concatenate(pieces), np.concatenate(raw_pieces)
+    return MotionPlan(True, path, t2 - t0, iterations, "solved", simplify_time=t2 - t1,
+                      initial_length=_search.length(raw), length=_search.length(path), raw_path=raw,
+                      goal_index=gi, nodes=nodes, resolution=step, scene=scene)
+
+
+def _pairs(scene, q) -> str:
+    try:
+        pairs = scene.colliding_pairs(q)
+    except Exception:  # noqa: BLE001 - the message only
+        return "(pairs unknown)"
+    return ", ".join(f"{a}-{b}" for a, b in pairs[:4]) or "(exact check)"

@@ -1,0 +1,111 @@
+"""The planner's Python side: tree buffers, the time limit, path extraction, shortcutting.
+
+`search` runs the compiled RRT-Connect of ``plan/_kernels.py`` in chunks of iterations
+(Numba code cannot read a clock, so the time limit is checked between chunks, sized to
+take about 5 ms each), grows the tree buffers when they fill, and returns the raw path;
+`simplify` shortcuts it. Both work on a `Checker`: the bound collision kernels (a scene)
+or any pair of Numba functions ``cf(model, q)`` / ``mf(model, q0, q1, step)`` (tests).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+CHUNK_SECONDS = 0.005
+
+
+@dataclass(frozen=True)
+class Checker:
+    """Validity functions and their model; ``cf is None`` means the bound collision kernels."""
+
+    model: tuple
+    cf: object = None
+    mf: object = None
+
+    def rrt(self, *args):
+        from . import _loader
+
+        if self.cf is None:
+            return _loader.kernels().rrt(self.model, *args)
+        return _loader.generic().rrt_with(self.cf, self.mf, self.model, *args)
+
+    def shortcut(self, *args):
+        from . import _loader
+
+        if self.cf is None:
+            return _loader.kernels().shortcut(self.model, *args)
+        return _loader.generic().shortcut_with(self.cf, self.mf, self.model, *args)
+
+    def path_free(self, path: np.ndarray, step: float) -> bool:
+        from . import _loader
+
+        path = np.ascontiguousarray(path, dtype=np.float64)
+        if self.cf is None:
+            return bool(_loader.kernels().edges_free(self.model, path, len(path), step))
+        return all(self.mf(self.model, path[i], path[i + 1], step) for i in range(len(path) - 1))
+
+
+def seed_state(seed: int, stream: int) -> np.ndarray:
+    """Two nonzero int64 states of the kernels' generator from `seed` (one stream per use)."""
+    s = np.random.SeedSequence([int(seed), stream]).generate_state(2, dtype=np.uint64)
+    return np.array([1 + int(s[0]) % 2147483562, 1 + int(s[1]) % 2147483398], dtype=np.int64)
+
+
+def search(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, reach: float,
+           step: float, time_limit: float, seed: int, t0: float):
+    """RRT-Connect from `start` to any row of `goals`: ``(path or None, iterations, nodes)``."""
+    n = start.shape[0]
+    for g in goals:  # a direct segment first (cheap, and what a shortcut would end with anyway)
+        if chk.path_free(np.stack([start, g]), step):
+            return np.stack([start, g]), 0, 1 + len(goals)
+    cap = max(1024, 2 * len(goals) + 2)
+    nodes = np.empty((2, cap, n))
+    parent = np.full((2, cap), -1, dtype=np.int64)
+    count = np.array([1, len(goals)], dtype=np.int64)
+    nodes[0, 0] = start
+    nodes[1, :len(goals)] = goals
+    info = np.zeros(4, dtype=np.int64)
+    rng = seed_state(seed, 0)
+    budget = 64
+    while True:
+        status = chk.rrt(nodes, parent, count, lo, hi, rng, reach, step, budget, info)
+        if status == 1:
+            break
+        if status == 2:  # full: double the buffers, keep going
+            cap *= 2
+            grown = np.empty((2, cap, n))
+            grown[:, :nodes.shape[1]] = nodes
+            gp = np.full((2, cap), -1, dtype=np.int64)
+            gp[:, :parent.shape[1]] = parent
+            nodes, parent = grown, gp
+        elapsed = time.perf_counter() - t0
+        if elapsed >= time_limit:
+            return None, int(info[1]), int(count.sum())
+        per_iter = elapsed / max(int(info[1]), 1)
+        budget = int(max(16, min(CHUNK_SECONDS, time_limit - elapsed) / max(per_iter, 1e-7)))
+    rows = []
+    for side in (0, 1):
+        i, chain = int(info[2 + side]), []
+        while i >= 0:
+            chain.append(nodes[side, i].copy())
+            i = int(parent[side, i])
+        rows.append(chain[::-1] if side == 0 else chain[1:])  # the meeting state once
+    return np.array(rows[0] + rows[1]), int(info[1]), int(count.sum())
+
+
+def simplify(chk: Checker, path: np.ndarray, *, step: float, seed: int, tries: int = 200,
+             patience: int = 60) -> np.ndarray:
+    """Shortcut `path` (endpoints kept); every new segment passed the checker's motion test."""
+    m, n = path.shape
+    buf = np.empty((m + 2 * tries + 2, n))
+    buf[:m] = path
+    k = chk.shortcut(buf, m, step, seed_state(seed, 1), tries, patience)
+    return buf[:k].copy()
+
+
+def length(path: np.ndarray) -> float:
+    """Joint-space length of the polygon `path` (Euclidean per segment)."""
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())

@@ -217,6 +217,16 @@ def edges_free(model, path, m, step):
     return True
 
 
+def state_ok(model, q):
+    """The collision kernels' `config_free` with a CPython entry (OMPL's per-state checker)."""
+    return config_free(model, q)
+
+
+def segment_ok(model, q0, q1, step):
+    """The collision kernels' `motion_free` with a CPython entry (OMPL's batched motion validator)."""
+    return motion_free(model, q0, q1, step)
+
+
 HELPERS = ("rand01", "nearest", "steer")
 GENERIC = ("rrt_with", "reduce_with", "shortcut_with")
-BOUND = ("rrt", "shortcut", "edges_free")
+BOUND = ("rrt", "shortcut", "edges_free", "state_ok", "segment_ok")

@@ -39,6 +39,20 @@ class Checker:
             return _loader.kernels().shortcut(self.model, *args)
         return _loader.generic().shortcut_with(self.cf, self.mf, self.model, *args)
 
+    def state_free(self, q: np.ndarray) -> bool:
+        from . import _loader
+
+        if self.cf is None:
+            return bool(_loader.kernels().state_ok(self.model, q))
+        return bool(self.cf(self.model, q))
+
+    def segment_free(self, q0: np.ndarray, q1: np.ndarray, step: float) -> bool:
+        from . import _loader
+
+        if self.cf is None:
+            return bool(_loader.kernels().segment_ok(self.model, q0, q1, step))
+        return bool(self.mf(self.model, q0, q1, step))
+
     def path_free(self, path: np.ndarray, step: float) -> bool:
         from . import _loader
 

@@ -1,0 +1,34 @@
+"""The OMPL adapter: OMPL's planners on kinchain's checks (toy joint-space boxes here, scenes below)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _plan_toy import dense_free
+from test_plan_rrt import HI, LO, STEP, WALL, A, B, checker
+
+pytest.importorskip("ompl")
+
+from kinchain.plan import _ompl  # noqa: E402
+
+
+@pytest.mark.parametrize("motion", ["batched", "per_state"])
+def test_rrt_connect_on_the_toy(motion):
+    sp = _ompl.build(3, LO, HI, checker(), STEP, motion)
+    res = sp.solve(A, B, time_limit=5.0)
+    assert res.success
+    np.testing.assert_allclose(res.path[[0, -1]], [A, B], atol=0)
+    assert dense_free(WALL, res.path, STEP / 4)
+    assert res.length <= res.initial_length + 1e-9
+
+
+def test_an_asymptotically_optimal_planner_on_the_toy():
+    sp = _ompl.build(3, LO, HI, checker(), STEP, "batched")
+    res = sp.solve(A, B, planner="RRTstar", time_limit=0.5)
+    assert res.success and dense_free(WALL, res.path, STEP / 4)
+
+
+def test_bad_motion_name():
+    with pytest.raises(ValueError, match="`motion` must be"):
+        _ompl.ompl_space(object(), motion="fast")

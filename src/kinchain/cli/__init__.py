@@ -15,7 +15,7 @@ import sys
 __all__ = ["main"]
 
 # subcommand modules, in the order `kinchain --help` lists them
-_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert", "view", "compile", "workspace")
+_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert", "view", "compile", "workspace", "plan")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,129 @@
+"""``kinchain plan``: a collision-free joint-space motion, planned, simplified and timed.
+
+``kinchain plan ROBOT --scene scene.yaml --from Q... (--to Q... | --to-pose X Y Z R P Y)``
+reads the obstacles from a MoveIt PlanningScene YAML (``collision.Scene.from_moveit``),
+calls ``plan.motion``, prints success, planning time and path length (``--json`` for
+machines) and writes the time-optimal trajectory (``-o traj.csv`` / ``.json``;
+``--view page.html`` an offline page playing it).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from ._common import parse_joint_values, print_json, resolve_robot
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "plan", help="collision-free motion between two configurations or to a pose",
+        description="Plan a collision-free joint-space path with RRT-Connect (kinchain.plan.motion) among the "
+        "obstacles of a MoveIt PlanningScene YAML, shortcut it and time it within the robot's limits.")
+    p.add_argument("robot", metavar="ROBOT", help="a model name or a .yaml/.json/.urdf/.xacro file")
+    p.add_argument("--scene", metavar="FILE", default=None,
+                   help="MoveIt PlanningScene YAML (world.collision_objects); default: no obstacles")
+    p.add_argument("--srdf", metavar="FILE", default=None, help="SRDF whose <disable_collisions> pairs are skipped")
+    p.add_argument("--from", dest="q_from", nargs="+", metavar="Q", required=True,
+                   help="start joint values or a configuration name")
+    p.add_argument("--to", dest="q_to", nargs="+", metavar="Q", default=None, help="goal joint values or a name")
+    p.add_argument("--to-pose", nargs=6, type=float, metavar=("X", "Y", "Z", "R", "P", "YAW"), default=None,
+                   help="goal tool pose: position and roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll))")
+    p.add_argument("--deg", action="store_true", help="joint values and roll/pitch/yaw in degrees, in and out")
+    p.add_argument("--time-limit", type=float, default=1.0, help="planning time limit in s (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (the same seed gives the same path)")
+    p.add_argument("--resolution", type=float, default=None, help="edge check resolution in rad (default 1/32)")
+    p.add_argument("--no-simplify", action="store_true", help="keep the raw RRT-Connect path")
+    p.add_argument("--package-dir", action="append", default=None, metavar="DIR",
+                   help="folder holding ROS packages for package:// paths (repeatable)")
+    p.add_argument("-o", "--output", default=None, help="write the timed trajectory (.csv or .json)")
+    p.add_argument("--view", metavar="PAGE.html", default=None, help="write an offline page playing the plan")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+    p.set_defaults(func=_run)
+
+
+def _robot(args):
+    if args.package_dir:
+        import os
+
+        from kinchain import load_robot
+
+        if os.path.splitext(args.robot)[1].lower() in (".urdf", ".xacro"):
+            if not os.path.exists(args.robot):
+                raise ValueError(f"robot file {args.robot!r} does not exist.")
+            return load_robot(args.robot, package_dirs=args.package_dir)
+    return resolve_robot(args.robot)
+
+
+def _scene(args, robot):
+    from kinchain import collision
+
+    if args.scene is None:
+        return collision.Scene(robot, srdf=args.srdf)
+    return collision.Scene.from_moveit(robot, args.scene, srdf=args.srdf)
+
+
+def _run(args) -> int:
+    from kinchain import plan, se3, so3
+
+    if (args.q_to is None) == (args.to_pose is None):
+        raise ValueError("give exactly one of `--to Q...` and `--to-pose X Y Z R P Y`.")
+    robot = _robot(args)
+    scene = _scene(args, robot)
+    start = parse_joint_values(robot, args.q_from, degrees=args.deg, what="`--from`")
+    if args.q_to is not None:
+        goal = parse_joint_values(robot, args.q_to, degrees=args.deg, what="`--to`")
+    else:
+        p = np.asarray(args.to_pose, dtype=float)
+        goal = se3.from_rt(so3.from_rpy(p[3:], degrees=args.deg), p[:3])
+    res = plan.motion(scene, start, goal, time_limit=args.time_limit, seed=args.seed,
+                      simplify=not args.no_simplify, resolution=args.resolution)
+    mask = np.asarray(robot.revolute, dtype=bool)
+    path = np.where(mask, np.rad2deg(res.path), res.path) if args.deg else res.path
+    tr = res.trajectory() if res.success else None
+    doc = {"success": bool(res.success), "message": res.message, "planning_time": res.planning_time,
+           "iterations": res.iterations, "waypoints": int(res.path.shape[0]), "length": res.length,
+           "initial_length": res.initial_length, "simplify_time": res.simplify_time,
+           "duration": float(tr.t[-1]) if tr is not None else None, "degrees": bool(args.deg), "path": path}
+    if args.json:
+        print_json(doc)
+    else:
+        state = "solved" if res.success else f"FAILED: {res.message}"
+        print(f"{robot.name or 'robot'}: {state}")
+        print(f"planning time {res.planning_time * 1e3:.2f} ms, {res.iterations} iterations")
+        if res.success:
+            print(f"path: {res.path.shape[0]} waypoints, length {res.length:.4f} rad "
+                  f"(before shortcutting {res.initial_length:.4f}), timed: {tr.t[-1]:.3f} s")
+    if tr is not None and args.output:
+        _write(args.output, tr, mask, args.deg)
+    if tr is not None and args.view:
+        from kinchain import view
+
+        try:
+            view.save(robot, args.view, scene=scene, trajectory=tr)
+        except TypeError:  # a view without scene support yet: the arm alone
+            view.save(robot, args.view, trajectory=tr)
+    if not res.success:
+        print(f"kinchain: plan failed: {res.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _write(path: str, tr, mask, degrees: bool) -> None:
+    import json
+
+    conv = (lambda a: np.where(mask, np.rad2deg(a), a)) if degrees else (lambda a: a)
+    q, qd, qdd = conv(tr.q), conv(tr.qd), conv(tr.qdd)
+    if path.lower().endswith(".json"):
+        with open(path, "w") as f:
+            json.dump({"t": tr.t.tolist(), "q": q.tolist(), "qd": qd.tolist(), "qdd": qdd.tolist(),
+                       "degrees": degrees}, f)
+        return
+    n = q.shape[1]
+    head = ["t"] + [f"q{i + 1}" for i in range(n)] + [f"qd{i + 1}" for i in range(n)] + [
+        f"qdd{i + 1}" for i in range(n)]
+    np.savetxt(path, np.column_stack([tr.t, q, qd, qdd]), delimiter=",", header=",".join(head), comments="",
+               fmt="%.10g")

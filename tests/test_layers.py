@@ -39,6 +39,7 @@ LAYERS = {
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
     "kinchain.workspace": 9,
+    "kinchain.plan": 10,      # collision-free IK and motion planning on a collision.Scene (duck-typed)
     "kinchain.plot": 10,
     "kinchain.view": 10,
     "kinchain.cli": 11,

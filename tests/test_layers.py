@@ -25,12 +25,21 @@ LAYERS = {
     "kinchain.robot.fk": 4,
     "kinchain.robot.dh": 4,   # DH tables from a chain (works on Chain, returns Link rows)
     "kinchain.robot._kernels": 4,
+    "kinchain.robot._jac_kernels": 4,   # Jacobian kernels; ik/_lm_kernels calls them (cache stamp: _jit depends)
     "kinchain.robot.jacobian": 5,
-    "kinchain.robot.ik": 6,
-    "kinchain.robot.analytic": 5,   # robot.ik (6) calls its closed form first
-    "kinchain.robot._ik_kernels": 5,
-    "kinchain.robot._analytic_solvers": 5,
-    "kinchain.robot._analytic_kernels": 5,
+    # the IK family above the model (robot/: chain, FK, Jacobian) and below the SerialRobot facade, which
+    # delegates its ik/ik_all/ik_path downward to it
+    "kinchain.ik._subproblems": 5,  # closed forms by concern: NumPy subproblems,
+    "kinchain.ik._families": 5,     # family detection from the chain's screw geometry,
+    "kinchain.ik._plans": 5,        # plans packed for the kernels / solved on NumPy,
+    "kinchain.ik._analytic_kernels": 5,
+    "kinchain.ik.analytic": 5,      # ik_all and IKSolutions,
+    "kinchain.ik._pick": 6,         # the nearest-solution pick, the 7-joint sweep and robot.ik's closed-form
+    "kinchain.ik._sweep": 6,        # half (all three call ik_all)
+    "kinchain.ik._nearest": 6,
+    "kinchain.ik._lm_kernels": 5,
+    "kinchain.ik.numerical": 6,     # robot.ik: closed form first (_nearest), then the LM solver
+    "kinchain.ik": 6,               # the package (__init__ re-exports its own modules)
     "kinchain.robot.symbolic": 4,
     "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name
     "kinchain.robot.serial": 7,
@@ -46,7 +55,7 @@ LAYERS = {
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
 # conveniences that API.md/issues ask for (robot.save / from_dh_table / to_urdf -> io,
-# robot.plot -> plot, robot.follow -> traj; robot.ik_all -> analytic and
+# robot.plot -> plot, robot.follow -> traj; robot.ik/ik_all/ik_path -> kinchain.ik and
 # from_chain_dh -> robot.dh are downward anyway).
 ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.io"),

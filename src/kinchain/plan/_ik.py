@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from ..robot.analytic import IKSolutions
+from ..ik.analytic import IKSolutions
 
 __all__ = ["ik", "ik_all", "SceneIKSolutions"]
 

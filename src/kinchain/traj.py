@@ -605,6 +605,9 @@ class FollowResult:
         solution left its branch.
     singular : ndarray of bool, shape (N,)
         ``ik_path`` found the arm at or across a singularity there.
+    collides : ndarray of bool, shape (N,)
+        With ``follow(..., scene=)``: the solution collides in the scene (exact geometry);
+        None without a scene.
     """
 
     traj: Trajectory
@@ -613,6 +616,13 @@ class FollowResult:
     within_limits: np.ndarray
     jump: np.ndarray
     singular: np.ndarray
+    collides: np.ndarray | None = None
+
+    @property
+    def first_collision(self) -> int | None:
+        """Index of the first sample whose solution collides in the scene, or None."""
+        idx = np.flatnonzero(self.collides) if self.collides is not None else np.zeros(0, int)
+        return int(idx[0]) if idx.size else None
 
     @property
     def ok(self) -> bool:
@@ -638,7 +648,9 @@ class FollowResult:
         out = []
         for mask, what in ((~self.success, "IK did not converge"), (~self.within_limits, "joint limits violated"),
                            (self.jump, "left the branch (joint jump)"),
-                           (self.singular, "at or across a singularity")):
+                           (self.singular, "at or across a singularity"),
+                           (self.collides if self.collides is not None else np.zeros(len(self.success), bool),
+                            "in collision (exact geometry)")):
             idx = np.flatnonzero(mask)
             if idx.size:
                 shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
@@ -647,7 +659,7 @@ class FollowResult:
 
 
 def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float | None = None,
-           velocity: str = "differences", **ik_options) -> FollowResult:
+           velocity: str = "differences", scene=None, **ik_options) -> FollowResult:
     """Turn a Cartesian path into a joint trajectory with ``robot.ik_path`` (the same as ``robot.follow``).
 
     Parameters
@@ -665,6 +677,9 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         ``t`` (``np.gradient``), or ``qd = pinv(J(q)) [v, w]`` with the
         base-frame Jacobian and the path's exact twist (exact away from
         singularities). ``qdd`` is always the finite difference of ``qd``.
+    scene : collision.Scene, optional
+        Check every solution in this scene (exact geometry): ``.collides``,
+        ``.first_collision`` and a line of ``.problems()`` report where the arm hits.
     **ik_options
         Passed to ``robot.ik_path`` (e.g. ``tol_pos``, ``max_iter``, ``singular_tol``).
 
@@ -692,6 +707,8 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         raise ValueError(f"`path` must have at least 2 samples; got {len(path)}.")
     if max_step is not None:
         ik_options["max_step"] = check_positive(max_step, "max_step")
+    if scene is not None:
+        ik_options["scene"] = scene
     res = robot.ik_path(path.T, q0, **ik_options)
     N, t = len(path), path.t
     q = np.asarray(res.q, dtype=np.float64).reshape(N, robot.n)
@@ -705,13 +722,15 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
     if code is not None:                 # ik_path's own verdict (ik/numerical.py STATUS codes)
         code = np.asarray(code).reshape(N)
         jump, singular = code == 4, code == 2
+        collides = code == 5 if scene is not None else None
     else:
         step = np.max(np.abs(np.diff(q, axis=0)), axis=1)
         jump = np.concatenate([[False], step > (0.5 if max_step is None else max_step)])
         singular = np.zeros(N, bool)
+        collides = None if scene is None else np.asarray(scene.in_collision(q, exact=True), dtype=bool).reshape(N)
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     within = np.all((q >= lo) & (q <= hi), axis=1)
     success = np.broadcast_to(np.asarray(res.success, dtype=bool), (N,)).copy()
-    return FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular)
+    return FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular, collides)
 
 

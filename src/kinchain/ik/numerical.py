@@ -82,7 +82,7 @@ def _packed(chain):
     return K, P
 
 
-STATUS = ("ok", "not_converged", "singular", "limit", "jump")
+STATUS = ("ok", "not_converged", "singular", "limit", "jump", "collision")
 PROGRESS_AUTO = 10_000  # batches this large get a progress bar when stderr is a terminal
 CHUNK = 1024
 THREAD_MIN = 8  # batches of at least twice this many targets are split over threads
@@ -114,7 +114,8 @@ class IKResult:
     code : ndarray of int8, shape (...)
         Index into `STATUS`: 0 "ok", 1 "not_converged"; `ik_path` adds 2 "singular"
         (manipulability below its threshold), 3 "limit" (a joint at its limit), 4 "jump"
-        (a joint step above `max_step`). `status` gives the names.
+        (a joint step above `max_step`), 5 "collision" (``ik_path(..., scene=)``: the solution collides
+        in the scene, exact geometry). `status` gives the names.
     """
 
     __slots__ = ("_out", "_n", "_batch", "_code")
@@ -473,7 +474,7 @@ def _check_targets_kernel(K, Tf, batch, offset):
 
 def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, tol_pos=1e-9, tol_rot=1e-9,
             max_iter=60, restarts=0, rng=None, joint_limits=True, damping=1e-9, degrees=False,
-            mask_frame="base") -> IKResult:
+            mask_frame="base", scene=None) -> IKResult:
     """`SerialRobot.ik_path`: one solve per pose, warm-started from the previous solution.
 
     Codes (`IKResult.code`, most severe wins): 1 "not_converged" (the pose was not
@@ -482,6 +483,9 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
     switch or a too coarse path), 3 "limit" (a joint within `LIMIT_TOL` = 1e-6 of its
     limit: the path is being bent by it), 2 "singular" (inverse condition of J below `singular_tol`, or, for
     6 joints, det J changed sign since the previous pose: a singularity was crossed).
+    With a `scene` (a ``collision.Scene`` of this robot), 5 "collision" marks every reached pose
+    whose solution collides under the exact geometry (``res.code == 5``; the first such index is
+    the first colliding pose); ``success`` still says only whether the pose was reached.
 
     Examples
     --------
@@ -515,7 +519,11 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
         for k in range(N):
             _solve_numpy(robot, Tf[k:k + 1], q[None], s, base + k, Out[k:k + 1])
             q = Out[k, :n] if Out[k, n + 2] > 0.5 else q
-    res = _result(Out, batch, n, _path_codes(robot, Out, q0, s, step, singular_tol))
+    code = _path_codes(robot, Out, q0, s, step, singular_tol)
+    if scene is not None:  # duck-typed: this layer never imports kinchain.collision
+        hit = np.asarray(scene.in_collision(Out[:, :n], exact=True), dtype=bool).reshape(N)
+        code[hit & (code != 1)] = 5
+    res = _result(Out, batch, n, code)
     return _to_degrees(robot, degrees, res) if degrees else res
 
 

@@ -199,9 +199,36 @@ def shortcut_with(cf, mf, model, path, m, step, rng, tries, patience):
     return reduce_with(cf, mf, model, path, m, step)
 
 
+def interior_free(model, q0, q1, step):
+    """The states strictly between q0 and q1 (both known free) at most `step` apart, bisection order.
+
+    The collision kernels' ``motion_free`` re-checks both ends; the planner's edges always start
+    at a tree node and end at a state it has just checked, so this saves two scans per edge.
+    """
+    n = q0.shape[0]
+    d = 0.0
+    for j in range(n):
+        d += (q1[j] - q0[j]) ** 2
+    d = np.sqrt(d)
+    pieces = max(1, int(np.ceil(d / step))) if d > 0.0 else 1
+    qs = np.empty(n)
+    stride = 1
+    while stride * 2 < pieces:
+        stride *= 2
+    while stride >= 1:
+        for i in range(stride, pieces, 2 * stride):
+            t = i / pieces
+            for j in range(n):
+                qs[j] = q0[j] + t * (q1[j] - q0[j])
+            if not config_free(model, qs):
+                return False
+        stride //= 2
+    return True
+
+
 def rrt(model, nodes, parent, count, lo, hi, rng, reach, step, budget, info):
     """`rrt_with` on the collision kernels (cached; see the module docstring)."""
-    return rrt_with(config_free, motion_free, model, nodes, parent, count, lo, hi, rng, reach, step, budget, info)
+    return rrt_with(config_free, interior_free, model, nodes, parent, count, lo, hi, rng, reach, step, budget, info)
 
 
 def shortcut(model, path, m, step, rng, tries, patience):
@@ -228,5 +255,6 @@ def segment_ok(model, q0, q1, step):
 
 
 HELPERS = ("rand01", "nearest", "steer")
+BOUND_HELPERS = ("interior_free",)
 GENERIC = ("rrt_with", "reduce_with", "shortcut_with")
 BOUND = ("rrt", "shortcut", "edges_free", "state_ok", "segment_ok")

@@ -59,7 +59,7 @@ def kernels():
     g = vars(k)
     g["config_free"], g["motion_free"] = ck.config_free, ck.motion_free
     stamp = _callee_hash()
-    for name in k.BOUND:
+    for name in k.BOUND_HELPERS + k.BOUND:
         d = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
         try:
             f = d._cache._cache_file

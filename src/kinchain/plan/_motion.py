@@ -37,7 +37,9 @@ class MotionPlan:
         Waypoints, start first, goal last (the simplified path when ``simplify=True``);
         shape (0, n) on failure. Straight joint-space segments between them.
     planning_time : float
-        Seconds from the call to the returned path, simplification included.
+        Seconds from the call to the first path found (checks of start and goal, goal IK
+        and the search; VAMP's and OMPL's benchmarks count the same). The shortcutting
+        after it is ``simplify_time``; the call took their sum.
     iterations : int
         RRT-Connect iterations (0 when the direct segment was free).
     message : str
@@ -217,44 +219,44 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     lo, hi = sample_box(robot)
     if not robot.within_limits(start):
         return _fail(t0, "start outside the joint limits", n, scene=scene)
-    if scene.in_collision(start, exact=True):
-        return _fail(t0, f"start in collision: {_pairs(scene, start)}", n, scene=scene)
     if pose is not None:
         from ._ik import goal_set
 
         goals = goal_set(scene, pose, start)
         if goals.shape[0] == 0:
             return _fail(t0, "goal pose: no collision-free IK solution within the limits", n, scene=scene)
-    else:
-        inside = np.asarray(robot.within_limits(goals), dtype=bool).reshape(-1)
-        if not inside.any():
-            return _fail(t0, "goal outside the joint limits", n, scene=scene)
-        goals = goals[inside]
-        free = ~np.asarray(scene.in_collision(goals, exact=True), dtype=bool).reshape(-1)
-        if not free.any():
-            return _fail(t0, f"goal in collision: {_pairs(scene, goals[0])}", n, scene=scene)
-        goals = goals[free]
+    index = np.flatnonzero(np.asarray(robot.within_limits(goals), dtype=bool).reshape(-1))
+    if index.size == 0:
+        return _fail(t0, "goal outside the joint limits", n, scene=scene)
+    # the sphere model is conservative: what it passes is free; only what it flags needs the exact check
+    hit = np.asarray(scene.in_collision(np.vstack([start[None], goals[index]])), dtype=bool).reshape(-1)
+    if hit[0] and scene.in_collision(start, exact=True):
+        return _fail(t0, f"start in collision: {_pairs(scene, start)}", n, scene=scene)
+    ghit = hit[1:]
+    if ghit.any():
+        keep = ~ghit
+        keep[ghit] = ~np.asarray(scene.in_collision(goals[index[ghit]], exact=True), dtype=bool).reshape(-1)
+        if not keep.any():
+            return _fail(t0, f"goal in collision: {_pairs(scene, goals[index[0]])}", n, scene=scene)
+        index, ghit = index[keep], ghit[keep]
     chk = _search.Checker(scene._kernel_model())
     rng = np.random.default_rng(seed)
     head = None
     s = start
-    if scene.in_collision(start):  # only the spheres object: a short exactly-checked first segment
+    if hit[0]:  # only the spheres object: a short exactly-checked first segment
         s = _bridge(scene, chk, start, lo, hi, step, rng)
         if s is None:
             return _fail(t0, "start: the sphere model collides near it and no exactly free way out was found",
                          n, scene=scene)
         head = start
-    roots, ends = [], []
-    sphere_hit = np.asarray(scene.in_collision(goals), dtype=bool).reshape(-1)
-    for g, hit in zip(goals, sphere_hit):
-        if not hit:
-            roots.append(g)
-            ends.append(None)
-        else:
-            b = _bridge(scene, chk, g, lo, hi, step, rng)
-            if b is not None:
-                roots.append(b)
-                ends.append(g)
+    roots, ends, rows = [], [], []
+    for gi, flagged in zip(index, ghit):
+        g = goals[gi]
+        b = _bridge(scene, chk, g, lo, hi, step, rng) if flagged else g
+        if b is not None:
+            roots.append(b)
+            ends.append(g if flagged else None)
+            rows.append(int(gi))
     if not roots:
         return _fail(t0, "goal: the sphere model collides near every goal and no exactly free way in was found",
                      n, scene=scene)
@@ -266,17 +268,17 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
         return MotionPlan(False, np.zeros((0, n)), time.perf_counter() - t0, iterations,
                           f"no path found within the time limit ({time_limit:g} s)", nodes=nodes, resolution=step,
                           scene=scene)
-    gi = int(np.argmin(np.abs(roots_a - raw[-1]).max(axis=1)))
+    hit_root = int(np.argmin(np.abs(roots_a - raw[-1]).max(axis=1)))
     t1 = time.perf_counter()
     path = _search.simplify(chk, raw, step=step, seed=seed) if simplify else raw
     t2 = time.perf_counter()
-    pieces = ([head[None]] if head is not None else []) + [path] + ([ends[gi][None]] if ends[gi] is not None else [])
-    raw_pieces = ([head[None]] if head is not None else []) + [raw] + (
-        [ends[gi][None]] if ends[gi] is not None else [])
+    end = ends[hit_root]
+    pieces = ([head[None]] if head is not None else []) + [path] + ([end[None]] if end is not None else [])
+    raw_pieces = ([head[None]] if head is not None else []) + [raw] + ([end[None]] if end is not None else [])
     path, raw = np.concatenate(pieces), np.concatenate(raw_pieces)
-    return MotionPlan(True, path, t2 - t0, iterations, "solved", simplify_time=t2 - t1,
+    return MotionPlan(True, path, t1 - t0, iterations, "solved", simplify_time=t2 - t1,
                       initial_length=_search.length(raw), length=_search.length(path), raw_path=raw,
-                      goal_index=gi, nodes=nodes, resolution=step, scene=scene)
+                      goal_index=rows[hit_root], nodes=nodes, resolution=step, scene=scene)
 
 
 def _pairs(scene, q) -> str:

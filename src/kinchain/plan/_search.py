@@ -110,8 +110,12 @@ def search(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, h
     return np.array(rows[0] + rows[1]), int(info[1]), int(count.sum())
 
 
-def simplify(chk: Checker, path: np.ndarray, *, step: float, seed: int, tries: int = 200,
-             patience: int = 60) -> np.ndarray:
+SHORTCUT_TRIES, SHORTCUT_PATIENCE = 16, 8  # random shortcuts after the vertex reduction: on MBM's Panda the
+# reduction alone took the length to 0.57 of the raw path in ~1 ms, 200 tries to 0.55 in ~45 ms
+
+
+def simplify(chk: Checker, path: np.ndarray, *, step: float, seed: int, tries: int = SHORTCUT_TRIES,
+             patience: int = SHORTCUT_PATIENCE) -> np.ndarray:
     """Shortcut `path` (endpoints kept); every new segment passed the checker's motion test."""
     m, n = path.shape
     buf = np.empty((m + 2 * tries + 2, n))

@@ -244,6 +244,14 @@ def edges_free(model, path, m, step):
     return True
 
 
+def interiors_free(model, path, m, step):
+    """Index of the first segment of ``path[:m]`` whose interior collides (vertices known free), or -1."""
+    for i in range(m - 1):
+        if not interior_free(model, path[i], path[i + 1], step):
+            return i
+    return -1
+
+
 def state_ok(model, q):
     """The collision kernels' `config_free` with a CPython entry (OMPL's per-state checker)."""
     return config_free(model, q)
@@ -257,4 +265,4 @@ def segment_ok(model, q0, q1, step):
 HELPERS = ("rand01", "nearest", "steer")
 BOUND_HELPERS = ("interior_free",)
 GENERIC = ("rrt_with", "reduce_with", "shortcut_with")
-BOUND = ("rrt", "shortcut", "edges_free", "state_ok", "segment_ok")
+BOUND = ("rrt", "shortcut", "edges_free", "interiors_free", "state_ok", "segment_ok")

@@ -53,6 +53,15 @@ class Checker:
             return bool(_loader.kernels().segment_ok(self.model, q0, q1, step))
         return bool(self.mf(self.model, q0, q1, step))
 
+    def vertices_joined(self, path: np.ndarray, step: float) -> bool:
+        """True when every segment's interior is free (its vertices are known to be)."""
+        from . import _loader
+
+        path = np.ascontiguousarray(path, dtype=np.float64)
+        if self.cf is None:
+            return int(_loader.kernels().interiors_free(self.model, path, len(path), step)) < 0
+        return self.path_free(path, step)
+
     def path_free(self, path: np.ndarray, step: float) -> bool:
         from . import _loader
 
@@ -68,13 +77,35 @@ def seed_state(seed: int, stream: int) -> np.ndarray:
     return np.array([1 + int(s[0]) % 2147483562, 1 + int(s[1]) % 2147483398], dtype=np.int64)
 
 
+LAZY = 8  # the search checks edges LAZY times coarser; the path it returns is then checked at full resolution
+# (a path that fails there is searched again at full resolution): most tree edges never make it into a path.
+# Development problems (90, 30 per MBM scenario, reach 0.6, load ~4): median 8.8 ms (1) -> 5.0 (4) -> 3.9 (8)
+
+
 def search(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, reach: float,
-           step: float, time_limit: float, seed: int, t0: float):
-    """RRT-Connect from `start` to any row of `goals`: ``(path or None, iterations, nodes)``."""
-    n = start.shape[0]
+           step: float, time_limit: float, seed: int, t0: float, lazy: int = LAZY):
+    """RRT-Connect from `start` to any row of `goals`: ``(path or None, iterations, nodes)``.
+
+    Every segment of a returned path has passed the check at `step` (both ends free).
+    """
     for g in goals:  # a direct segment first (cheap, and what a shortcut would end with anyway)
         if chk.path_free(np.stack([start, g]), step):
             return np.stack([start, g]), 0, 1 + len(goals)
+    its = nodes = 0
+    for coarse in ((lazy, 1) if lazy > 1 else (1,)):
+        path, i, k = _rrt_connect(chk, start, goals, lo, hi, reach=reach, step=step * coarse,
+                                  time_limit=time_limit, seed=seed, t0=t0)
+        its, nodes = its + i, nodes + k
+        if path is None:
+            return None, its, nodes
+        if coarse == 1 or chk.vertices_joined(path, step):
+            return path, its, nodes
+    return None, its, nodes
+
+
+def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+                 reach: float, step: float, time_limit: float, seed: int, t0: float):
+    n = start.shape[0]
     cap = max(1024, 2 * len(goals) + 2)
     nodes = np.empty((2, cap, n))
     parent = np.full((2, cap), -1, dtype=np.int64)

@@ -36,6 +36,11 @@ def register(subparsers) -> None:
     p.add_argument("--time-limit", type=float, default=1.0, help="planning time limit in s (default 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (the same seed gives the same path)")
     p.add_argument("--resolution", type=float, default=None, help="edge check resolution in rad (default 1/32)")
+    p.add_argument("--vmax", type=float, nargs="+", default=None,
+                   help="velocity limit(s) for the timing, 1 or n values (default: the robot's vlim)")
+    p.add_argument("--amax", type=float, nargs="+", default=None,
+                   help="acceleration limit(s) for the timing, 1 or n values (default: the robot's alim)")
+    p.add_argument("--blend", type=float, default=0.0, help="round corners by at most this much (rad; default 0)")
     p.add_argument("--no-simplify", action="store_true", help="keep the raw RRT-Connect path")
     p.add_argument("--package-dir", action="append", default=None, metavar="DIR",
                    help="folder holding ROS packages for package:// paths (repeatable)")
@@ -83,7 +88,9 @@ def _run(args) -> int:
                       simplify=not args.no_simplify, resolution=args.resolution)
     mask = np.asarray(robot.revolute, dtype=bool)
     path = np.where(mask, np.rad2deg(res.path), res.path) if args.deg else res.path
-    tr = res.trajectory() if res.success else None
+    limits = {name: _limit(getattr(args, name), mask, args.deg, f"--{name}") for name in ("vmax", "amax")}
+    tr = res.trajectory(blend=args.blend, **{k: v for k, v in limits.items() if v is not None}) \
+        if res.success else None
     doc = {"success": bool(res.success), "message": res.message, "planning_time": res.planning_time,
            "iterations": res.iterations, "waypoints": int(res.path.shape[0]), "length": res.length,
            "initial_length": res.initial_length, "simplify_time": res.simplify_time,
@@ -110,6 +117,16 @@ def _run(args) -> int:
         print(f"kinchain: plan failed: {res.message}", file=sys.stderr)
         return 1
     return 0
+
+
+def _limit(values, mask, degrees: bool, name: str):
+    if values is None:
+        return None
+    v = np.array(values, dtype=float)
+    if v.shape[0] not in (1, mask.shape[0]):
+        raise ValueError(f"`{name}` takes 1 or {mask.shape[0]} values; got {v.shape[0]}.")
+    v = np.broadcast_to(v, mask.shape)
+    return np.where(mask, np.deg2rad(v), v) if degrees else v
 
 
 def _write(path: str, tr, mask, degrees: bool) -> None:

@@ -105,7 +105,10 @@ class MotionPlan:
         blend = float(limits.pop("blend", 0.0))
         while True:
             tr = traj.time_optimal(self.path, robot=robot, blend=blend, **limits)
-            if blend <= 0.0 or self.scene is None or not np.asarray(self.scene.in_collision(tr.q)).any():
+            if blend <= 0.0 or self.scene is None:
+                return tr
+            q = np.ascontiguousarray(tr.q)  # the rounded corners: every step between samples, checked
+            if bool(np.all(self.scene.check_motion(q[:-1], q[1:], resolution=self.resolution))):
                 return tr
             blend = blend / 2 if blend > 1e-4 else 0.0
 

@@ -127,6 +127,13 @@ def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray):
     return q, found
 
 
+def _free_grid(robot, fj: int, sweep: int) -> np.ndarray:
+    """`sweep` values of the free joint `fj` spread inside its limits ((-pi, pi) when unlimited)."""
+    lo, hi = np.asarray(robot.qlim, dtype=float)[fj]
+    lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
+    return np.linspace(lo, hi, sweep + 2)[1:-1]
+
+
 def _closed_form(scene, robot, Tf: np.ndarray, q0: np.ndarray, sweep: int):
     """Closed-form stage: (q (N, n), found (N,)) or None for a chain without a closed form."""
     N, n = q0.shape
@@ -140,9 +147,7 @@ def _closed_form(scene, robot, Tf: np.ndarray, q0: np.ndarray, sweep: int):
     if fj is None:
         sols = robot.ik_all(Tf)
         return _pick(scene, sols.q, sols.within_limits, q0)
-    lo, hi = np.asarray(robot.qlim, dtype=float)[fj]
-    lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
-    grid = np.linspace(lo, hi, sweep + 2)[1:-1]
+    grid = _free_grid(robot, fj, sweep)
     rest = np.arange(N)
     for free in (q0[:, fj:fj + 1], np.broadcast_to(grid, (N, sweep))):
         if rest.size == 0:
@@ -263,9 +268,7 @@ def goal_set(scene, T, q0, *, sweep: int = SWEEP, limit: int = 64) -> np.ndarray
     else:
         if s.free_joint is not None:
             fj = s.free_joint
-            lo, hi = np.asarray(robot.qlim, dtype=float)[fj]
-            lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
-            free = np.concatenate([[q0[fj]], np.linspace(lo, hi, sweep + 2)[1:-1]])
+            free = np.concatenate([[q0[fj]], _free_grid(robot, fj, sweep)])
             s = robot.ik_all(np.broadcast_to(T, (free.size, 4, 4)), free=free, free_joint=fj)
         q = s.q.reshape(-1, n)[s.within_limits.reshape(-1)]
         if q.shape[0]:

@@ -14,11 +14,13 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
+from ..ik import analytic as _analytic
+from ..ik._families import default_free_joint, supported
 from ..ik.analytic import IKSolutions
 
 __all__ = ["ik", "ik_all", "SceneIKSolutions"]
 
-SWEEP = 24  # values of a 7-joint arm's free joint tried after q0's own value
+SWEEP = 32  # values of a 7-joint arm's free joint tried after q0's own value (in levels, coarse to fine)
 EXACT_TRIES = 8  # sphere-rejected candidates per target checked with the exact geometry
 
 
@@ -102,8 +104,13 @@ def _rank(cand: np.ndarray, ok: np.ndarray, q0: np.ndarray) -> np.ndarray:
     return np.argsort(d, axis=1, kind="stable")
 
 
-def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray):
-    """Nearest collision-free candidate per target: (q (N, n), found (N,))."""
+def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray, exact: bool):
+    """Nearest collision-free candidate per target: (q (N, n), found (N,)).
+
+    The sphere model is conservative (what it passes is free under the exact geometry, the
+    collision module's contract and tests); with `exact`, candidates only the spheres reject are
+    then checked exactly, nearest first (`EXACT_TRIES` per target).
+    """
     N, k, n = cand.shape
     order = _rank(cand, ok, q0)
     cand = np.take_along_axis(cand, order[..., None], axis=1)
@@ -111,50 +118,73 @@ def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray):
     sphere_free = np.zeros((N, k), dtype=bool)
     sphere_free[ok] = ~np.asarray(scene.in_collision(cand[ok]), dtype=bool)
     q = np.zeros((N, n))
-    found = np.zeros(N, dtype=bool)
-    first = np.where(sphere_free.any(axis=1), sphere_free.argmax(axis=1), -1)
-    rows = np.flatnonzero(first >= 0)
-    if rows.size:  # confirm with the exact geometry (the spheres are conservative: this is the audit)
-        qs = cand[rows, first[rows]]
-        good = _exact_free(scene, qs)
-        q[rows[good]], found[rows[good]] = qs[good], True
-    for i in np.flatnonzero(~found):  # only the spheres object (or the audit failed): exact, nearest first
-        idx = np.flatnonzero(ok[i] & ~sphere_free[i])[:EXACT_TRIES]
-        if idx.size:
-            good = _exact_free(scene, cand[i, idx])
-            if good.any():
-                q[i], found[i] = cand[i, idx[good.argmax()]], True
+    found = sphere_free.any(axis=1)
+    rows = np.flatnonzero(found)
+    q[rows] = cand[rows, sphere_free[rows].argmax(axis=1)]
+    if exact:
+        for i in np.flatnonzero(~found):
+            idx = np.flatnonzero(ok[i] & ~sphere_free[i])[:EXACT_TRIES]
+            if idx.size:
+                good = _exact_free(scene, cand[i, idx])
+                if good.any():
+                    q[i], found[i] = cand[i, idx[good.argmax()]], True
     return q, found
 
 
 def _free_grid(robot, fj: int, sweep: int) -> np.ndarray:
-    """`sweep` values of the free joint `fj` spread inside its limits ((-pi, pi) when unlimited)."""
+    """`sweep` values of the free joint `fj` inside its limits ((-pi, pi) when unlimited), coarse to fine.
+
+    Cell midpoints in bit-reversed order, so any prefix of the array is spread over the range.
+    """
     lo, hi = np.asarray(robot.qlim, dtype=float)[fj]
     lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
-    return np.linspace(lo, hi, sweep + 2)[1:-1]
+    bits = max(1, int(np.ceil(np.log2(sweep))))
+    rev = np.array([int(format(i, f"0{bits}b")[::-1], 2) for i in range(2 ** bits)])
+    rev = rev[rev < sweep]
+    return lo + (rev + 0.5) * ((hi - lo) / sweep)
+
+
+def _solve_all(robot, T, free=None, free_joint=None) -> IKSolutions:
+    """``robot.ik_all`` on the compiled kernels whenever Numba is there (small batches included:
+    the planner calls it per target, where NumPy's per-call overhead was ~4 ms on the Panda)."""
+    import importlib.util
+
+    backend = "numba" if importlib.util.find_spec("numba") is not None else "auto"
+    return _analytic.ik_all(robot.chain, T, qlim=robot.qlim, revolute=robot.revolute, backend=backend, free=free,
+                            free_joint=free_joint)
 
 
 def _closed_form(scene, robot, Tf: np.ndarray, q0: np.ndarray, sweep: int):
-    """Closed-form stage: (q (N, n), found (N,)) or None for a chain without a closed form."""
+    """Closed-form stage: (q (N, n), found (N,)) or None for a chain without a closed form.
+
+    7-joint arms: the free joint at q0's value, then the sweep in levels (4, 4, 8, ... values,
+    coarse to fine) for the targets still open; the exact check of sphere-rejected candidates
+    comes last, over every candidate, for the targets nothing else solved.
+    """
     N, n = q0.shape
+    if not supported(robot.chain):
+        return None
+    fj = default_free_joint(robot.chain)
+    if fj is None:
+        sols = _solve_all(robot, Tf)
+        return _pick(scene, sols.q, sols.within_limits, q0, exact=True)
     q = np.zeros((N, n))
     found = np.zeros(N, dtype=bool)
-    try:
-        sols = robot.ik_all(Tf[:1])
-    except (NotImplementedError, ValueError):
-        return None
-    fj = sols.free_joint
-    if fj is None:
-        sols = robot.ik_all(Tf)
-        return _pick(scene, sols.q, sols.within_limits, q0)
     grid = _free_grid(robot, fj, sweep)
+    levels, a = [q0[:, fj:fj + 1]], 0
+    for size in (4, 4, 8, 16, 32, 64):
+        if a < grid.size:
+            levels.append(np.broadcast_to(grid[a:a + size], (N, min(size, grid.size - a))))
+            a += size
+    levels.append(np.hstack([q0[:, fj:fj + 1], np.broadcast_to(grid, (N, grid.size))]))  # exact rescue
     rest = np.arange(N)
-    for free in (q0[:, fj:fj + 1], np.broadcast_to(grid, (N, sweep))):
+    for li, free in enumerate(levels):
         if rest.size == 0:
             break
         f = free[rest]
-        s = robot.ik_all(np.broadcast_to(Tf[rest, None], (rest.size, f.shape[1], 4, 4)), free=f, free_joint=fj)
-        qi, fi = _pick(scene, s.q.reshape(rest.size, -1, n), s.within_limits.reshape(rest.size, -1), q0[rest])
+        s = _solve_all(robot, np.broadcast_to(Tf[rest, None], (rest.size, f.shape[1], 4, 4)), free=f, free_joint=fj)
+        qi, fi = _pick(scene, s.q.reshape(rest.size, -1, n), s.within_limits.reshape(rest.size, -1), q0[rest],
+                       exact=li == len(levels) - 1)
         q[rest[fi]], found[rest[fi]] = qi[fi], True
         rest = rest[~fi]
     return q, found

@@ -22,6 +22,7 @@ LAYERS = {
     "kinchain.robot.chain": 3,
     "kinchain.robot._jit": 3,
     "kinchain.robot.visual": 3,
+    "kinchain.robot.collision_geometry": 4,   # Collision shares Visual's field checks
     "kinchain.robot.fk": 4,
     "kinchain.robot.dh": 4,   # DH tables from a chain (works on Chain, returns Link rows)
     "kinchain.robot._kernels": 4,
@@ -51,6 +52,10 @@ LAYERS = {
     "kinchain._timing": 9,        # time_optimal's paths, time laws and evaluator (traj imports it lazily)
     "kinchain._topp_kernels": 4,  # its compiled reachability kernel (numpy + robot._jit only)
     "kinchain.workspace": 9,
+    "kinchain.collision": 9.9,  # the package: Scene, allowed_collisions, SRDF; private sphere fit, kernels, coal
+    "kinchain.collision.srdf": 9.1,     # AllowedCollisions, read_srdf
+    "kinchain.collision.scene": 9.2,    # Scene (robot + obstacles + allowed pairs)
+    "kinchain.collision.allowed": 9.3,  # allowed_collisions samples a Scene
     "kinchain.plan": 10,      # collision-free IK and motion planning on a collision.Scene (duck-typed)
     "kinchain.plot": 10,
     "kinchain.view": 10,
@@ -66,7 +71,8 @@ ALLOWED_UPWARD = {
     ("kinchain.robot.serial", "kinchain.traj"),
 }
 HEAVY = ("matplotlib", "sympy", "scipy", "numba", "yaml", "tqdm", "PIL", "xacro", "meshcat", "playwright", "IPython",
-         "dask", "distributed")
+         "dask", "distributed",
+         "trimesh", "coal", "pinocchio")
 
 
 def _module_name(path: pathlib.Path) -> str:

@@ -56,7 +56,7 @@ LAYERS = {
     "kinchain.collision.srdf": 9.1,     # AllowedCollisions, read_srdf
     "kinchain.collision.scene": 9.2,    # Scene (robot + obstacles + allowed pairs)
     "kinchain.collision.allowed": 9.3,  # allowed_collisions samples a Scene
-    "kinchain.plan": 10,      # collision-free IK and motion planning on a collision.Scene (duck-typed)
+    "kinchain.plan": 10,      # collision-free IK and motion planning on a collision.Scene
     "kinchain.plot": 10,
     "kinchain.view": 10,
     "kinchain.cli": 11,

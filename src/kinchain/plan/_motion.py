@@ -15,16 +15,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..collision.scene import DEFAULT_RESOLUTION  # the scene's edge resolution, one source
 from . import _search
 
 __all__ = ["MotionPlan", "motion", "DEFAULT_RESOLUTION"]
 
-DEFAULT_RESOLUTION = 1.0 / 32.0  # max joint-space distance (rad) between checked states on an edge
 REACH_FRACTION = 0.05  # RRT extension length: this fraction of the diagonal of the sampled box (0.62 rad on the
 # Panda). OMPL's default is 0.2; with the lazy edge checks (plan/_search.py) short edges were faster: on 90
 # development problems (30 per MBM scenario) the median went 5.3 ms (1.2 rad) -> 4.0 (0.5) -> 3.9 (0.3), load ~4
 EXACT_FACTOR = 4  # exact checks of bridge segments run at resolution / EXACT_FACTOR
-BRIDGE_TRIES = 200
+BRIDGE_TRIES = 48  # random candidates per radius for a bridge out of a sphere-only contact
+BRIDGE_RADII = (0.05, 0.1, 0.2, 0.4, 0.8)
 
 
 @dataclass(frozen=True)
@@ -143,14 +144,22 @@ def _as_goals(robot, goal) -> tuple[np.ndarray | None, np.ndarray | None]:
     return g, None
 
 
-def _bridge(scene, chk, q: np.ndarray, lo, hi, step: float, rng) -> np.ndarray | None:
-    """A sphere-free state joined to `q` (free only under the exact geometry) by an exactly free segment."""
+def _bridge(scene, q: np.ndarray, toward: np.ndarray, lo, hi, step: float, rng) -> np.ndarray | None:
+    """A sphere-free state joined to `q` (free only under the exact geometry) by an exactly free segment.
+
+    Candidates at growing distances: on the line towards `toward` (the other end of the problem)
+    and at random around `q`; the nearest whose segment from `q` is free under the exact geometry
+    (states `step` / EXACT_FACTOR apart) wins.
+    """
     n = q.shape[0]
     fine = step / EXACT_FACTOR
-    for radius in (0.05, 0.1, 0.2, 0.4):
-        cand = np.clip(q + rng.uniform(-radius, radius, size=(BRIDGE_TRIES // 4, n)), lo, hi)
+    d = toward - q
+    d = d / max(float(np.linalg.norm(d)), 1e-12)
+    for radius in BRIDGE_RADII:
+        cand = np.vstack([q + radius * d, q + rng.uniform(-radius, radius, size=(BRIDGE_TRIES, n))])
+        cand = np.clip(cand, lo, hi)
         free = ~np.asarray(scene.in_collision(cand), dtype=bool)
-        for c in cand[free]:
+        for c in cand[free][:8]:
             k = int(np.ceil(np.linalg.norm(c - q) / fine)) + 1
             states = q + np.linspace(0.0, 1.0, max(k, 2))[:, None] * (c - q)
             if not np.asarray(scene.in_collision(states, exact=True)).any():
@@ -182,7 +191,7 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
         checked); the raw path stays in ``raw_path``.
     resolution : float, optional
         Largest joint-space distance (rad) between the checked states of an edge
-        (default 1/32).
+        (default ``collision.scene.DEFAULT_RESOLUTION``, 0.03, as ``scene.check_motion``).
     reach : float, optional
         Longest RRT extension (rad; default 0.05 of the diagonal of the sampled box).
 
@@ -249,7 +258,7 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     head = None
     s = start
     if hit[0]:  # only the spheres object: a short exactly-checked first segment
-        s = _bridge(scene, chk, start, lo, hi, step, rng)
+        s = _bridge(scene, start, goals[index[0]], lo, hi, step, rng)
         if s is None:
             return _fail(t0, "start: the sphere model collides near it and no exactly free way out was found",
                          n, scene=scene)
@@ -257,7 +266,7 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     roots, ends, rows = [], [], []
     for gi, flagged in zip(index, ghit):
         g = goals[gi]
-        b = _bridge(scene, chk, g, lo, hi, step, rng) if flagged else g
+        b = _bridge(scene, g, start, lo, hi, step, rng) if flagged else g
         if b is not None:
             roots.append(b)
             ends.append(g if flagged else None)

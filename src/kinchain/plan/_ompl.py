@@ -137,8 +137,8 @@ def ompl_space(scene, *, resolution: float | None = None, motion: str = "batched
     scene : collision.Scene
         The robot and its obstacles (checked with the sphere model).
     resolution : float, optional
-        Joint-space distance between checked states of an edge (rad; default 1/32, as
-        `plan.motion`).
+        Joint-space distance between checked states of an edge (rad; default 0.03, as
+        `plan.motion` and ``scene.check_motion``).
     motion : {"batched", "per_state"}
         "batched": a motion validator checking each edge in one compiled call;
         "per_state": OMPL's ``DiscreteMotionValidator`` calling the state checker per state.

@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("numba")
 pytest.importorskip("coal")
 
-from kinchain import collision, load_robot, models, plan, se3, so3  # noqa: E402
+from kinchain import collision, load_robot, plan, se3  # noqa: E402
 
 DATA = pathlib.Path(__file__).parent / "data" / "mbm" / "panda"
 SCENARIOS = ("bookshelf_small", "box", "table_pick")
@@ -28,22 +28,13 @@ def mbm_problem(scenario, i):
 
 @pytest.fixture(scope="module")
 def panda():
-    return load_robot(str(DATA / "panda.urdf"), package_dirs=[str(DATA)])
+    return load_robot(str(DATA / "panda.urdf"), package_dirs=[str(DATA)], tip="panda_hand")
 
 
-def mbm_scene(robot, prob):
-    scene = collision.Scene(robot, srdf=str(DATA / "panda.srdf"))
-    for o in prob["obstacles"]:
-        x, y, z, w = o["orientation_xyzw"]
-        T = se3.from_rt(so3.from_quat([w, x, y, z]), o["position"])
-        d = o["dimensions"]
-        if o["type"] == "box":
-            scene.add_box(o["id"], T, d)
-        elif o["type"] == "cylinder":
-            scene.add_cylinder(o["id"], T, d[0], d[1])
-        else:
-            scene.add_sphere(o["id"], T, d[0])
-    return scene
+def mbm_scene(robot, prob, spheres=str(DATA / "panda_spherized.urdf")):
+    # MotionBenchMaker's 59-sphere model (what VAMP plans with): the fitted default flags the start or goal
+    # of nearly every MBM problem (it covers every mesh triangle), which the planner then has to bridge
+    return collision.Scene.from_mbm(robot, prob, srdf=str(DATA / "panda.srdf"), spheres=spheres)
 
 
 def exact_colliding_states(scene, path, step):
@@ -124,11 +115,14 @@ def test_goal_set_ends_on_one_of_them(panda):
     np.testing.assert_array_equal(res.path[-1], goals[1])
 
 
+UR5 = pathlib.Path(__file__).parent / "data" / "plan" / "ur5_primitives.urdf"
+
+
 @pytest.fixture(scope="module")
 def ur5_scene():
-    ur5 = models.ur5()
+    ur5 = load_robot(str(UR5))
     scene = collision.Scene(ur5)
-    scene.add_box("table", [0.0, 0.0, -0.05], [1.6, 1.6, 0.1])
+    scene.add_box("table", [0.0, 0.0, -0.1], [1.6, 1.6, 0.1])
     scene.add_box("post", [0.45, 0.0, 0.4], [0.1, 0.1, 0.8])
     scene.add_sphere("ball", [0.0, 0.5, 0.5], 0.1)
     return scene
@@ -196,6 +190,6 @@ def test_errors(ur5_scene):
     with pytest.raises(ValueError, match="`resolution` must be positive"):
         plan.motion(ur5_scene, np.zeros(6), np.zeros(6), resolution=0.0)
     with pytest.raises(TypeError, match="`scene` must be"):
-        plan.motion(models.ur5(), np.zeros(6), np.zeros(6))
+        plan.motion(ur5_scene.robot, np.zeros(6), np.zeros(6))
     res = plan.motion(ur5_scene, np.full(6, 9.0), np.zeros(6))
     assert not res.success and "limits" in res.message

@@ -4,11 +4,12 @@ Plain Python at import (nothing here imports numba); `plan/_loader.py` compiles 
 The checker is a pair of Numba functions ``cf(model, q) -> bool`` (the configuration is
 free) and ``mf(model, q0, q1, step) -> bool`` (the straight joint-space segment is free,
 states at most ``step`` apart), ``model`` one tuple of arrays (interface of
-``collision/_kernels.py``). The ``*_with`` kernels take the pair as first-class arguments
-(compiled without disk cache: Numba cannot key a cache on a function argument; the tests
-drive them with joint-space boxes); ``rrt`` / ``shortcut`` call them with the global
-names ``config_free`` / ``motion_free`` that the loader binds to the collision kernels
-before compiling, and are cached under a key that includes the collision kernels' source.
+``collision/_kernels.py``). The search kernels (``rrt``, ``reduce``, ``shortcut``) call the
+checks by the global names ``state_free``, ``edge_free``, ``segment_free``: the loader binds
+them to the collision kernels before compiling (disk-cached under a key that includes the
+collision kernels' source), and compiles copies of the same code with other checks in
+those names for the tests (joint-space boxes; never disk-cached). Passing the checks as
+function arguments instead would make every caller uncacheable in Numba.
 
 Trees live in caller-owned arrays so a run resumes: ``nodes (2, cap, n)``, ``parent
 (2, cap)`` (-1 for a root), ``count (2,)``; tree 0 grows from the start, tree 1 from
@@ -23,6 +24,9 @@ import numpy as np
 
 config_free = None  # bound by the loader to collision/_kernels.py's config_free
 motion_free = None  # ... and motion_free
+# the checks the search calls, by global name: the loader binds them to config_free, interior_free (below)
+# and motion_free; `_loader.generic` compiles copies of the search with other functions in their place
+state_free = edge_free = segment_free = None
 
 RUNNING, CONNECTED, FULL = 0, 1, 2
 
@@ -72,7 +76,7 @@ def steer(a, b, reach, out):
     return False
 
 
-def rrt_with(cf, mf, model, nodes, parent, count, lo, hi, rng, reach, step, budget, info):
+def rrt(model, nodes, parent, count, lo, hi, rng, reach, step, budget, info):
     """Run RRT-Connect for at most `budget` more iterations; RUNNING, CONNECTED or FULL.
 
     One iteration: sample uniformly in [lo, hi], extend the tree on ``info[0]`` by at most
@@ -95,7 +99,7 @@ def rrt_with(cf, mf, model, nodes, parent, count, lo, hi, rng, reach, step, budg
             qr[j] = lo[j] + (hi[j] - lo[j]) * rand01(rng)
         ia = nearest(nodes[a], count[a], qr)
         steer(nodes[a, ia], qr, reach, qn)
-        if not cf(model, qn) or not mf(model, nodes[a, ia], qn, step):
+        if not state_free(model, qn) or not edge_free(model, nodes[a, ia], qn, step):
             continue
         na = count[a]
         for j in range(n):
@@ -105,9 +109,9 @@ def rrt_with(cf, mf, model, nodes, parent, count, lo, hi, rng, reach, step, budg
         ib = nearest(nodes[b], count[b], qn)
         while count[b] < cap - 1:
             reached = steer(nodes[b, ib], qn, reach, qr)
-            if not reached and not cf(model, qr):
+            if not reached and not state_free(model, qr):
                 break
-            if not mf(model, nodes[b, ib], qr, step):
+            if not edge_free(model, nodes[b, ib], qr, step):
                 break
             nb = count[b]
             for j in range(n):
@@ -122,7 +126,7 @@ def rrt_with(cf, mf, model, nodes, parent, count, lo, hi, rng, reach, step, budg
     return RUNNING
 
 
-def reduce_with(cf, mf, model, path, m, step):
+def reduce(model, path, m, step):
     """Drop waypoints greedily in place: from each kept one, jump to the farthest reachable; new m.
 
     Compaction by original indices: row ``k`` is only written after every row ``< j`` was read.
@@ -132,7 +136,7 @@ def reduce_with(cf, mf, model, path, m, step):
     i = 0
     while i < m - 1:
         j = m - 1
-        while j > i + 1 and not mf(model, path[i], path[j], step):
+        while j > i + 1 and not segment_free(model, path[i], path[j], step):
             j -= 1
         for c in range(n):
             path[k, c] = path[j, c]
@@ -141,7 +145,7 @@ def reduce_with(cf, mf, model, path, m, step):
     return k
 
 
-def shortcut_with(cf, mf, model, path, m, step, rng, tries, patience):
+def shortcut(model, path, m, step, rng, tries, patience):
     """Shortcut `path` (rows ``[:m]``, capacity >= m + 2 * tries) in place; the new row count.
 
     Greedy vertex reduction first, then up to `tries` random shortcuts (two points on
@@ -150,7 +154,7 @@ def shortcut_with(cf, mf, model, path, m, step, rng, tries, patience):
     `mf` accepted or a piece of one.
     """
     n = path.shape[1]
-    m = reduce_with(cf, mf, model, path, m, step)
+    m = reduce(model, path, m, step)
     a = np.empty(n)
     b = np.empty(n)
     fails = 0
@@ -176,7 +180,7 @@ def shortcut_with(cf, mf, model, path, m, step, rng, tries, patience):
         for c in range(n):
             a[c] = path[i, c] + fu * (path[i + 1, c] - path[i, c])
             b[c] = path[jv, c] + fv * (path[jv + 1, c] - path[jv, c])
-        if not mf(model, a, b, step):
+        if not segment_free(model, a, b, step):
             fails += 1
             continue
         # new polygon: 0..i, a, b, jv+1..m-1  (rows i+1..jv are replaced by a, b)
@@ -196,7 +200,7 @@ def shortcut_with(cf, mf, model, path, m, step, rng, tries, patience):
             path[i + 2, c] = b[c]
         m += shift
         fails = 0
-    return reduce_with(cf, mf, model, path, m, step)
+    return reduce(model, path, m, step)
 
 
 def interior_free(model, q0, q1, step):
@@ -226,16 +230,6 @@ def interior_free(model, q0, q1, step):
     return True
 
 
-def rrt(model, nodes, parent, count, lo, hi, rng, reach, step, budget, info):
-    """`rrt_with` on the collision kernels (cached; see the module docstring)."""
-    return rrt_with(config_free, interior_free, model, nodes, parent, count, lo, hi, rng, reach, step, budget, info)
-
-
-def shortcut(model, path, m, step, rng, tries, patience):
-    """`shortcut_with` on the collision kernels (cached)."""
-    return shortcut_with(config_free, motion_free, model, path, m, step, rng, tries, patience)
-
-
 def edges_free(model, path, m, step):
     """True when every segment of ``path[:m]`` passes the collision kernels' motion check."""
     for i in range(m - 1):
@@ -263,6 +257,5 @@ def segment_ok(model, q0, q1, step):
 
 
 HELPERS = ("rand01", "nearest", "steer")
-BOUND_HELPERS = ("interior_free",)
-GENERIC = ("rrt_with", "reduce_with", "shortcut_with")
-BOUND = ("rrt", "shortcut", "edges_free", "interiors_free", "state_ok", "segment_ok")
+SEARCH = ("reduce", "rrt", "shortcut")  # call the checks through state_free / edge_free / segment_free
+BOUND = ("interior_free", "edges_free", "interiors_free", "state_ok", "segment_ok")  # the collision kernels

@@ -1,26 +1,29 @@
-"""Compiling the planner kernels (`plan/_kernels.py`) against the collision kernels.
+"""Compiling the planner kernels (`plan/_kernels.py`) against the collision kernels, or against any checks.
 
-``kernels()`` binds ``config_free`` / ``motion_free`` of ``collision/_kernels.py`` into
-the planner module's globals, then compiles: helpers with Numba's disk cache, the
-``*_with`` kernels (checker as an argument) without it, the bound ``rrt`` / ``shortcut`` /
-``edges_free`` with it. Numba keys a cached function on its own file only, so a bound
-kernel compiled against an older ``collision/_kernels.py`` (or the FK kernels it calls)
-would otherwise be loaded after that file changed: the loader folds a hash of those
-sources into the cache stamp of every bound kernel (``_cache_file._source_stamp``, a
-private attribute checked defensively: when it is missing the bound kernels compile
-without the disk cache instead, never stale).
+``kernels()`` binds ``config_free`` / ``motion_free`` of ``collision/_kernels.py`` into the
+planner module's globals (``state_free`` = config_free, ``edge_free`` = interior_free,
+``segment_free`` = motion_free), then compiles everything with Numba's disk cache.
+Numba keys a cached function on its own file only, so kernels compiled against an older
+``collision/_kernels.py`` would otherwise be loaded after that file changed: the loader
+folds a hash of that file (and ``robot/_kernels.py``) into the cache stamp of every
+planner kernel (``_cache_file._source_stamp``, a private attribute checked defensively:
+when it is missing the kernels compile without the disk cache instead, never stale).
+
+``generic(cf, mf)`` compiles copies of the search kernels whose check names are bound to
+other Numba functions (the tests' joint-space boxes); those copies are never disk-cached.
 """
 
 from __future__ import annotations
 
 import hashlib
 import pathlib
+import types
 
 _STATE: dict = {}
 
 
 def _callee_hash() -> str:
-    """Hash of the sources the bound kernels link in (collision kernels and the FK kernels)."""
+    """Hash of the sources the planner kernels link in (collision kernels, FK kernels)."""
     root = pathlib.Path(__file__).resolve().parents[1]
     h = hashlib.sha1()
     for rel in ("collision/_kernels.py", "robot/_kernels.py"):
@@ -29,37 +32,32 @@ def _callee_hash() -> str:
     return h.hexdigest()
 
 
-def generic():
-    """The planner module with helpers and ``*_with`` kernels compiled (Numba required)."""
-    if "generic" in _STATE:
-        return _STATE["generic"]
-    import numba
+def _helpers():
+    """The planner module with its check-free helpers compiled (cached, they call nothing else)."""
+    if "helpers" not in _STATE:
+        from ..robot._jit import jit_into
+        from . import _kernels as k
 
-    from ..robot._jit import jit_into
-    from . import _kernels as k
-
-    g = vars(k)
-    jit_into(g, internal=k.HELPERS, error_model="numpy")
-    for name in k.GENERIC:
-        g[name] = numba.njit(nogil=True, error_model="numpy")(g[name])
-    _STATE["generic"] = k
-    return k
+        jit_into(vars(k), internal=k.HELPERS, error_model="numpy")
+        _STATE["helpers"] = k
+    return _STATE["helpers"]
 
 
 def kernels():
-    """The planner module with ``rrt`` / ``shortcut`` / ``edges_free`` bound to the collision kernels."""
+    """The planner module, its kernels compiled on the collision kernels (Numba required)."""
     if "bound" in _STATE:
         return _STATE["bound"]
     import numba
 
     from ..collision import _kernels as ck
 
-    k = generic()
-    ck.load()
+    k = _helpers()
+    if ck.load() is None:
+        raise ImportError("the planner needs numba (pip install kinchain[fast]).")
     g = vars(k)
     g["config_free"], g["motion_free"] = ck.config_free, ck.motion_free
     stamp = _callee_hash()
-    for name in k.BOUND_HELPERS + k.BOUND:
+    for name in k.BOUND[:1] + k.SEARCH + k.BOUND[1:]:  # interior_free first: rrt calls it
         d = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
         try:
             f = d._cache._cache_file
@@ -67,5 +65,26 @@ def kernels():
         except AttributeError:  # a Numba without this layout: no disk cache rather than a stale one
             d = numba.njit(nogil=True, error_model="numpy")(d.py_func)
         g[name] = d
+        if name == "interior_free":
+            g["state_free"], g["edge_free"], g["segment_free"] = ck.config_free, d, ck.motion_free
     _STATE["bound"] = k
     return k
+
+
+def generic(cf, mf) -> dict:
+    """``{"rrt", "reduce", "shortcut"}`` compiled with ``state_free = cf`` and ``edge_free = segment_free = mf``."""
+    key = (id(cf), id(mf))
+    if key in _STATE:
+        return _STATE[key][0]
+    import numba
+
+    k = _helpers()
+    ns = dict(vars(k))
+    ns.update(state_free=cf, edge_free=mf, segment_free=mf)
+    out = {}
+    for name in k.SEARCH:
+        src = getattr(vars(k)[name], "py_func", vars(k)[name])
+        fn = types.FunctionType(src.__code__, ns, name, src.__defaults__)
+        ns[name] = out[name] = numba.njit(nogil=True, error_model="numpy")(fn)
+    _STATE[key] = (out, cf, mf)  # keeps cf and mf alive, so their ids stay theirs
+    return out

@@ -30,14 +30,14 @@ class Checker:
 
         if self.cf is None:
             return _loader.kernels().rrt(self.model, *args)
-        return _loader.generic().rrt_with(self.cf, self.mf, self.model, *args)
+        return _loader.generic(self.cf, self.mf)["rrt"](self.model, *args)
 
     def shortcut(self, *args):
         from . import _loader
 
         if self.cf is None:
             return _loader.kernels().shortcut(self.model, *args)
-        return _loader.generic().shortcut_with(self.cf, self.mf, self.model, *args)
+        return _loader.generic(self.cf, self.mf)["shortcut"](self.model, *args)
 
     def state_free(self, q: np.ndarray) -> bool:
         from . import _loader
@@ -92,6 +92,8 @@ def search(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, h
         if chk.path_free(np.stack([start, g]), step):
             return np.stack([start, g]), 0, 1 + len(goals)
     its = nodes = 0
+    if time.perf_counter() - t0 >= time_limit:
+        return None, 0, 1 + len(goals)
     for coarse in ((lazy, 1) if lazy > 1 else (1,)):
         path, i, k = _rrt_connect(chk, start, goals, lo, hi, reach=reach, step=step * coarse,
                                   time_limit=time_limit, seed=seed, t0=t0)

@@ -28,8 +28,8 @@
   </link>
   <link name="wrist_1_link">
     <collision>
-      <origin xyz="0 0.0465 0" rpy="1.5707963268 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.08"/></geometry>
+      <origin xyz="0 0.04 0" rpy="1.5707963268 0 0"/>
+      <geometry><cylinder radius="0.035" length="0.05"/></geometry>
     </collision>
   </link>
   <link name="wrist_2_link">
@@ -40,8 +40,8 @@
   </link>
   <link name="wrist_3_link">
     <collision>
-      <origin xyz="0 0.055 0" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.05 0.06"/></geometry>
+      <origin xyz="0 0.065 0" rpy="0 0 0"/>
+      <geometry><box size="0.05 0.03 0.05"/></geometry>
     </collision>
   </link>
   <link name="tool0"/>

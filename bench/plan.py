@@ -34,7 +34,8 @@ DATA = ROOT / "tests" / "data" / "mbm" / "panda"
 SCENARIOS = ("bookshelf_small", "box", "table_pick")
 
 
-def load(): return os.getloadavg()[0]
+def load() -> float:
+    return os.getloadavg()[0]
 
 
 def problems(scenario: str) -> list[dict]:
@@ -51,16 +52,7 @@ def pose(o) -> np.ndarray:
 def kinchain_scene(robot, prob, spheres=None):
     from kinchain import collision
 
-    scene = collision.Scene(robot, srdf=str(DATA / "panda.srdf"), spheres=spheres)
-    for o in prob["obstacles"]:
-        d = o["dimensions"]
-        if o["type"] == "box":
-            scene.add_box(o["id"], pose(o), d)
-        elif o["type"] == "cylinder":
-            scene.add_cylinder(o["id"], pose(o), d[0], d[1])
-        else:
-            scene.add_sphere(o["id"], pose(o), d[0])
-    return scene
+    return collision.Scene.from_mbm(robot, prob, srdf=str(DATA / "panda.srdf"), spheres=spheres)
 
 
 class PinocchioChecker:
@@ -121,6 +113,7 @@ def run_kinchain(robot, scenarios, count, seed, spheres):
     for sc in scenarios:
         for prob in problems(sc)[:count]:
             scene = kinchain_scene(robot, prob, spheres)
+            scene.in_collision(np.zeros(robot.n), exact=True)  # build the exact tier (coal objects) untimed
             res = plan.motion(scene, prob["start"], prob["goal"], time_limit=1.0, seed=seed)
             out[(sc, prob["index"])] = (scene, res)
     return out
@@ -134,17 +127,23 @@ def main(argv=None) -> int:
     ap.add_argument("--ompl", type=int, default=20, help="problems per scenario for OMPL on kinchain's checks")
     ap.add_argument("--ik", type=int, default=2000, help="IK targets per scenario (batched); 200 one at a time")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--spheres", default=None, help="sphere model: default fitted; 'mbm' = panda_spherized.urdf")
+    ap.add_argument("--spheres", default="fitted", help="sphere model: 'fitted' (default: kinchain's conservative "
+                    "fit) or 'mbm' (MotionBenchMaker's panda_spherized.urdf, 59 spheres, what VAMP plans with)")
     args = ap.parse_args(argv)
     from ompl import util as ou
 
     from kinchain import load_robot, plan
 
     ou.setLogLevel(ou.LOG_WARN)
-    spheres = str(DATA / "panda_spherized.urdf") if args.spheres == "mbm" else args.spheres
-    robot = load_robot(str(DATA / "panda.urdf"), package_dirs=[str(DATA)])
-    print(f"MotionBenchMaker Panda, scenarios {', '.join(args.scenarios)}; NUMBA_NUM_THREADS="
-          f"{os.environ.get('NUMBA_NUM_THREADS', 'unset')}; load average {load():.2f}")
+    spheres = str(DATA / "panda_spherized.urdf") if args.spheres == "mbm" else None if args.spheres == "fitted" \
+        else args.spheres
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the visual meshes are not shipped
+        robot = load_robot(str(DATA / "panda.urdf"), package_dirs=[str(DATA)], tip="panda_hand")
+    print(f"MotionBenchMaker Panda, sphere model {args.spheres}, scenarios {', '.join(args.scenarios)}; "
+          f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')}; load average {load():.2f}")
 
     # warm-up: compile / load every kernel outside the timings
     warm = problems(args.scenarios[0])[0]

@@ -31,10 +31,12 @@ def panda():
     return load_robot(str(DATA / "panda.urdf"), package_dirs=[str(DATA)], tip="panda_hand")
 
 
-def mbm_scene(robot, prob, spheres=str(DATA / "panda_spherized.urdf")):
-    # MotionBenchMaker's 59-sphere model (what VAMP plans with): the fitted default flags the start or goal
-    # of nearly every MBM problem (it covers every mesh triangle), which the planner then has to bridge
-    return collision.Scene.from_mbm(robot, prob, srdf=str(DATA / "panda.srdf"), spheres=spheres)
+def mbm_scene(robot, prob):
+    # the default sphere model (fitted to cover every mesh triangle: conservative, so the exact tier's sphere
+    # broad phase misses nothing); it flags the start or goal of most MBM problems (the arm folded close to
+    # itself or to a shelf), which the planner then leaves or enters by an exactly checked bridge segment.
+    # (MBM's own 59-sphere model is not conservative: bench/plan.py shows its paths failing the exact audit.)
+    return collision.Scene.from_mbm(robot, prob, srdf=str(DATA / "panda.srdf"))
 
 
 def exact_colliding_states(scene, path, step):

@@ -144,25 +144,46 @@ def _as_goals(robot, goal) -> tuple[np.ndarray | None, np.ndarray | None]:
     return g, None
 
 
+def _spread(k: int) -> np.ndarray:
+    """0..k-1 with the ends first, then midpoints in bisection order (a collision shows early)."""
+    order, seen, stride = [0, k - 1], {0, k - 1}, 1
+    while stride * 2 < k - 1:
+        stride *= 2
+    while stride >= 1:
+        for i in range(stride, k - 1, 2 * stride):
+            if i not in seen:
+                seen.add(i)
+                order.append(i)
+        stride //= 2
+    return np.array(order[:k])
+
+
+def _exactly_free_segment(scene, a: np.ndarray, b: np.ndarray, fine: float, chunk: int = 8) -> bool:
+    """States of a -> b at most `fine` apart all free under the exact geometry (ends first, early exit)."""
+    k = max(2, int(np.ceil(np.linalg.norm(b - a) / fine)) + 1)
+    states = a + np.linspace(0.0, 1.0, k)[_spread(k), None] * (b - a)
+    return not any(np.asarray(scene.in_collision(states[i:i + chunk], exact=True)).any()
+                   for i in range(0, k, chunk))
+
+
 def _bridge(scene, q: np.ndarray, toward: np.ndarray, lo, hi, step: float, rng) -> np.ndarray | None:
     """A sphere-free state joined to `q` (free only under the exact geometry) by an exactly free segment.
 
     Candidates at growing distances: on the line towards `toward` (the other end of the problem)
-    and at random around `q`; the nearest whose segment from `q` is free under the exact geometry
-    (states `step` / EXACT_FACTOR apart) wins.
+    first, then at random around `q`, nearest first; the first whose segment from `q` is free under
+    the exact geometry (states `step` / EXACT_FACTOR apart) wins.
     """
     n = q.shape[0]
     fine = step / EXACT_FACTOR
     d = toward - q
     d = d / max(float(np.linalg.norm(d)), 1e-12)
     for radius in BRIDGE_RADII:
-        cand = np.vstack([q + radius * d, q + rng.uniform(-radius, radius, size=(BRIDGE_TRIES, n))])
-        cand = np.clip(cand, lo, hi)
+        rand = q + rng.uniform(-radius, radius, size=(BRIDGE_TRIES, n))
+        rand = rand[np.argsort(np.linalg.norm(rand - q, axis=1))]
+        cand = np.clip(np.vstack([q + radius * d, rand]), lo, hi)
         free = ~np.asarray(scene.in_collision(cand), dtype=bool)
         for c in cand[free][:8]:
-            k = int(np.ceil(np.linalg.norm(c - q) / fine)) + 1
-            states = q + np.linspace(0.0, 1.0, max(k, 2))[:, None] * (c - q)
-            if not np.asarray(scene.in_collision(states, exact=True)).any():
+            if _exactly_free_segment(scene, q, c, fine):
                 return c
     return None
 

@@ -1,7 +1,8 @@
 """OMPL on kinchain scenes: the joint space, a state validity checker and a batched motion validator.
 
 OMPL 2.0's Python bindings (PyPI ``ompl``, extra ``plan``) are imported here only. The
-validity checker calls the compiled sphere check of one state; the motion validator
+validity checker calls the compiled sphere check of one state (and, where the spheres flag
+it, the exact geometry: "in collision" is the exact verdict, as in `plan.motion`); the motion validator
 (``motion="batched"``, the default) checks a whole edge in one compiled call
 (``motion_free``: its states spread first, early exit), where OMPL's own
 ``DiscreteMotionValidator`` (``motion="per_state"``) calls the Python checker once per
@@ -195,6 +196,18 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
         def segment_free(q0, q1, step):
             return segment_ok(model, q0, q1, step)
 
+    exact_segment = None
+    if scene is not None:  # "in collision" is the exact geometry's verdict (API.md): ask it where the spheres object
+        from ._motion import EXACT_FACTOR, _exactly_free_segment
+
+        sphere_free = state_free
+
+        def state_free(q):
+            return sphere_free(q) or not bool(scene.in_collision(q, exact=True))
+
+        def exact_segment(q0, q1):
+            return _exactly_free_segment(scene, q0, q1, step / EXACT_FACTOR)
+
     def valid(s) -> bool:
         return state_free(np.array([s[i] for i in range(n)]))
 
@@ -204,7 +217,11 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
     if motion == "batched":
         class BatchedMotionValidator(ob.MotionValidator):
             def checkMotion(self, s1, s2, *last) -> bool:
-                return segment_free(np.array([s1[i] for i in range(n)]), np.array([s2[i] for i in range(n)]), step)
+                a, b = np.array([s1[i] for i in range(n)]), np.array([s2[i] for i in range(n)])
+                if segment_free(a, b, step):
+                    return True
+                # an end only the spheres flag (a start or goal touching nothing): that segment exactly
+                return exact_segment is not None and not (sphere_free(a) and sphere_free(b)) and exact_segment(a, b)
 
         mv = BatchedMotionValidator(si)
         si.setMotionValidator(mv)

@@ -29,9 +29,9 @@ class SceneIKSolutions(IKSolutions):
 
     Examples
     --------
-    >>> import numpy as np
+    >>> import kinchain
     >>> from kinchain import plan
-    >>> issubclass(plan.SceneIKSolutions, __import__("kinchain").IKSolutions)
+    >>> issubclass(plan.SceneIKSolutions, kinchain.IKSolutions)
     True
     """
 
@@ -76,13 +76,12 @@ def ik_all(scene, T, free=None, free_joint=None) -> SceneIKSolutions:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from kinchain import collision, models, plan
-    >>> ur5 = models.ur5()
-    >>> scene = collision.Scene(ur5)
-    >>> sols = plan.ik_all(scene, ur5.fk([0.3, -1.2, 1.0, -1.4, -1.5, 0.2]))
-    >>> bool((sols.collision_free <= sols.valid).all())
-    True
+    >>> from kinchain import plan
+    >>> from kinchain.plan import _demo
+    >>> scene = _demo.scene()                          # a planar 3R arm with capsules, a post
+    >>> sols = plan.ik_all(scene, scene.robot.fk([0.3, 0.5, -0.4]))
+    >>> sols.collision_free.tolist(), bool((sols.collision_free <= sols.valid).all())
+    ([True, True], True)
     """
     robot = _robot(scene)
     kw = {} if free is None and free_joint is None else {"free": free, "free_joint": free_joint}
@@ -220,12 +219,10 @@ def ik(scene, T, q0=None, *, rng=None, attempts: int = 6, sweep: int = SWEEP, **
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from kinchain import collision, models, plan
-    >>> ur5 = models.ur5()
-    >>> scene = collision.Scene(ur5)
-    >>> scene.add_box("wall", [0.0, -0.6, 0.3], [2.0, 0.1, 2.0])
-    >>> res = plan.ik(scene, ur5.fk([0.3, -1.2, 1.0, -1.4, -1.5, 0.2]))
+    >>> from kinchain import plan
+    >>> from kinchain.plan import _demo
+    >>> scene = _demo.scene()                          # a planar 3R arm with capsules, a post
+    >>> res = plan.ik(scene, scene.robot.fk([0.3, 0.5, -0.4]))
     >>> bool(res.success), bool(scene.in_collision(res.q, exact=True))
     (True, False)
     """

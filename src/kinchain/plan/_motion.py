@@ -226,11 +226,12 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     Examples
     --------
     >>> import numpy as np
-    >>> from kinchain import collision, models, plan
-    >>> ur5 = models.ur5()
-    >>> scene = collision.Scene(ur5)
-    >>> scene.add_box("post", [0.45, 0.0, 0.4], [0.1, 0.1, 0.8])
-    >>> a, b = np.array([-0.8, -1.2, 1.2, -1.5, -1.5, 0.0]), np.array([0.8, -1.2, 1.2, -1.5, -1.5, 0.0])
+    >>> from kinchain import plan
+    >>> from kinchain.plan import _demo
+    >>> scene = _demo.scene()                  # a planar 3R arm with capsules; a post blocks the direct sweep
+    >>> a, b = _demo.START, _demo.GOAL
+    >>> bool(scene.check_motion(a, b))
+    False
     >>> res = plan.motion(scene, a, b, time_limit=30.0)
     >>> res.success, bool(np.allclose(res.path[0], a) and np.allclose(res.path[-1], b))
     (True, True)

@@ -55,9 +55,10 @@ class OMPLSpace:
 
         Examples
         --------
-        >>> from kinchain import collision, models, plan
-        >>> sp = plan.ompl_space(collision.Scene(models.ur5()))
-        >>> float(sp.state([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])[2])
+        >>> from kinchain import plan
+        >>> from kinchain.plan import _demo
+        >>> sp = plan.ompl_space(_demo.scene())
+        >>> float(sp.state([0.1, 0.2, 0.3])[2])
         0.3
         """
         s = self.si.allocState()
@@ -71,12 +72,13 @@ class OMPLSpace:
         Examples
         --------
         >>> from ompl import geometric as og
-        >>> from kinchain import collision, models, plan
-        >>> sp = plan.ompl_space(collision.Scene(models.ur5()))
+        >>> from kinchain import plan
+        >>> from kinchain.plan import _demo
+        >>> sp = plan.ompl_space(_demo.scene())
         >>> p = og.PathGeometric(sp.si)
-        >>> p.append(sp.state([0.0] * 6)); p.append(sp.state([0.1] * 6))
+        >>> p.append(sp.state([0.0] * 3)); p.append(sp.state([0.1] * 3))
         >>> sp.path(p).shape
-        (2, 6)
+        (2, 3)
         """
         return np.array([_state_array(geometric_path.getState(i), self.n)
                          for i in range(geometric_path.getStateCount())]).reshape(-1, self.n)
@@ -91,13 +93,11 @@ class OMPLSpace:
 
         Examples
         --------
-        >>> import numpy as np
-        >>> from kinchain import collision, models, plan
-        >>> ur5 = models.ur5()
-        >>> scene = collision.Scene(ur5)
-        >>> scene.add_box("post", [0.45, 0.0, 0.4], [0.1, 0.1, 0.8])
+        >>> from kinchain import plan
+        >>> from kinchain.plan import _demo
+        >>> scene = _demo.scene()
         >>> sp = plan.ompl_space(scene)
-        >>> res = sp.solve([-0.8, -1.2, 1.2, -1.5, -1.5, 0.0], [0.8, -1.2, 1.2, -1.5, -1.5, 0.0])
+        >>> res = sp.solve(_demo.START, _demo.GOAL, time_limit=5.0)
         >>> res.success, bool(scene.check_motion(res.path[:-1], res.path[1:]).all())
         (True, True)
         """
@@ -151,10 +151,11 @@ def ompl_space(scene, *, resolution: float | None = None, motion: str = "batched
 
     Examples
     --------
-    >>> from kinchain import collision, models, plan
-    >>> sp = plan.ompl_space(collision.Scene(models.ur5()))
-    >>> sp.si.isValid(sp.state([0.0, -1.2, 1.2, -1.5, -1.5, 0.0]))
-    True
+    >>> from kinchain import plan
+    >>> from kinchain.plan import _demo
+    >>> sp = plan.ompl_space(_demo.scene())
+    >>> sp.si.isValid(sp.state(_demo.START)), sp.si.isValid(sp.state([0.0, 0.0, 0.0]))   # the post at x = 2.2
+    (True, False)
     """
     try:
         import ompl  # noqa: F401

@@ -101,7 +101,7 @@ def _run(args) -> int:
         state = "solved" if res.success else f"FAILED: {res.message}"
         print(f"{robot.name or 'robot'}: {state}")
         print(f"planning time {res.planning_time * 1e3:.2f} ms, {res.iterations} iterations")
-        if res.success:
+        if tr is not None:
             print(f"path: {res.path.shape[0]} waypoints, length {res.length:.4f} rad "
                   f"(before shortcutting {res.initial_length:.4f}), timed: {tr.t[-1]:.3f} s")
     if tr is not None and args.output:
@@ -109,8 +109,9 @@ def _run(args) -> int:
     if tr is not None and args.view:
         from kinchain import view
 
+        extra: dict = {"scene": scene}
         try:
-            view.save(robot, args.view, scene=scene, trajectory=tr)
+            view.save(robot, args.view, trajectory=tr, **extra)
         except TypeError:  # a view without scene support yet: the arm alone
             view.save(robot, args.view, trajectory=tr)
     if not res.success:
@@ -132,7 +133,9 @@ def _limit(values, mask, degrees: bool, name: str):
 def _write(path: str, tr, mask, degrees: bool) -> None:
     import json
 
-    conv = (lambda a: np.where(mask, np.rad2deg(a), a)) if degrees else (lambda a: a)
+    def conv(a) -> np.ndarray:
+        return np.asarray(np.where(mask, np.rad2deg(a), a) if degrees else a)
+
     q, qd, qdd = conv(tr.q), conv(tr.qd), conv(tr.qdd)
     if path.lower().endswith(".json"):
         with open(path, "w") as f:

@@ -36,6 +36,7 @@ class SceneIKSolutions(IKSolutions):
     """
 
     __slots__ = ("_C",)
+    _C: np.ndarray
 
     @property
     def collision_free(self) -> np.ndarray:
@@ -117,7 +118,7 @@ def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray, exact: bool):
     sphere_free = np.zeros((N, k), dtype=bool)
     sphere_free[ok] = ~np.asarray(scene.in_collision(cand[ok]), dtype=bool)
     q = np.zeros((N, n))
-    found = sphere_free.any(axis=1)
+    found = np.asarray(sphere_free.any(axis=1), dtype=np.bool_)
     rows = np.flatnonzero(found)
     q[rows] = cand[rows, sphere_free[rows].argmax(axis=1)]
     if exact:

@@ -259,19 +259,21 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
         from ._ik import goal_set
 
         goals = goal_set(scene, pose, start)
+    goals = np.asarray(goals, dtype=np.float64)
+    if pose is not None:
         if goals.shape[0] == 0:
             return _fail(t0, "goal pose: no collision-free IK solution within the limits", n, scene=scene)
-    index = np.flatnonzero(np.asarray(robot.within_limits(goals), dtype=bool).reshape(-1))
+    index = np.flatnonzero(np.asarray(robot.within_limits(goals), dtype=np.bool_).reshape(-1))
     if index.size == 0:
         return _fail(t0, "goal outside the joint limits", n, scene=scene)
     # the sphere model is conservative: what it passes is free; only what it flags needs the exact check
-    hit = np.asarray(scene.in_collision(np.vstack([start[None], goals[index]])), dtype=bool).reshape(-1)
+    hit = np.asarray(scene.in_collision(np.vstack([start[None], goals[index]])), dtype=np.bool_).reshape(-1)
     if hit[0] and scene.in_collision(start, exact=True):
         return _fail(t0, f"start in collision: {_pairs(scene, start)}", n, scene=scene)
     ghit = hit[1:]
     if ghit.any():
-        keep = ~ghit
-        keep[ghit] = ~np.asarray(scene.in_collision(goals[index[ghit]], exact=True), dtype=bool).reshape(-1)
+        keep = np.logical_not(ghit)
+        keep[ghit] = np.logical_not(np.asarray(scene.in_collision(goals[index[ghit]], exact=True)).reshape(-1))
         if not keep.any():
             return _fail(t0, f"goal in collision: {_pairs(scene, goals[index[0]])}", n, scene=scene)
         index, ghit = index[keep], ghit[keep]

@@ -12,6 +12,7 @@ state. Both check states at most `resolution` apart (joint space, rad).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,7 +198,7 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
         def segment_free(q0, q1, step):
             return segment_ok(model, q0, q1, step)
 
-    exact_segment = None
+    exact_segment: Callable[[np.ndarray, np.ndarray], bool] | None = None
     if scene is not None:  # "in collision" is the exact geometry's verdict (API.md): ask it where the spheres object
         from ._motion import EXACT_FACTOR, _exactly_free_segment
 
@@ -206,8 +207,10 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
         def state_free(q):
             return sphere_free(q) or not bool(scene.in_collision(q, exact=True))
 
-        def exact_segment(q0, q1):
+        def exact_check(q0, q1) -> bool:
             return _exactly_free_segment(scene, q0, q1, step / EXACT_FACTOR)
+
+        exact_segment = exact_check
 
     def valid(s) -> bool:
         return state_free(np.array([s[i] for i in range(n)]))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +23,8 @@ class Checker:
     """Validity functions and their model; ``cf is None`` means the bound collision kernels."""
 
     model: tuple
-    cf: object = None
-    mf: object = None
+    cf: Any = None
+    mf: Any = None
 
     def rrt(self, *args):
         from . import _loader

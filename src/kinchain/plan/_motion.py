@@ -159,11 +159,16 @@ def _spread(k: int) -> np.ndarray:
 
 
 def _exactly_free_segment(scene, a: np.ndarray, b: np.ndarray, fine: float, chunk: int = 8) -> bool:
-    """States of a -> b at most `fine` apart all free under the exact geometry (ends first, early exit)."""
+    """States of a -> b at most `fine` apart all free under the exact geometry (ends first, early exit).
+
+    The conservative sphere model screens them first in one compiled batch (what it passes is free);
+    only the states it flags go to the exact geometry.
+    """
     k = max(2, int(np.ceil(np.linalg.norm(b - a) / fine)) + 1)
     states = a + np.linspace(0.0, 1.0, k)[_spread(k), None] * (b - a)
-    return not any(np.asarray(scene.in_collision(states[i:i + chunk], exact=True)).any()
-                   for i in range(0, k, chunk))
+    flagged = states[np.asarray(scene.in_collision(states), dtype=np.bool_).reshape(-1)]
+    return not any(np.asarray(scene.in_collision(flagged[i:i + chunk], exact=True)).any()
+                   for i in range(0, len(flagged), chunk))
 
 
 def _bridge(scene, q: np.ndarray, toward: np.ndarray, lo, hi, step: float, rng) -> np.ndarray | None:

@@ -13,10 +13,17 @@ pytest.importorskip("ompl")
 from kinchain.plan import _ompl  # noqa: E402
 
 
+def warm(chk):
+    """Compile the toy checks before OMPL's clock runs (they are compiled on first use)."""
+    chk.state_free(np.array(A, float))
+    chk.segment_free(np.array(A, float), np.array(B, float), STEP)
+    return chk
+
+
 @pytest.mark.parametrize("motion", ["batched", "per_state"])
 def test_rrt_connect_on_the_toy(motion):
-    sp = _ompl.build(3, LO, HI, checker(), STEP, motion)
-    res = sp.solve(A, B, time_limit=5.0)
+    sp = _ompl.build(3, LO, HI, warm(checker()), STEP, motion)
+    res = sp.solve(A, B, time_limit=10.0)
     assert res.success
     np.testing.assert_allclose(res.path[[0, -1]], [A, B], atol=0)
     assert dense_free(WALL, res.path, STEP / 4)
@@ -24,8 +31,8 @@ def test_rrt_connect_on_the_toy(motion):
 
 
 def test_an_asymptotically_optimal_planner_on_the_toy():
-    sp = _ompl.build(3, LO, HI, checker(), STEP, "batched")
-    res = sp.solve(A, B, planner="RRTstar", time_limit=0.5)
+    sp = _ompl.build(3, LO, HI, warm(checker()), STEP, "batched")
+    res = sp.solve(A, B, planner="RRTstar", time_limit=1.0)
     assert res.success and dense_free(WALL, res.path, STEP / 4)
 
 

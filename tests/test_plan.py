@@ -195,3 +195,21 @@ def test_errors(ur5_scene):
         plan.motion(ur5_scene.robot, np.zeros(6), np.zeros(6))
     res = plan.motion(ur5_scene, np.full(6, 9.0), np.zeros(6))
     assert not res.success and "limits" in res.message
+
+
+def test_follow_and_ik_path_report_the_first_colliding_pose(ur5_scene):
+    from kinchain import traj
+
+    robot = ur5_scene.robot
+    a = np.array([-0.8, -1.2, 1.2, -1.5, -1.5, 0.0])
+    b = np.array([0.8, -1.2, 1.2, -1.5, -1.5, 0.0])
+    path = traj.cartesian(robot.fk(a), robot.fk(b), 40)   # the tool's straight line crosses the post
+    res = traj.follow(robot, path, a, scene=ur5_scene)
+    want = np.asarray(ur5_scene.in_collision(res.traj.q, exact=True))
+    assert want.any() and not res.ok
+    np.testing.assert_array_equal(res.collides, want & res.success)
+    assert res.first_collision == int(np.flatnonzero(want)[0])
+    assert any(line.startswith("in collision") for line in res.problems())
+    ik = robot.ik_path(path.T, a, scene=ur5_scene)
+    np.testing.assert_array_equal(np.asarray(ik.code) == 5, want & np.asarray(ik.success))
+    assert traj.follow(robot, path, a).collides is None      # no scene, no check

@@ -649,9 +649,10 @@ class FollowResult:
 
     @property
     def ok(self) -> bool:
-        """True when every sample succeeded, within limits and without a jump."""
+        """True when every sample succeeded, within limits, without a jump and (with a scene) free."""
         return bool(np.all(self.success) and np.all(self.within_limits)
-                    and not np.any(self.jump) and not np.any(self.singular))
+                    and not np.any(self.jump) and not np.any(self.singular)
+                    and (self.collides is None or not np.any(self.collides)))
 
     def problems(self) -> list[str]:
         """One line per kind of problem, naming the sample indices and times.

@@ -106,6 +106,9 @@ def table(title: str, rows: list[tuple]) -> None:
         print(f"{name:<44} {solved:>4}/{total:<4} {stats(times)}  {ld:4.2f}")
 
 
+CPU: dict = {}  # CPU time of this thread per plan.motion call (search + shortcutting), s
+
+
 def run_kinchain(robot, scenarios, count, seed, spheres):
     from kinchain import plan
 
@@ -114,7 +117,9 @@ def run_kinchain(robot, scenarios, count, seed, spheres):
         for prob in problems(sc)[:count]:
             scene = kinchain_scene(robot, prob, spheres)
             scene.in_collision(np.zeros(robot.n), exact=True)  # build the exact tier (coal objects) untimed
+            c0 = time.thread_time()
             res = plan.motion(scene, prob["start"], prob["goal"], time_limit=1.0, seed=seed)
+            CPU[(sc, prob["index"])] = time.thread_time() - c0
             out[(sc, prob["index"])] = (scene, res)
     return out
 
@@ -172,6 +177,10 @@ def main(argv=None) -> int:
                  [1e3 * r.planning_time for r in allr if r.success], ld_k))
     table(f"Planning time, time limit 1 s, one thread (wall {wall:.1f} s for {len(res)} problems; VAMP published "
           "on a Ryzen 9 7950X: median 0.035, mean 0.076, p95 0.343, max 1.1 ms: the ceiling)", rows)
+    cpu = [1e3 * CPU[k] for k, (_, r) in res.items() if r.success]
+    print(f"CPU time of the planning thread per solved call (search + shortcutting; what the neighbours on this "
+          f"shared machine do not distort): median {np.median(cpu):.3f} ms, mean {np.mean(cpu):.3f}, "
+          f"p95 {np.percentile(cpu, 95):.3f}, max {np.max(cpu):.3f}")
     if invalid:
         print(f"not valid for this model (exact start/goal check): {len(invalid)}: "
               + "; ".join(f"{s}#{i}" for s, i, _ in invalid[:10]))

@@ -66,6 +66,11 @@ def test_batched_equals_per_configuration_and_shapes(scenes, panda):
     assert scene.in_collision(Q.reshape(3, 20, 7)).shape == (3, 20)
     assert scene.in_collision(Q[0]).shape == ()
     assert scene.in_collision(Q[:20], exact=True).tolist() == [bool(scene.in_collision(q, exact=True)) for q in Q[:20]]
+    import pickle
+
+    copy = pickle.loads(pickle.dumps(scene))                    # process pools get a working copy
+    assert copy.in_collision(Q).tolist() == batch.tolist()
+    assert copy.in_collision(Q[:5], exact=True).tolist() == scene.in_collision(Q[:5], exact=True).tolist()
 
 
 def test_check_motion_equals_its_dense_states(scenes, panda):

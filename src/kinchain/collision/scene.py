@@ -155,6 +155,11 @@ class Scene:
         self._tables = tables
         self._pairs: tuple | None = None
 
+    def __getstate__(self):   # pickling (process pools): coal objects are rebuilt on demand
+        state = self.__dict__.copy()
+        state["_exact_model"] = None
+        return state
+
     # -- description -------------------------------------------------------------------------------
     @property
     def robot(self):

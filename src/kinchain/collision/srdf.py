@@ -86,6 +86,10 @@ class AllowedCollisions:
         if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)) or self.samples < 0:
             raise ValueError(f"`samples` must be an int >= 0; got {self.samples!r}.")
 
+    def __reduce__(self):   # the read-only mappings do not pickle themselves
+        return (AllowedCollisions, (dict(self.pairs), self.default_disabled, self.enabled,
+                                    {k: np.array(v) for k, v in self.spheres.items()}, self.samples, self.robot))
+
     def disabled(self, a: str, b: str) -> bool:
         """True when the pair (a, b) is not checked.
 

@@ -6,8 +6,8 @@ Every kernel takes ``model``, ONE tuple of contiguous arrays built by ``Scene._k
 index  name        contents
 =====  ==========  ================================================================================
 0      ``base``    (12,) the base pose, top 3x4 rows row-major (``fk_all`` frame 0)
-1      ``mot``     (m, 28) per joint motion: pre (12), post (12; the tool folded into the last one),
-                   axis (3), kind (1.0 prismatic, 0.0 revolute)
+1      ``mot``     (m, 30) per joint motion: pre (12), post (12; the tool folded into the last one),
+                   axis (3), kind (1.0 prismatic, 0.0 revolute), 1.0 where pre / post is the identity
 2      ``cpl``     (m, n) coupling (identity for a plain chain): joint values v = cpl @ q + qoff
 3      ``qoff``    (m,)
 4      ``sph``     (S, 4) robot spheres: centre in the frame the link moves with, radius (padding included)
@@ -19,6 +19,11 @@ index  name        contents
                    cylinder and capsule (r, half-length of the straight part)
 9      ``pairs``   (P, 2) int64 checked self pairs (link indices)
 10     ``lomask``  (L, K) uint8: 1 where link l is checked against obstacle k
+11     ``ptab``    (P,) int64: for each self pair a distance-table record (``_tables.py``), or -1:
+                   spheres
+12     ``trec``    (T, 12) table records: j1, j2, then (lowest node, step, nodes, Lipschitz constant)
+                   per joint, the distance a hit needs, the offset of the values
+13     ``tval``    flat table values (exact distances at the nodes)
 =====  ==========  ================================================================================
 
 Numba-callable from other kernels (the planner's): ``config_free(model, q) -> bool`` and
@@ -90,6 +95,9 @@ def _motion(A, row, v):
                 a10, a11, a12, a13 + v * (a10 * ax + a11 * ay + a12 * az),
                 a20, a21, a22, a23 + v * (a20 * ax + a21 * ay + a22 * az))
     c, s = math.cos(v), math.sin(v)
+    if ax == 0.0 and ay == 0.0 and az == 1.0:       # about z (every URDF joint with axis 0 0 1): 2 columns
+        return (c * a00 + s * a01, c * a01 - s * a00, a02, a03, c * a10 + s * a11, c * a11 - s * a10, a12, a13,
+                c * a20 + s * a21, c * a21 - s * a20, a22, a23)
     t = 1.0 - c
     r00, r01, r02 = t * ax * ax + c, t * ax * ay - s * az, t * ax * az + s * ay
     r10, r11, r12 = t * ax * ay + s * az, t * ay * ay + c, t * ay * az - s * ax
@@ -113,7 +121,11 @@ def frames_into(model, q, F):
         v = qoff[i]
         for j in range(n):
             v += cpl[i, j] * q[j]
-        T = _mul(_motion(_mul(T, 0, row), row, v), 12, row)
+        if row[28] == 0.0:
+            T = _mul(T, 0, row)
+        T = _motion(T, row, v)
+        if row[29] == 0.0:
+            T = _mul(T, 12, row)
         for k in range(12):
             F[i + 1, k] = T[k]
 
@@ -162,6 +174,21 @@ def _link_spheres(model, l, F, W, done):
     done[l] = 1
 
 
+def table_hit(rec, tval, q):
+    """True when the distance table `rec` cannot rule out contact at q (nearest node minus the bound)."""
+    j1, j2 = int(rec[0]), int(rec[1])
+    n1, n2 = int(rec[4]), int(rec[8])
+    i1, d1 = 0, 0.0
+    if n1 > 1:
+        x = (q[j1] - rec[2]) / rec[3]
+        i1 = min(max(int(math.floor(x + 0.5)), 0), n1 - 1)
+        d1 = abs(q[j1] - (rec[2] + i1 * rec[3]))
+    x = (q[j2] - rec[6]) / rec[7]
+    i2 = min(max(int(math.floor(x + 0.5)), 0), n2 - 1) if n2 > 1 else 0
+    d2 = abs(q[j2] - (rec[6] + i2 * rec[7]))
+    return tval[int(rec[11]) + i1 * n2 + i2] - rec[5] * d1 - rec[9] * d2 <= rec[10]
+
+
 def scan(model, q, F, W, WB, done, hits):
     """True when q is free under the sphere model.
 
@@ -189,7 +216,15 @@ def scan(model, q, F, W, WB, done, hits):
                     hits[P + l * K + k] = 1
                     free = False
                     break
+    ptab, trec, tval = model[11], model[12], model[13]
     for p in range(P):
+        if ptab[p] >= 0:
+            if table_hit(trec[ptab[p]], tval, q):
+                if early:
+                    return False
+                hits[p] = 1
+                free = False
+            continue
         a, b = pairs[p, 0], pairs[p, 1]
         dx, dy, dz = WB[a, 0] - WB[b, 0], WB[a, 1] - WB[b, 1], WB[a, 2] - WB[b, 2]
         rr = lbs[a, 3] + lbs[b, 3]
@@ -199,6 +234,10 @@ def scan(model, q, F, W, WB, done, hits):
         _link_spheres(model, b, F, W, done)
         hit = False
         for i in range(lstart[a], lstart[a + 1]):
+            dx, dy, dz = W[i, 0] - WB[b, 0], W[i, 1] - WB[b, 1], W[i, 2] - WB[b, 2]
+            rr = sph[i, 3] + lbs[b, 3]
+            if dx * dx + dy * dy + dz * dz > rr * rr:   # sphere i misses b's bounding sphere
+                continue
             for j in range(lstart[b], lstart[b + 1]):
                 dx, dy, dz = W[i, 0] - W[j, 0], W[i, 1] - W[j, 1], W[i, 2] - W[j, 2]
                 rr = sph[i, 3] + sph[j, 3]
@@ -280,6 +319,15 @@ def hits_one(model, q, hits):
     return scan(model, q, F, W, WB, done, hits)
 
 
+def hits_rows(model, Q, H):
+    """H (N, P + L * K) uint8 <- the pairs the spheres flag at each row of Q (zeroed first)."""
+    F, W, WB, done = _buffers(model)
+    for i in range(Q.shape[0]):
+        for j in range(H.shape[1]):
+            H[i, j] = 0
+        scan(model, Q[i], F, W, WB, done, H[i])
+
+
 def hits_batch(model, Q, counts):
     """counts (P + L * K,) int64 += per pair the number of rows of Q whose spheres collide on it."""
     F, W, WB, done = _buffers(model)
@@ -292,6 +340,7 @@ def hits_batch(model, Q, counts):
             counts[j] += hits[j]
 
 
-_ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_batch", "config_free", "motion_free")
-_INTERNAL = ("_mul", "_motion", "frames_into", "_place", "obstacle_distance", "_link_spheres", "scan", "_buffers",
+_ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "config_free", "motion_free")
+_INTERNAL = ("_mul", "_motion", "frames_into", "_place", "obstacle_distance", "_link_spheres", "table_hit", "scan",
+             "_buffers",
              "_segment_free")

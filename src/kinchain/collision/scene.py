@@ -93,6 +93,11 @@ class Scene:
         Only the fitted model is guaranteed conservative; ``scene.spheres`` reports coverage.
     padding : float
         Inflates the robot by this distance (model unit) in both tiers.
+    tables : bool
+        Link pairs one or two joints apart (the sphere model's weak spot: e.g. the Panda's
+        ``panda_link5`` and ``panda_link7``, 2 cm apart in every configuration) are checked against a
+        table of exact distances over those joints with a Lipschitz bound (still conservative; needs coal
+        to build, cached on disk). False: spheres for every pair.
 
     Examples
     --------
@@ -108,7 +113,7 @@ class Scene:
     [False, True]
     """
 
-    def __init__(self, robot, *, srdf=None, allowed=None, spheres=None, padding: float = 0.0):
+    def __init__(self, robot, *, srdf=None, allowed=None, spheres=None, padding: float = 0.0, tables: bool = True):
         from ..robot.serial import SerialRobot
 
         if not isinstance(robot, SerialRobot):
@@ -147,6 +152,13 @@ class Scene:
         self._obstacles: dict[str, _Obstacle] = {}
         self._model: tuple | None = None
         self._exact_model = None
+        self._tables = tables
+        self._pairs: tuple | None = None
+
+    def __getstate__(self):   # pickling (process pools): coal objects are rebuilt on demand
+        state = self.__dict__.copy()
+        state["_exact_model"] = None
+        return state
 
     # -- description -------------------------------------------------------------------------------
     @property
@@ -175,8 +187,15 @@ class Scene:
 
         Examples
         --------
-        >>> scene = Scene.__new__(Scene); scene._obstacles = {"table": None}; scene.names
-        ('table',)
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
+        >>> s.add_box("table", [0.5, 0, -0.05], (1.0, 1.0, 0.1)); s.add_sphere("ball", [0.5, 0, 0.5], 0.1)
+        >>> s.names
+        ('table', 'ball')
         """
         return tuple(self._obstacles)
 
@@ -184,6 +203,11 @@ class Scene:
     def self_pairs(self) -> tuple[tuple[str, str], ...]:
         """The robot link pairs that are checked: not adjacent (joined by one joint, or through links
         without geometry) and not disabled by `allowed`."""
+        if self._pairs is None:
+            self._pairs = self._checked_pairs()
+        return self._pairs
+
+    def _checked_pairs(self) -> tuple[tuple[str, str], ...]:
         out = []
         for i, a in enumerate(self._links):
             for b in self._links[i + 1:]:
@@ -275,7 +299,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_box("table", [0.5, 0, -0.05], (1.0, 1.0, 0.1)); s.names
         ('table',)
         """
@@ -291,7 +320,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_sphere("ball", [0.5, 0, 0.5], 0.1); s.names
         ('ball',)
         """
@@ -303,7 +337,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_cylinder("post", [0.5, 0, 0.5], 1.0, 0.05); s.names
         ('post',)
         """
@@ -315,7 +354,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_capsule("bar", np.eye(4), 0.5, 0.05); s.names
         ('bar',)
         """
@@ -335,7 +379,12 @@ class Scene:
         >>> import tempfile, os
         >>> path = os.path.join(tempfile.mkdtemp(), "tri.obj")
         >>> _ = open(path, "w").write("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nf 1 2 3\\n")
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_mesh("plate", np.eye(4), path); s.names
         ('plate',)
         """
@@ -364,7 +413,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_points("cloud", [[0.5, 0, 0], [0.5, 0.1, 0]], 0.01); s.names
         ('cloud',)
         """
@@ -380,7 +434,12 @@ class Scene:
 
         Examples
         --------
-        >>> s = Scene.__new__(Scene); s._obstacles, s._cols = {}, {}
+        >>> import kinchain
+        >>> from kinchain.robot.collision_geometry import Collision
+        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
+        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
+        ...     mesh=None, mesh_found=False)])
+        >>> s = Scene(arm)
         >>> s.add_sphere("ball", [0, 0, 1], 0.1); s.remove("ball"); s.names
         ()
         """
@@ -391,18 +450,20 @@ class Scene:
         self._exact_model = None
 
     # -- kernel model ---------------------------------------------------------------------------------
-    def _kernel_model(self) -> tuple:
+    def _kernel_model(self, tables: bool = True) -> tuple:
         """The one tuple of contiguous arrays the sphere kernels take (layout: collision/_kernels.py)."""
-        if self._model is not None:
+        if self._model is not None and tables:
             return self._model
         chain = self._robot.chain
         m, n = chain.n_motions, chain.n
         base = np.ascontiguousarray(chain.base[:3].reshape(12))
-        mot = np.zeros((m, 28))
+        mot = np.zeros((m, 30))
         for i in range(m):
             post = chain.post[i] @ chain.tool if i == m - 1 else chain.post[i]
             mot[i, :12], mot[i, 12:24] = chain.pre[i][:3].reshape(12), post[:3].reshape(12)
             mot[i, 24:27], mot[i, 27] = chain.axis[i], float(chain.prismatic[i])
+            mot[i, 28], mot[i, 29] = float(np.array_equal(chain.pre[i], np.eye(4))), float(np.array_equal(post,
+                                                                                                         np.eye(4)))
         cpl = np.ascontiguousarray(chain.coupling if chain.coupling is not None else np.eye(n))
         qoff = np.ascontiguousarray(chain.qoffset, dtype=float)
         sph = self._link_spheres()
@@ -424,12 +485,19 @@ class Scene:
         index = {k: i for i, k in enumerate(self._links)}
         pairs = np.array([(index[a], index[b]) for a, b in self.self_pairs], dtype=np.int64).reshape(-1, 2)
         L = len(self._links)
-        self._model = (base, mot, cpl, qoff, np.ascontiguousarray(np.concatenate(rows)),
+        from ._tables import pair_tables
+
+        trec, tval, ptab = pair_tables(self) if self._tables and tables else (
+            np.zeros((0, 12)), np.zeros(0), np.full(len(pairs), -1, dtype=np.int64))
+        model = (base, mot, cpl, qoff, np.ascontiguousarray(np.concatenate(rows)),
                        np.array(lstart, dtype=np.int64), np.array(lframe, dtype=np.int64), np.array(lbs, dtype=float),
                        np.ascontiguousarray(np.concatenate(obs_rows)) if obs_rows else np.zeros((0, 16)),
                        pairs, np.ascontiguousarray(np.concatenate(lomask_cols, axis=1)) if lomask_cols
-                       else np.zeros((L, 0), dtype=np.uint8))
-        return self._model
+                       else np.zeros((L, 0), dtype=np.uint8),
+                       ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
+        if tables:
+            self._model = model
+        return model
 
     def _obstacle_of_row(self) -> list[str]:
         return [ob.name for ob in self._obstacles.values() for _ in range(len(ob.rows))]
@@ -565,21 +633,38 @@ class Scene:
 
     def _sphere_pairs(self, q) -> list[tuple[str, str]]:
         """Pairs the sphere model flags at q (one configuration)."""
+        return self._flagged(self._sphere_hits(q[None]))[0]
+
+    def _sphere_hits(self, Q) -> np.ndarray:
+        """(N, P + L * K) uint8: the self pairs, then link-obstacle rows, the spheres flag per configuration."""
         from . import _kernels
 
         model = self._kernel_model()
         P, L, K = model[9].shape[0], model[7].shape[0], model[8].shape[0]
-        hits = np.zeros(P + L * K, dtype=np.uint8)
-        k = _kernels.load() or _kernels
-        k.hits_one(model, q, hits)
+        H = np.zeros((len(Q), P + L * K), dtype=np.uint8)
+        k = _kernels.load()
+        if k is None:
+            for i in range(len(Q)):
+                _kernels.hits_one(model, Q[i], H[i])
+            return H
+        from ..robot._jit import run_split
+
+        run_split(lambda a, b: k.hits_rows(model, Q[a:b], H[a:b]), len(Q), _MIN_ROWS)
+        return H
+
+    def _flagged(self, H) -> list[list[tuple[str, str]]]:
+        """Per row of a hit matrix, the flagged (link, link) / (link, obstacle) name pairs, self pairs first."""
         names, rows = self.self_pairs, self._obstacle_of_row()
-        out = [names[p] for p in np.flatnonzero(hits[:P])]
-        seen = set()
-        for j in np.flatnonzero(hits[P:]):
-            pair = (self._links[j // K], rows[j % K])
-            if pair not in seen:
-                seen.add(pair)
-                out.append(pair)
+        P, K = len(names), len(rows)
+        out = []
+        for h in H:
+            idx = np.flatnonzero(h)
+            got = []
+            for j in idx:
+                pair = names[j] if j < P else (self._links[(j - P) // K], rows[(j - P) % K])
+                if j < P or pair not in got:
+                    got.append(pair)
+            out.append(got)
         return out
 
     # -- serialisation -----------------------------------------------------------------------------------

@@ -86,6 +86,10 @@ class AllowedCollisions:
         if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)) or self.samples < 0:
             raise ValueError(f"`samples` must be an int >= 0; got {self.samples!r}.")
 
+    def __reduce__(self):   # the read-only mappings do not pickle themselves
+        return (AllowedCollisions, (dict(self.pairs), self.default_disabled, self.enabled,
+                                    {k: np.array(v) for k, v in self.spheres.items()}, self.samples, self.robot))
+
     def disabled(self, a: str, b: str) -> bool:
         """True when the pair (a, b) is not checked.
 
@@ -146,7 +150,7 @@ class AllowedCollisions:
         for link, S in self.spheres.items():
             el = ET.SubElement(root, "link_sphere_approximation", link=link)
             for x, y, z, r in S:
-                ET.SubElement(el, "sphere", center=f"{x!r} {y!r} {z!r}", radius=repr(float(r)))
+                ET.SubElement(el, "sphere", center=" ".join(repr(float(v)) for v in (x, y, z)), radius=repr(float(r)))
         ET.indent(root, "  ")
         text = '<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode") + "\n"
         if path is not None:

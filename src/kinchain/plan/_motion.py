@@ -40,8 +40,9 @@ class MotionPlan:
         Waypoints, start first, goal last (the simplified path when ``simplify=True``);
         shape (0, n) on failure. Straight joint-space segments between them.
     planning_time : float
-        Seconds from the call to the first path found (checks of start and goal, goal IK
-        and the search; VAMP's and OMPL's benchmarks count the same). The shortcutting
+        Seconds to the first path found (checks of start and goal, goal IK and the search;
+        VAMP's and OMPL's benchmarks count the same; the scene's one-time sphere fit and the
+        kernels' first compile come before the clock starts, and `time_limit` is on this clock). The shortcutting
         after it is ``simplify_time``; the call took their sum.
     iterations : int
         RRT-Connect iterations (0 when the direct segment was free).
@@ -243,10 +244,14 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     >>> bool(scene.check_motion(res.path[:-1], res.path[1:]).all())
     True
     """
-    t0 = time.perf_counter()
     robot = getattr(scene, "robot", None)
     if robot is None or not hasattr(scene, "_kernel_model"):
         raise TypeError(f"`scene` must be a kinchain.collision.Scene; got {type(scene).__name__}.")
+    from . import _loader
+
+    model = scene._kernel_model()  # one-time set-up outside the clock: the sphere fit (cached on disk), the
+    _loader.kernels()              # kernels' compile (cached) - as OMPL and VAMP time only the planning
+    t0 = time.perf_counter()
     n = robot.n
     start = np.asarray(start, dtype=np.float64)
     if start.shape != (n,) or not np.isfinite(start).all():
@@ -282,7 +287,7 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
         if not keep.any():
             return _fail(t0, f"goal in collision: {_pairs(scene, goals[index[0]])}", n, scene=scene)
         index, ghit = index[keep], ghit[keep]
-    chk = _search.Checker(scene._kernel_model())
+    chk = _search.Checker(model)
     rng = np.random.default_rng(seed)
     head = None
     s = start

@@ -246,14 +246,15 @@ def main(argv=None) -> int:
           "Pinocchio + coal checker; time limit 1 s, 10 s for the baseline)", rows)
     base_k = [1e3 * res[(sc, p["index"])][1].planning_time for sc in args.scenarios
               for p in problems(sc)[:args.baseline] if res[(sc, p["index"])][1].success]
-    if p_sub and base_k:
+    if p_sub and base_k and args.baseline:
         print(f"speed-up by median vs OMPL + Pinocchio/coal on its {len(p_sub)} problems: "
               f"{np.median(p_sub) / np.median(base_k):.0f}x (kinchain median {np.median(base_k):.3f} ms there)")
     if b_sub and s_sub:
         print(f"OMPL with the batched motion validator vs per-state checker, by median: "
               f"{np.median(s_sub) / np.median(b_sub):.1f}x")
 
-    ik_bench(robot, args, spheres)
+    if args.ik:
+        ik_bench(robot, args, spheres)
     return 0
 
 

@@ -200,15 +200,15 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
 
     exact_segment: Callable[[np.ndarray, np.ndarray], bool] | None = None
     if scene is not None:  # "in collision" is the exact geometry's verdict (API.md): ask it where the spheres object
-        from ._motion import EXACT_FACTOR, _exactly_free_segment
+        from ._motion import _exactly_free_segment
 
         sphere_free = state_free
 
         def state_free(q):
             return sphere_free(q) or not bool(scene.in_collision(q, exact=True))
 
-        def exact_check(q0, q1) -> bool:
-            return _exactly_free_segment(scene, q0, q1, step / EXACT_FACTOR)
+        def exact_check(q0, q1) -> bool:  # at the adapter's resolution, like every other OMPL check
+            return _exactly_free_segment(scene, q0, q1, step)
 
         exact_segment = exact_check
 

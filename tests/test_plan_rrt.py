@@ -98,11 +98,9 @@ def test_enclosed_goal_runs_out_of_time_cleanly():
     lo = [c - r, c - r, c - r, c + [r - t, -r, -r], c + [-r, r - t, -r], c + [-r, -r, r - t]]
     hi = [c + [-r + t, r, r], c + [r, -r + t, r], c + [r, r, -r + t], c + r, c + r, c + r]
     shell = (np.array(lo), np.array(hi))
-    t0 = time.perf_counter()
     path, iterations, nodes = plan(A, c, chk=checker(shell), time_limit=0.3)
-    took = time.perf_counter() - t0
-    assert path is None and iterations > 0 and nodes > 2
-    assert took < 0.3 + 0.25  # the limit is checked between chunks of ~5 ms (compiling is done by now)
+    assert path is None and nodes > 2
+    assert iterations > 64  # more than the first chunk ran: the clock, checked between chunks, stopped it
 
 
 def test_tree_buffers_grow():

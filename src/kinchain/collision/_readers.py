@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import se3, so3
 
-__all__ = ["moveit_obstacles"]
+__all__ = ["moveit_obstacles", "mbm_obstacles"]
 
 _PRIM = {1: "box", 2: "sphere", 3: "cylinder", 4: "cone", "box": "box", "sphere": "sphere", "cylinder": "cylinder",
          "cone": "cone", "BOX": "box", "SPHERE": "sphere", "CYLINDER": "cylinder", "CONE": "cone"}
@@ -103,4 +103,27 @@ def moveit_obstacles(path_or_dict, base_frames=_FRAMES) -> list:
                 raise ValueError(f"{where}: mesh {j} needs vertices [{{x, y, z}}] and triangles "
                                  "[{vertex_indices: [i, j, k]}].") from None
             adders.append(lambda s, n=label, T=T, V=V, F=F: s.add_mesh(n, T, (V, F)))
+    return adders
+
+
+def mbm_obstacles(problem) -> list:
+    """Callables ``add(scene)`` for the obstacles of one MotionBenchMaker problem (quaternions x, y, z, w)."""
+    if not isinstance(problem, Mapping) or "obstacles" not in problem:
+        raise ValueError("`problem` must be a MotionBenchMaker problem with an 'obstacles' list.")
+    adders: list = []
+    for i, ob in enumerate(problem["obstacles"]):
+        try:
+            name, kind, dims = str(ob.get("id", f"obstacle_{i}")), ob["type"], list(ob["dimensions"])
+            T = se3.from_rt(so3.from_quat(ob.get("orientation_xyzw", [0, 0, 0, 1]), scalar_first=False),
+                            ob["position"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"`problem` obstacle {i}: needs id, type, dimensions, position ({exc}).") from None
+        if kind == "box":
+            adders.append(lambda s, n=name, T=T, d=dims: s.add_box(n, T, d))
+        elif kind == "sphere":
+            adders.append(lambda s, n=name, T=T, d=dims: s.add_sphere(n, T, d[0]))
+        elif kind == "cylinder":
+            adders.append(lambda s, n=name, T=T, d=dims: s.add_cylinder(n, T, d[0], d[1]))
+        else:
+            raise ValueError(f"`problem` obstacle {name!r}: type must be box, sphere or cylinder; got {kind!r}.")
     return adders

@@ -6,73 +6,21 @@ See docs/collision.md for the two tiers and what "conservative" guarantees.
 from __future__ import annotations
 
 import os
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 
 import numpy as np
 
-from .. import se3, so3
+from .. import se3
 from .._checks import as_batch
 from ..robot.collision_geometry import Collision
 from . import _fit
+from ._model import _Obstacle, _pose, _positive, _row, _spherized_urdf, kernel_model
 from .srdf import AllowedCollisions, read_srdf
 
 __all__ = ["Scene", "DEFAULT_RESOLUTION"]
 
 DEFAULT_RESOLUTION = 0.03   # joint-space distance (Euclidean norm, rad / model unit) between checked states
-_OBS_TYPES = {"sphere": 0.0, "box": 1.0, "cylinder": 2.0, "capsule": 3.0}
 _MIN_ROWS = 2048             # a batch splits over threads from 2 x this many rows
-
-
-class _Obstacle:
-    """One named obstacle: kind, pose, sizes, the kernel rows (sphere covers for meshes and points)."""
-
-    __slots__ = ("name", "kind", "T", "size", "rows", "mesh", "points", "source")
-
-    def __init__(self, name, kind, T, size, rows, mesh=None, points=None, source=None):
-        self.name, self.kind, self.T, self.size, self.rows = name, kind, T, size, rows
-        self.mesh, self.points, self.source = mesh, points, source
-
-    def to_dict(self) -> dict:
-        d = {"name": self.name, "type": self.kind, "pose": self.T.tolist(), "size": list(self.size)}
-        if self.kind == "points":
-            d["points"] = self.points.tolist()
-        if self.kind == "mesh":
-            d["spheres"] = [[r[1], r[2], r[3], r[13]] for r in self.rows.tolist()]
-            d["mesh"] = self.source
-        return d
-
-
-def _row(kind, T, params):
-    r = np.zeros(16)
-    r[0] = _OBS_TYPES[kind]
-    r[1:4] = T[:3, 3]
-    r[4:13] = T[:3, :3].reshape(9)
-    r[13:13 + len(params)] = params
-    return r
-
-
-def _pose(pose, name="pose") -> np.ndarray:
-    arr = np.asarray(pose, dtype=float)
-    if arr.shape == (3,):
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"`{name}` must be finite.")
-        return se3.transl(arr)
-    if arr.shape != (4, 4):
-        raise ValueError(f"`{name}` must be a (4, 4) pose or a (3,) position; got shape {arr.shape}.")
-    if not np.all(np.isfinite(arr)) or not se3.is_transform(arr, tol=1e-6):
-        raise ValueError(f"`{name}` must be a rigid transform (orthonormal R, last row 0 0 0 1).")
-    return arr.copy()
-
-
-def _positive(value, name) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"`{name}` must be a number; got {type(value).__name__}.") from None
-    if not np.isfinite(v) or v <= 0:
-        raise ValueError(f"`{name}` must be positive and finite; got {value!r}.")
-    return v
 
 
 class Scene:
@@ -454,47 +402,7 @@ class Scene:
         """The one tuple of contiguous arrays the sphere kernels take (layout: collision/_kernels.py)."""
         if self._model is not None and tables:
             return self._model
-        chain = self._robot.chain
-        m, n = chain.n_motions, chain.n
-        base = np.ascontiguousarray(chain.base[:3].reshape(12))
-        mot = np.zeros((m, 30))
-        for i in range(m):
-            post = chain.post[i] @ chain.tool if i == m - 1 else chain.post[i]
-            mot[i, :12], mot[i, 12:24] = chain.pre[i][:3].reshape(12), post[:3].reshape(12)
-            mot[i, 24:27], mot[i, 27] = chain.axis[i], float(chain.prismatic[i])
-            mot[i, 28], mot[i, 29] = float(np.array_equal(chain.pre[i], np.eye(4))), float(np.array_equal(post,
-                                                                                                         np.eye(4)))
-        cpl = np.ascontiguousarray(chain.coupling if chain.coupling is not None else np.eye(n))
-        qoff = np.ascontiguousarray(chain.qoffset, dtype=float)
-        sph = self._link_spheres()
-        rows, lstart, lframe, lbs = [], [0], [], []
-        for k in self._links:
-            S = sph[k].copy()
-            S[:, 3] += self._padding
-            rows.append(S)
-            lstart.append(lstart[-1] + len(S))
-            lframe.append(self._frame[k])
-            c = _fit._centres(np.repeat(S[:, None, :3], 2, axis=1), np.arange(len(S)) * 0)[0] if len(S) > 1 \
-                else S[0, :3]
-            lbs.append((*c, float((np.sqrt(((S[:, :3] - c) ** 2).sum(-1)) + S[:, 3]).max()) * (1 + 1e-12)))
-        obs_rows, lomask_cols = [], []
-        for ob in self._obstacles.values():
-            obs_rows.append(ob.rows)
-            on = np.array([0 if self._allowed.disabled(k, ob.name) else 1 for k in self._links], dtype=np.uint8)
-            lomask_cols.append(np.repeat(on[:, None], len(ob.rows), axis=1))
-        index = {k: i for i, k in enumerate(self._links)}
-        pairs = np.array([(index[a], index[b]) for a, b in self.self_pairs], dtype=np.int64).reshape(-1, 2)
-        L = len(self._links)
-        from ._tables import pair_tables
-
-        trec, tval, ptab = pair_tables(self) if self._tables and tables else (
-            np.zeros((0, 12)), np.zeros(0), np.full(len(pairs), -1, dtype=np.int64))
-        model = (base, mot, cpl, qoff, np.ascontiguousarray(np.concatenate(rows)),
-                       np.array(lstart, dtype=np.int64), np.array(lframe, dtype=np.int64), np.array(lbs, dtype=float),
-                       np.ascontiguousarray(np.concatenate(obs_rows)) if obs_rows else np.zeros((0, 16)),
-                       pairs, np.ascontiguousarray(np.concatenate(lomask_cols, axis=1)) if lomask_cols
-                       else np.zeros((L, 0), dtype=np.uint8),
-                       ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
+        model = kernel_model(self, tables)
         if tables:
             self._model = model
         return model
@@ -737,46 +645,9 @@ class Scene:
         >>> Scene.from_mbm(arm, p).names
         ('b',)
         """
+        from ._readers import mbm_obstacles
+
         scene = cls(robot, srdf=srdf, **options)
-        if not isinstance(problem, Mapping) or "obstacles" not in problem:
-            raise ValueError("`problem` must be a MotionBenchMaker problem with an 'obstacles' list.")
-        for i, ob in enumerate(problem["obstacles"]):
-            try:
-                name, kind, dims = str(ob.get("id", f"obstacle_{i}")), ob["type"], list(ob["dimensions"])
-                T = se3.from_rt(so3.from_quat(ob.get("orientation_xyzw", [0, 0, 0, 1]), scalar_first=False),
-                                ob["position"])
-            except (KeyError, TypeError, ValueError) as exc:
-                raise ValueError(f"`problem` obstacle {i}: needs id, type, dimensions, position ({exc}).") from None
-            if kind == "box":
-                scene.add_box(name, T, dims)
-            elif kind == "sphere":
-                scene.add_sphere(name, T, dims[0])
-            elif kind == "cylinder":
-                scene.add_cylinder(name, T, dims[0], dims[1])
-            else:
-                raise ValueError(f"`problem` obstacle {name!r}: type must be box, sphere or cylinder; got {kind!r}.")
+        for add in mbm_obstacles(problem):
+            add(scene)
         return scene
-
-
-def _spherized_urdf(path) -> dict:
-    """{link: (k, 4)} sphere centres (link frame) and radii of every <collision><sphere> in a URDF."""
-    src = os.path.basename(os.fspath(path))
-    try:
-        root = ET.parse(os.fspath(path)).getroot()
-    except (ET.ParseError, OSError) as exc:
-        raise ValueError(f"{src}: cannot read the spherized URDF: {exc}.") from None
-    out: dict = {}
-    for link in root.iter("link"):
-        rows = []
-        for col in link.iter("collision"):
-            sp = col.find("geometry/sphere")
-            if sp is None:
-                continue
-            org = col.find("origin")
-            xyz = [float(v) for v in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()]
-            rows.append((*xyz, float(sp.get("radius", "nan"))))
-        if rows:
-            out[link.get("name")] = np.array(rows)
-    if not out:
-        raise ValueError(f"{src}: no <collision><sphere> elements (not a spherized URDF).")
-    return out

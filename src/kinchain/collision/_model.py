@@ -1,0 +1,136 @@
+"""Scene internals: obstacles as kernel rows, spherized-URDF spheres, and the kernel model tuple."""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from .. import se3
+from . import _fit
+
+__all__ = ["kernel_model"]
+
+_OBS_TYPES = {"sphere": 0.0, "box": 1.0, "cylinder": 2.0, "capsule": 3.0}
+
+
+class _Obstacle:
+    """One named obstacle: kind, pose, sizes, the kernel rows (sphere covers for meshes and points)."""
+
+    __slots__ = ("name", "kind", "T", "size", "rows", "mesh", "points", "source")
+
+    def __init__(self, name, kind, T, size, rows, mesh=None, points=None, source=None):
+        self.name, self.kind, self.T, self.size, self.rows = name, kind, T, size, rows
+        self.mesh, self.points, self.source = mesh, points, source
+
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "type": self.kind, "pose": self.T.tolist(), "size": list(self.size)}
+        if self.kind == "points":
+            d["points"] = self.points.tolist()
+        if self.kind == "mesh":
+            d["spheres"] = [[r[1], r[2], r[3], r[13]] for r in self.rows.tolist()]
+            d["mesh"] = self.source
+        return d
+
+
+def _row(kind, T, params):
+    r = np.zeros(16)
+    r[0] = _OBS_TYPES[kind]
+    r[1:4] = T[:3, 3]
+    r[4:13] = T[:3, :3].reshape(9)
+    r[13:13 + len(params)] = params
+    return r
+
+
+def _pose(pose, name="pose") -> np.ndarray:
+    arr = np.asarray(pose, dtype=float)
+    if arr.shape == (3,):
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"`{name}` must be finite.")
+        return se3.transl(arr)
+    if arr.shape != (4, 4):
+        raise ValueError(f"`{name}` must be a (4, 4) pose or a (3,) position; got shape {arr.shape}.")
+    if not np.all(np.isfinite(arr)) or not se3.is_transform(arr, tol=1e-6):
+        raise ValueError(f"`{name}` must be a rigid transform (orthonormal R, last row 0 0 0 1).")
+    return arr.copy()
+
+
+def _positive(value, name) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be a number; got {type(value).__name__}.") from None
+    if not np.isfinite(v) or v <= 0:
+        raise ValueError(f"`{name}` must be positive and finite; got {value!r}.")
+    return v
+
+
+def kernel_model(scene, tables: bool = True) -> tuple:
+    """The one tuple of contiguous arrays the sphere kernels take (layout: collision/_kernels.py)."""
+    chain = scene._robot.chain
+    m, n = chain.n_motions, chain.n
+    base = np.ascontiguousarray(chain.base[:3].reshape(12))
+    mot = np.zeros((m, 30))
+    for i in range(m):
+        post = chain.post[i] @ chain.tool if i == m - 1 else chain.post[i]
+        mot[i, :12], mot[i, 12:24] = chain.pre[i][:3].reshape(12), post[:3].reshape(12)
+        mot[i, 24:27], mot[i, 27] = chain.axis[i], float(chain.prismatic[i])
+        mot[i, 28], mot[i, 29] = float(np.array_equal(chain.pre[i], np.eye(4))), float(np.array_equal(post,
+                                                                                                     np.eye(4)))
+    cpl = np.ascontiguousarray(chain.coupling if chain.coupling is not None else np.eye(n))
+    qoff = np.ascontiguousarray(chain.qoffset, dtype=float)
+    sph = scene._link_spheres()
+    rows, lstart, lframe, lbs = [], [0], [], []
+    for k in scene._links:
+        S = sph[k].copy()
+        S[:, 3] += scene._padding
+        rows.append(S)
+        lstart.append(lstart[-1] + len(S))
+        lframe.append(scene._frame[k])
+        c = _fit._centres(np.repeat(S[:, None, :3], 2, axis=1), np.arange(len(S)) * 0)[0] if len(S) > 1 \
+            else S[0, :3]
+        lbs.append((*c, float((np.sqrt(((S[:, :3] - c) ** 2).sum(-1)) + S[:, 3]).max()) * (1 + 1e-12)))
+    obs_rows, lomask_cols = [], []
+    for ob in scene._obstacles.values():
+        obs_rows.append(ob.rows)
+        on = np.array([0 if scene._allowed.disabled(k, ob.name) else 1 for k in scene._links], dtype=np.uint8)
+        lomask_cols.append(np.repeat(on[:, None], len(ob.rows), axis=1))
+    index = {k: i for i, k in enumerate(scene._links)}
+    pairs = np.array([(index[a], index[b]) for a, b in scene.self_pairs], dtype=np.int64).reshape(-1, 2)
+    L = len(scene._links)
+    from ._tables import pair_tables
+
+    trec, tval, ptab = pair_tables(scene) if scene._tables and tables else (
+        np.zeros((0, 12)), np.zeros(0), np.full(len(pairs), -1, dtype=np.int64))
+    model = (base, mot, cpl, qoff, np.ascontiguousarray(np.concatenate(rows)),
+                   np.array(lstart, dtype=np.int64), np.array(lframe, dtype=np.int64), np.array(lbs, dtype=float),
+                   np.ascontiguousarray(np.concatenate(obs_rows)) if obs_rows else np.zeros((0, 16)),
+                   pairs, np.ascontiguousarray(np.concatenate(lomask_cols, axis=1)) if lomask_cols
+                   else np.zeros((L, 0), dtype=np.uint8),
+                   ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
+    return model
+
+
+def _spherized_urdf(path) -> dict:
+    """{link: (k, 4)} sphere centres (link frame) and radii of every <collision><sphere> in a URDF."""
+    src = os.path.basename(os.fspath(path))
+    try:
+        root = ET.parse(os.fspath(path)).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ValueError(f"{src}: cannot read the spherized URDF: {exc}.") from None
+    out: dict = {}
+    for link in root.iter("link"):
+        rows = []
+        for col in link.iter("collision"):
+            sp = col.find("geometry/sphere")
+            if sp is None:
+                continue
+            org = col.find("origin")
+            xyz = [float(v) for v in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()]
+            rows.append((*xyz, float(sp.get("radius", "nan"))))
+        if rows:
+            out[link.get("name")] = np.array(rows)
+    if not out:
+        raise ValueError(f"{src}: no <collision><sphere> elements (not a spherized URDF).")
+    return out

@@ -15,7 +15,8 @@ import sys
 __all__ = ["main"]
 
 # subcommand modules, in the order `kinchain --help` lists them
-_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert", "view", "compile", "workspace", "collide")
+_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert", "view", "compile", "workspace", "collide",
+            "plan")
 
 
 class _Parser(argparse.ArgumentParser):

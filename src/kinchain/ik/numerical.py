@@ -84,7 +84,7 @@ def _packed(chain):
     return K, P
 
 
-STATUS = ("ok", "not_converged", "singular", "limit", "jump", "unreachable")
+STATUS = ("ok", "not_converged", "singular", "limit", "jump", "unreachable", "collision")
 PROGRESS_AUTO = 10_000  # batches this large get a progress bar when stderr is a terminal
 CHUNK = 1024
 THREAD_MIN = 8  # batches of at least twice this many targets are split over threads
@@ -117,7 +117,8 @@ class IKResult:
         Index into `STATUS`: 0 "ok", 1 "not_converged"; `ik_path` adds 2 "singular"
         (manipulability below its threshold), 3 "limit" (a joint at its limit), 4 "jump"
         (a joint step above `max_step`) and, on poses it did not reach, 5 "unreachable"
-        (see `ik_path` for what each means there). `status` gives the names.
+        (see `ik_path` for what each means there), and 6 "collision" (``ik_path(..., scene=)``:
+        the solution collides in the scene, exact geometry). `status` gives the names.
     """
 
     __slots__ = ("_out", "_n", "_batch", "_code")
@@ -486,7 +487,7 @@ def _check_targets_kernel(K, Tf, batch, offset):
 
 def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, tol_pos=1e-9, tol_rot=1e-9,
             max_iter=60, restarts=0, rng=None, joint_limits=True, damping=1e-9, degrees=False,
-            mask_frame="base") -> IKResult:
+            mask_frame="base", scene=None) -> IKResult:
     """`SerialRobot.ik_path`: the first pose solved as `ik` solves it, then that branch followed.
 
     The first pose gets `ik` from `q0` (closed form first where the chain has one, then
@@ -507,6 +508,9 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
     3 "limit" (reachable only outside the limits, or the followed branch stopped at a joint
     limit), 2 "singular" (the followed branch stopped next to a singularity), 1
     "not_converged" (none of these: the branch was lost although the pose is reachable).
+    With a `scene` (a ``collision.Scene`` of this robot), 6 "collision" marks every reached pose
+    whose solution collides under the exact geometry (``res.code == 6``; the first such index is
+    the first colliding pose); ``success`` still says only whether the pose was reached.
 
     Examples
     --------
@@ -540,6 +544,10 @@ def ik_path(robot, T_path, q0, *, max_step=None, singular_tol=1e-3, mask=None, t
     res = _result(Out, batch, n, _path_codes(robot, Out, q0, s, step, singular_tol))
     if N and not res.success.all():
         _why_failed(robot, Tf, Out, q0, s, res._code, singular_tol, options)
+    if scene is not None and N:  # duck-typed: this layer never imports kinchain.collision
+        hit = np.asarray(scene.in_collision(Out[:, :n], exact=True), dtype=bool).reshape(N)
+        code = res._code.reshape(N)
+        code[hit & (Out[:, n + 2] > 0.5)] = 6
     return _to_degrees(robot, degrees, res) if degrees else res
 
 

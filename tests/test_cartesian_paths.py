@@ -114,7 +114,8 @@ def test_cli_case_from_the_issue(tmp_path):
 
     forced = _kinchain(*ISSUE, "-o", "path.csv", "--force", cwd=tmp_path)
     assert forced.returncode == 1 and "written anyway" in forced.stderr
-    data = np.loadtxt(tmp_path / "path.csv", delimiter=",", skiprows=1, ndmin=2)
+    data = np.loadtxt([ln for ln in (tmp_path / "path.csv").read_text().splitlines() if not ln.startswith("#")][1:],
+                      delimiter=",", ndmin=2)
     q = np.where(puma.revolute, np.deg2rad(data[:, 1:7]), data[:, 1:7])
     good = np.asarray(expected.success)
     np.testing.assert_allclose(puma.fk(q[good]), path.T[good], atol=1e-9)   # the solved rows reach their poses

@@ -181,3 +181,21 @@ def test_jerk_verification_kernel_matches_numpy_and_bounds_the_samples():
     sampled = np.array([np.max(np.abs(qd) / V), np.max(np.abs(qdd) / A), np.max(np.abs(qddd) / J)])
     bound = _timing.verify_law(pp, law, V, A, J)
     assert np.all(sampled <= bound * (1 + 1e-12)) and np.all(bound <= 1.0)
+
+
+def test_single_call_fast_path_matches_the_general_path():
+    # float64 vectors at rest take one compiled call; lists take the general path (separate kernels)
+    P = models.panda()
+    rng = np.random.default_rng(7)
+    for q0, q1 in zip(P.random_q(5, rng=rng), P.random_q(5, rng=rng)):
+        fast = traj.jerk_limited(q0, q1, vmax=P.vlim, amax=P.alim, jmax=P.jlim)
+        slow = traj.jerk_limited(q0.tolist(), q1.tolist(), vmax=P.vlim.tolist(), amax=P.alim.tolist(),
+                                 jmax=P.jlim.tolist())
+        for name in ("t", "q", "qd", "qdd", "qddd"):
+            np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(fast(slow.t[::7]).q, slow(slow.t[::7]).q, rtol=0, atol=1e-12)
+    bad = np.array([0.0, np.nan])
+    with pytest.raises(ValueError, match="q0"):
+        traj.jerk_limited(bad, np.zeros(2), vmax=1.0, amax=1.0, jmax=1.0)
+    with pytest.raises(ValueError, match="jmax"):
+        traj.jerk_limited(np.zeros(2), np.ones(2), vmax=1.0, amax=1.0, jmax=np.array([1.0, -1.0]))

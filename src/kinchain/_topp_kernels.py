@@ -373,6 +373,36 @@ def eval_phases(T, jerk, P, V, A, times, q, qd, qdd, qddd):
     return 0
 
 
+def rest_sampled(q0, q1, v, a, j, nlin, T, jerk, P, V, A, times, out):
+    """One rest-to-rest move in one call: profiles, phase states, samples; returns the duration.
+
+    Samples: every phase start of every joint plus `nlin` even times, sorted, into `times`
+    (n * 8 + nlin,) and out (4, M, n) = q, qd, qdd, qddd. Returns -1.0 (nothing written that counts) when
+    q0 or q1 is not finite or a limit is not finite and > 0: the caller re-checks for the message.
+    """
+    n = q0.shape[0]
+    for i in range(n):
+        if not (math.isfinite(q0[i]) and math.isfinite(q1[i])):
+            return -1.0
+        if not (v[i] > 0.0 and a[i] > 0.0 and j[i] > 0.0 and v[i] < np.inf and a[i] < np.inf and j[i] < np.inf):
+            return -1.0
+    total = scurve_sync(q0, q1, v, a, j, T, jerk, np.empty(n), np.empty((n, 7)))
+    phase_states(q0, T, jerk, q1, P, V, A)
+    m = 0
+    for i in range(n):
+        for k in range(8):
+            times[m] = T[i, k]
+            m += 1
+    step = total / (nlin - 1) if nlin > 1 else 0.0
+    for k in range(nlin):
+        times[m + k] = k * step                  # as np.linspace(0, total, nlin)
+    if nlin > 1:
+        times[m + nlin - 1] = total
+    times.sort()
+    eval_phases(T, jerk, P, V, A, times, out[0], out[1], out[2], out[3])
+    return total
+
+
 # -- verification of a jerk-limited time law (traj.time_optimal with jmax) ---------------------------------
 
 def find_piece(xb, s):
@@ -492,7 +522,8 @@ def verify_intervals(coef, xb, h, s0, sd0, a0, j3, vmax, amax, jmax, out):
 
 _INTERNAL = ("shift_poly", "stage_constraints", "push", "band", "max_x", "scurve_one", "find_piece",
              "derivs_at")
-_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "verify_intervals")
+_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "rest_sampled",
+           "verify_intervals")
 _state: dict = {"loaded": None}
 
 

@@ -984,6 +984,44 @@ def _state_vector(x, name, n):
     return _like(x, name, n)
 
 
+_NUM = (float, int)
+
+
+def _rest_fast(q0, q1, vmax, amax, jmax) -> Trajectory | None:
+    """jerk_limited's single-call path for a rest-to-rest move with float64 vectors or plain numbers.
+
+    One compiled call does the checks, the profiles and the default samples; None (the caller takes
+    the general path, which also words any error) for other inputs or when a check fails.
+    """
+    from . import _jerk, _topp_kernels
+
+    if type(q0) is not np.ndarray or type(q1) is not np.ndarray or q0.dtype != np.float64 \
+            or q1.dtype != np.float64 or q0.ndim != 1 or q0.shape != q1.shape:
+        return None
+    K = _topp_kernels.load()
+    if K is None:
+        return None
+    n = q0.shape[0]
+    lim = []
+    for x in (vmax, amax, jmax):
+        if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == q0.shape:
+            lim.append(x)
+        elif type(x) in _NUM:
+            lim.append(np.full(n, float(x)))
+        else:
+            return None
+    T, P, V, A = np.empty((4, n, 8))
+    jerk = np.empty((n, 7))
+    M = 8 * n + 101
+    times = np.empty(M)
+    out = np.empty((4, M, n))
+    total = K.rest_sampled(q0, q1, lim[0], lim[1], lim[2], 101, T, jerk, P, V, A, times, out)
+    if total < 0.0:
+        return None
+    q, qd, qdd, qddd = out
+    return Trajectory._make(_jerk.profile_eval(T, jerk, P, V, A, K), times, q, qd, qdd, qddd)
+
+
 def jerk_limited(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLike, jmax: ArrayLike,
                  qd0: ArrayLike = 0.0, qdd0: ArrayLike = 0.0, qd1: ArrayLike = 0.0, qdd1: ArrayLike = 0.0,
                  t=None) -> Trajectory:
@@ -1027,6 +1065,11 @@ def jerk_limited(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLi
     """
     from . import _jerk, _topp_kernels
 
+    if t is None and type(qd0) in _NUM and type(qdd0) in _NUM and type(qd1) in _NUM and type(qdd1) in _NUM \
+            and qd0 == 0.0 and qdd0 == 0.0 and qd1 == 0.0 and qdd1 == 0.0:
+        fast = _rest_fast(q0, q1, vmax, amax, jmax)
+        if fast is not None:
+            return fast
     q0, q1 = _endpoints(q0, q1)
     n = q0.shape[0]
     v, a, j = _jerk_limits(n, vmax, amax, jmax)

@@ -166,3 +166,27 @@ def test_interpreted_kernels_agree_with_the_compiled_ones(monkeypatch):
     plain = traj.time_optimal(cs, robot=PANDA, grid=100)
     assert plain.duration == pytest.approx(compiled.duration, rel=1e-12)
     assert np.allclose(plain.q, compiled.q, atol=1e-12)
+
+
+def test_compiled_sampling_matches_the_numpy_evaluator():
+    # the kernel that samples a time law (law_samples) against the NumPy chain rule in _timing.timed_eval
+    from scipy.interpolate import CubicSpline
+
+    from kinchain import _timing
+
+    P = models.panda()
+    W = P.random_q(5, rng=3)
+    cases = [(_timing.path_from(CubicSpline(np.linspace(0, 1, 5), W, bc_type="clamped"))[0], None),
+             (_timing.polygon_path(W, 0.05, smooth=True)[0], P.jlim), (_timing.polygon_path(W, 0.0)[0], None)]
+    for pp, jmax in cases:
+        law = _timing.grid_law(pp, P.vlim, P.alim, 300) if jmax is None else \
+            _timing.jerk_law(pp, P.vlim, P.alim, jmax, 300)
+        times = np.concatenate([np.linspace(-0.1, law.duration + 0.1, 333), law.t])
+        for jerk in (False, True):
+            got = _timing.timed_eval(pp, law, 0.0, jerk)(times)
+            want = _timing.timed_eval(pp, law, 0.0, jerk, compiled=False)(times)
+            for g, w in zip(got, want):
+                if w is None:
+                    assert g is None
+                else:
+                    np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12)

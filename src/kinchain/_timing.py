@@ -23,6 +23,7 @@ from ._checks import as_float_array
 __all__ = ["PathPoly", "path_from", "resolve_limits", "waypoint_law", "grid_law", "timed_eval", "polygon_path"]
 
 GRID = 1000          # default number of grid intervals of the reachability pass
+FIRST = 5            # the first (density-finding) pass has grid // FIRST intervals
 
 
 @dataclasses.dataclass(frozen=True)
@@ -285,7 +286,7 @@ def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID)
 
     mod = K.load() or K
     xb = pp.xb
-    s1 = _grid(pp, np.linspace(xb[0], xb[-1], max(grid // 5, 8) + 1))
+    s1 = _grid(pp, np.linspace(xb[0], xb[-1], max(grid // FIRST, 8) + 1))
     x1 = _solve(mod, pp, s1, vmax, amax)
     u = np.diff(x1) / (2.0 * np.diff(s1))
     jump = np.abs(np.diff(u))
@@ -338,9 +339,25 @@ def _cusps(s: np.ndarray, speed2: np.ndarray, xcap: np.ndarray) -> None:
 
 # -- evaluation -------------------------------------------------------------------------------------------
 
-def timed_eval(pp: PathPoly, law: TimeLaw, t0: float, jerk: bool):
-    """ev(times) -> (q, qd, qdd, qddd or None, s): exact along the path's pieces."""
+def timed_eval(pp: PathPoly, law: TimeLaw, t0: float, jerk: bool, compiled: bool = True):
+    """ev(times) -> (q, qd, qdd, qddd or None, s): exact along the path's pieces (`compiled`: by the kernel)."""
     T = law.t
+    from . import _topp_kernels
+
+    K = _topp_kernels.load() if compiled else None
+    if K is not None:
+        xb = np.ascontiguousarray(pp.xb)
+        arrays = [np.ascontiguousarray(x) for x in (law.t, law.s, law.sd, law.sdd, law.sddd)]
+        piece = np.ascontiguousarray(law.piece, dtype=np.int64)
+
+        def ev_kernel(tn):
+            tt = np.ascontiguousarray(tn, dtype=np.float64)
+            out = np.empty((4, tt.shape[0], pp.n))
+            s = np.empty(tt.shape[0])
+            K.law_samples(pp.coef, xb, *arrays, piece, tt, float(t0), out, s)
+            return out[0], out[1], out[2], out[3] if jerk else None, s
+
+        return ev_kernel
 
     def ev(tn):
         tt = np.asarray(tn, dtype=np.float64) - t0

@@ -403,6 +403,65 @@ def rest_sampled(q0, q1, v, a, j, nlin, T, jerk, P, V, A, times, out):
     return total
 
 
+def law_samples(coef, xb, T, s0, sd0, sdd0, sddd, piece, times, t0, out, ss):
+    """A time law along a path at `times`: out (4, M, n) = q, qd, qdd, qddd and ss (M,) = s.
+
+    The law (`_timing.TimeLaw`): interval starts T (L + 1,), per interval s, sd, sdd at its start, the
+    constant sddd and the path piece (< 0: found from s). Times past the end give the end at rest.
+    """
+    L = T.shape[0] - 1
+    K = coef.shape[1]
+    n = coef.shape[2]
+    top = xb[xb.shape[0] - 1]
+    for m in range(times.shape[0]):
+        tt = times[m] - t0
+        lo = 0
+        hi = L - 1
+        while lo < hi:                       # last k with T[k] <= tt, clipped to [0, L - 1]
+            mid = (lo + hi + 1) // 2
+            if T[mid] <= tt:
+                lo = mid
+            else:
+                hi = mid - 1
+        k = lo
+        tau = tt - T[k]
+        if tau < 0.0:
+            tau = 0.0
+        j3 = sddd[k]
+        sdd = sdd0[k] + j3 * tau
+        sd = sd0[k] + sdd0[k] * tau + 0.5 * j3 * tau * tau
+        s = s0[k] + sd0[k] * tau + 0.5 * sdd0[k] * tau * tau + j3 * tau * tau * tau / 6.0
+        p = piece[k]
+        if p < 0:
+            s = min(max(s, xb[0]), top)
+            p = find_piece(xb, s)
+        s = min(s, xb[p + 1])
+        if tt >= T[L]:
+            s = top
+            sd = 0.0
+        ss[m] = s
+        x = s - xb[p]
+        for j in range(n):
+            d0 = 0.0
+            d1 = 0.0
+            d2 = 0.0
+            d3 = 0.0
+            for i in range(K - 1, -1, -1):
+                c = coef[p, i, j]
+                d0 = d0 * x + c
+                if i >= 1:
+                    d1 = d1 * x + i * c
+                if i >= 2:
+                    d2 = d2 * x + i * (i - 1) * c
+                if i >= 3:
+                    d3 = d3 * x + i * (i - 1) * (i - 2) * c
+            out[0, m, j] = d0
+            out[1, m, j] = d1 * sd
+            out[2, m, j] = d2 * sd * sd + d1 * sdd
+            out[3, m, j] = d3 * sd * sd * sd + 3.0 * d2 * sd * sdd + d1 * j3
+    return 0
+
+
 # -- verification of a jerk-limited time law (traj.time_optimal with jmax) ---------------------------------
 
 def find_piece(xb, s):
@@ -522,7 +581,7 @@ def verify_intervals(coef, xb, h, s0, sd0, a0, j3, vmax, amax, jmax, out):
 
 _INTERNAL = ("shift_poly", "stage_constraints", "push", "band", "max_x", "scurve_one", "find_piece",
              "derivs_at")
-_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "rest_sampled",
+_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "rest_sampled", "law_samples",
            "verify_intervals")
 _state: dict = {"loaded": None}
 

@@ -259,19 +259,20 @@ def _grid(pp: PathPoly, s: np.ndarray) -> np.ndarray:
     return s
 
 
-def _solve(mod, pp: PathPoly, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
-    """sd^2 at the grid nodes s (the reachability kernel); ValueError when infeasible or at a cusp."""
-    piece = pp.piece_of(s[:-1]).astype(np.int64)
-    xcap = np.full(s.shape[0], np.inf)
-    _corners(pp, s, xcap)
-    xmax = np.empty(s.shape[0])
-    x = np.empty(s.shape[0])
-    speed2 = np.empty(s.shape[0] - 1)
-    status = mod.topp2(pp.coef, np.ascontiguousarray(pp.xb[piece]), piece, s, xcap, vmax, amax, xmax, x, speed2)
+def _solve(mod, pp: PathPoly, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+           corners: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(sd^2 at the grid nodes s, path piece per interval) by the reachability kernel; ValueError when
+    infeasible or at a cusp. `corners`: `_corner_s(pp)` when the caller has it.
+    """
+    corners = _corner_s(pp) if corners is None else corners
+    work = np.empty((4, s.shape[0]))
+    piece = np.empty(s.shape[0] - 1, np.int64)
+    status = mod.topp2_grid(pp.coef, pp.xb, s, corners, vmax, amax, work, piece)
+    xcap, x, speed2 = work[0], work[2], work[3, :-1]
     _cusps(s, speed2, xcap)
     if status:
         raise ValueError(f"no feasible timing along `path` near s = {s[status - 1]:g} (the limits cannot be met).")
-    return x
+    return x, piece
 
 
 def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID) -> TimeLaw:
@@ -287,7 +288,8 @@ def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID)
     mod = K.load() or K
     xb = pp.xb
     s1 = _grid(pp, np.linspace(xb[0], xb[-1], max(grid // FIRST, 8) + 1))
-    x1 = _solve(mod, pp, s1, vmax, amax)
+    corners = _corner_s(pp)
+    x1, _ = _solve(mod, pp, s1, vmax, amax, corners)
     u = np.diff(x1) / (2.0 * np.diff(s1))
     jump = np.abs(np.diff(u))
     w = np.zeros(u.shape[0])
@@ -298,8 +300,7 @@ def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID)
     dens = 0.2 * np.diff(s1) / (xb[-1] - xb[0]) + (0.8 * w / mean if mean > 0 else 0.8 * np.diff(s1) / (xb[-1] - xb[0]))
     cum = np.concatenate([[0.0], np.cumsum(dens)])
     s = _grid(pp, np.interp(np.linspace(0.0, cum[-1], max(grid // 2, 8) + 1), cum, s1))
-    x = _solve(mod, pp, s, vmax, amax)
-    piece = pp.piece_of(s[:-1]).astype(np.int64)
+    x, piece = _solve(mod, pp, s, vmax, amax, corners)
     sd = np.sqrt(np.maximum(x, 0.0))
     D = np.diff(s)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -312,17 +313,18 @@ def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID)
     return TimeLaw(t, s[:-1].copy(), sd[:-1].copy(), u, np.zeros(u.shape[0]), piece)
 
 
-def _corners(pp: PathPoly, s: np.ndarray, xcap: np.ndarray) -> None:
-    """Zero caps where q' jumps (a corner: the motion must stop there)."""
+def _corner_s(pp: PathPoly) -> np.ndarray:
+    """The interior breakpoints where q' jumps (a corner: the motion must stop there), sorted."""
     xb = pp.xb
-    if xb.shape[0] > 2:
-        inner = xb[1:-1]
-        p = np.arange(1, xb.shape[0] - 1)
-        right = pp.derivs(inner, p, 1)[1]
-        left = pp.derivs(inner, p - 1, 1)[1]
-        scale = np.maximum(np.linalg.norm(right, axis=1), np.linalg.norm(left, axis=1))
-        jump = np.linalg.norm(right - left, axis=1) > 1e-9 * np.maximum(scale, 1e-300)
-        xcap[np.searchsorted(s, inner[jump])] = 0.0
+    if xb.shape[0] <= 2:
+        return np.empty(0)
+    inner = xb[1:-1]
+    p = np.arange(1, xb.shape[0] - 1)
+    right = pp.derivs(inner, p, 1)[1]
+    left = pp.derivs(inner, p - 1, 1)[1]
+    scale = np.maximum(np.linalg.norm(right, axis=1), np.linalg.norm(left, axis=1))
+    jump = np.linalg.norm(right - left, axis=1) > 1e-9 * np.maximum(scale, 1e-300)
+    return np.ascontiguousarray(inner[jump])
 
 
 def _cusps(s: np.ndarray, speed2: np.ndarray, xcap: np.ndarray) -> None:

@@ -246,6 +246,37 @@ def topp2(coef, xstart, piece, s, xcap, vmax, amax, xmax, x, speed2):
     return 0
 
 
+def topp2_grid(coef, xb, s, corners, vmax, amax, work, piece):
+    """topp2 on the grid s with its setup done here: work (4, N + 1) gets xcap, xmax, x, speed2 (N);
+    piece (N,) the path piece of each interval. `corners` (sorted): breakpoints where q' jumps, which
+    are grid nodes (x capped to 0 there). Returns topp2's status.
+    """
+    N = s.shape[0] - 1
+    xcap = work[0]
+    for k in range(N + 1):
+        xcap[k] = math.inf
+    for c in range(corners.shape[0]):
+        lo = 0
+        hi = N + 1
+        while lo < hi:                      # first node >= the corner (np.searchsorted, side="left")
+            mid = (lo + hi) // 2
+            if s[mid] < corners[c]:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo <= N:
+            xcap[lo] = 0.0
+    xstart = np.empty(N)
+    P = xb.shape[0] - 1
+    p = 0
+    for k in range(N):                      # s sorted: the piece index only moves forward
+        while p < P - 1 and s[k] >= xb[p + 1]:
+            p += 1
+        piece[k] = p
+        xstart[k] = xb[p]
+    return topp2(coef, xstart, piece, s, xcap, vmax, amax, work[1], work[2], work[3, :N])
+
+
 # -- jerk-limited rest-to-rest moves (traj.jerk_limited, jerk_limited_batch) -------------------------------
 
 def scurve_one(D, v, a, j, dur):
@@ -581,8 +612,8 @@ def verify_intervals(coef, xb, h, s0, sd0, a0, j3, vmax, amax, jmax, out):
 
 _INTERNAL = ("shift_poly", "stage_constraints", "push", "band", "max_x", "scurve_one", "find_piece",
              "derivs_at")
-_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "rest_sampled", "law_samples",
-           "verify_intervals")
+_CALLED = ("topp2", "topp2_grid", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "rest_sampled",
+           "law_samples", "verify_intervals")
 _state: dict = {"loaded": None}
 
 

@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 
 from ..robot.serial import JointLimitWarning
-from ._common import add_robot_argument, format_matrix, parse_joint_values, print_json, resolve_robot
+from ._common import add_robot_argument, format_matrix, parse_joint_values, print_json, robot_from_args
 
 __all__ = ["register"]
 
@@ -29,7 +29,8 @@ def register(subparsers) -> None:
     add_robot_argument(p)
     p.add_argument("q", nargs="+", metavar="Q", help="joint values, or one configuration name of the model "
                    "(write `--` before them if one looks like -1e-3)")
-    p.add_argument("--deg", action="store_true", help="revolute joint values are in degrees")
+    p.add_argument("--deg", action="store_true", help="revolute joint values are in degrees (also in the "
+                   "--json output)")
     p.add_argument("--all", action="store_true", help="print every link frame T0 (base) ... Tn")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_fk)
@@ -76,7 +77,7 @@ def _is_identity(T) -> bool:
 
 # -- kinchain fk ----------------------------------------------------------------
 def _fk(args) -> int:
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     q, caption = _joint_values(robot, args.q, args.deg)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", JointLimitWarning)
@@ -86,7 +87,10 @@ def _fk(args) -> int:
         print(f"kinchain fk: warning: {w.message}", file=sys.stderr)
     point = T[:, 3]
     if args.json:
-        out = {"robot": robot.name or args.robot, "q": q, "unit": robot.unit, "T": T, "point": point[:3]}
+        # angles in degrees exactly when --deg is given, and the JSON says so (the rule of every command)
+        shown = np.where(robot.revolute, np.rad2deg(q), q) if args.deg else q
+        out = {"robot": robot.name or args.robot, "q": shown, "degrees": args.deg, "unit": robot.unit, "T": T,
+               "point": point[:3]}
         if args.all:
             out["frames"] = frames
         print_json(out)
@@ -148,14 +152,14 @@ def _show_json(robot) -> None:
     if robot.links is not None and robot.n == len(robot.links):
         links = [{"a": lk.a, "alpha": lk.alpha, "d": lk.d, "theta": lk.theta, "joint": lk.joint,
                   "offset": lk.offset} for lk in robot.links]
-    print_json({"name": robot.name, "n": robot.n, "convention": robot.convention, "unit": robot.unit,
+    print_json({"name": robot.name, "n": robot.n, "degrees": False, "convention": robot.convention, "unit": robot.unit,
                 "joint_names": list(robot.joint_names), "revolute": robot.revolute.tolist(),
                 "qlim": robot.qlim, "links": links, "base": robot.chain.base, "tool": robot.chain.tool,
                 "configs": dict(robot.configs)})
 
 
 def _show(args) -> int:
-    robot = resolve_robot(args.robot)
+    robot = robot_from_args(args)
     if args.json:
         _show_json(robot)
         return 0
@@ -179,13 +183,16 @@ def _robots(args) -> int:
     rows = []
     for name in models.names():
         fn = getattr(models, name)
-        needs_n = any(p.default is inspect.Parameter.empty for p in inspect.signature(fn).parameters.values())
-        robot = fn(3) if needs_n else fn()
-        doc = (inspect.getdoc(fn) or "").split("\n")[0].rstrip(".")
-        rows.append((name, "n" if needs_n else str(robot.n), robot.convention or "chain", robot.unit, doc))
+        # a model taking its joint count (planar(n)) is listed as the ROBOT word that builds it: planarN
+        sized = next(iter(inspect.signature(fn).parameters), None) == "n"
+        robot = fn()
+        doc = (inspect.getdoc(fn) or "").split("\n")[0].rstrip(".").replace("`n`", "N")
+        if sized:
+            name, doc = name + "N", doc + f" ({name}3: 3 joints; {name} alone: {robot.n})"
+        rows.append((name, "N" if sized else str(robot.n), robot.convention or "chain", robot.unit, doc))
     if args.json:
         keys = ("name", "joints", "convention", "unit", "description")
-        print_json([dict(zip(keys, (nm, None if n == "n" else int(n), *rest))) for nm, n, *rest in rows])
+        print_json([dict(zip(keys, (nm, None if n == "N" else int(n), *rest))) for nm, n, *rest in rows])
         return 0
     print("\n".join(_table(("name", "joints", "convention", "unit", "description"), rows)))
     return 0

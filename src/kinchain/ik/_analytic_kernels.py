@@ -35,6 +35,7 @@ import numpy as np
 __all__ = ["load"]
 
 _TINY = 1e-18
+POLISH_MAX = 1e-3   # candidates missing by less (residual, and more than 1e-3 tol) get Gauss-Newton steps in Python
 _state = {"kernels": None}
 
 
@@ -231,7 +232,7 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
     pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
     valid = res <= tol
-    near = res > 1e-3 * tol and res < 1e-5
+    near = res > 1e-3 * tol and res < POLISH_MAX
     inside = True
     for j in range(6):
         q = V[j] - G[70 + j]
@@ -491,7 +492,7 @@ def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k, prune):
     pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
     valid = res <= tol
-    near = res > 1e-3 * tol and res < 1e-5
+    near = res > 1e-3 * tol and res < POLISH_MAX
     inside = True
     for i in range(n):
         q = _wrap1(V[i] - G[76 + i], G[83 + 2 * i], G[84 + 2 * i], G[97 + i] == 1.0)
@@ -570,8 +571,13 @@ def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
     Q, F, B as the kernels fill them, S (N or 1, n) starts; a revolute joint may turn by whole
     turns towards the start inside its limits. out (N, n + 5) in IKResult's layout; the
     success column is the FK re-check against tol_pos/tol_rot. Returns the number of targets
-    without a successful pick (their q is NaN, for the caller to fill)."""
+    without a successful pick (their q is NaN, for the caller to fill), or -1 (nothing written)
+    if a start is not finite."""
     N, k, n = Q.shape
+    for t in range(S.shape[0]):
+        for i in range(n):
+            if not math.isfinite(S[t, i]):
+                return -1
     missing = 0
     for t in range(N):
         st = t if S.shape[0] > 1 else 0

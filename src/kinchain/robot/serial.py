@@ -23,6 +23,7 @@ from . import jacobian as _jacobian
 from .chain import Chain, chain_from_dh
 from .dh import dh_from_chain
 from .link import Link
+from .collision_geometry import Collision, check_collisions
 from .visual import Visual, check_visuals
 
 __all__ = ["SerialRobot", "JointLimitWarning"]
@@ -65,8 +66,8 @@ class SerialRobot:
     """
 
     __slots__ = ("_chain", "_links", "_convention", "_name", "_unit", "_qlim",
-                 "_joint_names", "_configs", "_visuals", "_frozen", "_packed", "_qshape", "_vlim", "_alim",
-                 "_jlim", "__weakref__")
+                 "_joint_names", "_configs", "_visuals", "_collisions", "_frozen", "_packed", "_qshape", "_vlim",
+                 "_alim", "_jlim", "__weakref__")
     # the slots' types, for mypy (set once in _setup through object.__setattr__)
     _chain: Chain
     _links: tuple[Link, ...] | None
@@ -77,6 +78,7 @@ class SerialRobot:
     _joint_names: tuple[str, ...]
     _configs: Mapping[str, np.ndarray]
     _visuals: tuple[Visual, ...]
+    _collisions: tuple[Collision, ...]
     _frozen: bool
     _packed: np.ndarray
     _qshape: tuple[int, ...]
@@ -105,12 +107,14 @@ class SerialRobot:
     @classmethod
     def from_chain(cls, chain: Chain, *, qlim: ArrayLike | None = None, joint_names: Sequence[str] | None = None,
                    name: str = "", unit: str = "m", configs: Mapping[str, ArrayLike] | None = None,
-                   visuals: Sequence[Visual] = (), vlim: ArrayLike | None = None, alim: ArrayLike | None = None,
+                   visuals: Sequence[Visual] = (), collisions: Sequence[Collision] = (),
+                   vlim: ArrayLike | None = None, alim: ArrayLike | None = None,
                    jlim: ArrayLike | None = None) -> "SerialRobot":
         """Build a robot directly from a compiled `Chain` (URDF import, conversions).
 
-        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`;
-        `vlim`, `alim`, `jlim` as for `SerialRobot`.
+        `visuals` (`kinchain.Visual`, e.g. from a URDF file) is kept as `robot.visuals`,
+        `collisions` (`kinchain.Collision`) as `robot.collisions`; `vlim`, `alim`, `jlim` as for
+        `SerialRobot`.
 
         Examples
         --------
@@ -130,7 +134,8 @@ class SerialRobot:
             raise ValueError(f"`qlim` must have shape ({n}, 2); got {qlim.shape}.")
         names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
         self = object.__new__(cls)
-        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals, limits=(vlim, alim, jlim))
+        self._setup(chain, qlim, names, name, unit, configs, None, None, visuals, collisions,
+                    limits=(vlim, alim, jlim))
         return self
 
     @classmethod
@@ -162,7 +167,8 @@ class SerialRobot:
         return robot_from_rows(rows, convention=convention, angles=angles, unit=unit, base=base,
                                tool=tool, name=name, configs=configs)
 
-    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=(), limits=(None,) * 3):
+    def _setup(self, chain, qlim, names, name, unit, configs, links, convention, visuals=(), collisions=(),
+               limits=(None,) * 3):
         set_ = object.__setattr__
         if not isinstance(name, str):
             raise TypeError(f"`name` must be a str; got {type(name).__name__}.")
@@ -181,11 +187,13 @@ class SerialRobot:
             v.setflags(write=False)
             cfg[str(key)] = v
         visuals = check_visuals(visuals, chain.n_motions + 1)
+        collisions = check_collisions(collisions, chain.n_motions + 1)
         rates = [rate_limits(v, k, n) for v, k in zip(limits, ("vlim", "alim", "jlim"))]
         for attr, val in (("_vlim", rates[0]), ("_alim", rates[1]), ("_jlim", rates[2]),
                           ("_chain", chain), ("_links", links), ("_convention", convention), ("_name", name),
                           ("_unit", unit), ("_qlim", qlim), ("_joint_names", names),
                           ("_configs", types.MappingProxyType(cfg)), ("_visuals", visuals),
+                          ("_collisions", collisions),
                           ("_packed", _fk.pack(chain, qlim)),
                           ("_qshape", (n,)), ("_frozen", True)):
             set_(self, attr, val)
@@ -195,7 +203,8 @@ class SerialRobot:
 
     def __reduce__(self):  # pickle / copy / multiprocessing: rebuild through _setup
         return (_restore, (self._chain, self._qlim, self._joint_names, self._name, self._unit, dict(self._configs),
-                           self._links, self._convention, self._visuals, (self._vlim, self._alim, self._jlim)))
+                           self._links, self._convention, self._visuals, self._collisions,
+                           (self._vlim, self._alim, self._jlim)))
 
     # -- description -------------------------------------------------------
     @property
@@ -291,7 +300,7 @@ class SerialRobot:
                               for lk, q in zip(links, ql.tolist()))
         robot = object.__new__(SerialRobot)
         robot._setup(self._chain, ql, self._joint_names, self._name, self._unit, dict(self._configs), links,
-                     self._convention, self._visuals, limits=rates)
+                     self._convention, self._visuals, self._collisions, limits=rates)
         return robot
 
     @property
@@ -310,6 +319,21 @@ class SerialRobot:
         World pose at q: ``robot.fk_all(q)[..., v.frame, :, :] @ v.T_frame_visual`` (docs/urdf.md#visual-geometry).
         """
         return self._visuals
+
+    @property
+    def collisions(self) -> tuple[Collision, ...]:
+        """Collision geometry (`kinchain.Collision`): one per URDF ``<collision>``; ``()`` for DH robots.
+
+        World pose at q: ``robot.fk_all(q)[..., c.frame, :, :] @ c.T_frame_collision``; `kinchain.collision`
+        builds its checks from these (docs/collision.md).
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> models.puma560().collisions
+        ()
+        """
+        return self._collisions
 
     @property
     def revolute(self) -> np.ndarray:
@@ -459,22 +483,24 @@ class SerialRobot:
         ok = np.all((q >= self._qlim[:, 0] - tol) & (q <= self._qlim[:, 1] + tol), axis=-1)
         return bool(ok) if ok.ndim == 0 else ok
 
-    def random_q(self, count: int | tuple[int, ...], rng: np.random.Generator | int | None = None) -> np.ndarray:
-        """Joint values drawn uniformly within the limits, shape ``(count, n)``.
+    def random_q(self, count: int | tuple[int, ...] | None = None,
+                 rng: np.random.Generator | int | None = None) -> np.ndarray:
+        """Joint values drawn uniformly within the limits, shape ``(count, n)`` (``(n,)`` without `count`).
 
         Unlimited revolute joints draw from [-pi, pi] (a one-sided limit spans
         2 pi from its finite side). Prismatic joints need finite limits.
 
         Parameters
         ----------
-        count : int or tuple of int
-            Number of configurations (or a batch shape).
+        count : int or tuple of int, optional
+            Number of configurations (or a batch shape); None (the default):
+            one configuration, shape ``(n,)``.
         rng : numpy.random.Generator, int or None
             Random generator or seed.
 
         Returns
         -------
-        q : ndarray, shape (count, n)
+        q : ndarray, shape (count, n), or (n,) when `count` is None
 
         Examples
         --------
@@ -482,8 +508,10 @@ class SerialRobot:
         >>> q = arm.random_q(100, rng=0)
         >>> q.shape, bool(arm.within_limits(q).all())
         ((100, 2), True)
+        >>> arm.random_q(rng=0).shape
+        (2,)
         """
-        shape = _count_shape(count)
+        shape = () if count is None else _count_shape(count)
         lo, hi = self._qlim[:, 0].copy(), self._qlim[:, 1].copy()
         bad = [nm for nm, r, a, b in zip(self._joint_names, self.revolute, lo, hi)
                if not r and not (np.isfinite(a) and np.isfinite(b))]
@@ -825,11 +853,11 @@ class SerialRobot:
                    configs=robot.configs)
 
 
-def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=(),
+def _restore(chain, qlim, names, name, unit, configs, links, convention, visuals=(), collisions=(),
              limits=(None,) * 3) -> SerialRobot:
     robot = object.__new__(SerialRobot)
     robot._setup(dataclasses.replace(chain), qlim, names, name, unit, configs, links, convention, visuals,
-                 limits=limits)
+                 collisions, limits=limits)
     return robot
 
 

@@ -157,31 +157,48 @@
     const col = new THREE.Color(v.rgba[0], v.rgba[1], v.rgba[2]);
     return material(col, v.rgba[3] < 1 ? { transparent: true, opacity: v.rgba[3] } : {});
   }
+  let meshCount = 0;
   function meshGeometry(mesh) {
+    const id = meshCount++;
     const json = { type: "_meshfile_geometry", format: mesh.format, uuid: THREE.MathUtils.generateUUID() };
     if (mesh.base64 !== undefined) {
       const bin = atob(mesh.base64), bytes = new Uint8Array(bin.length);
       for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
       json.data = bytes;
     } else json.data = mesh.text;
-    const path = "/kinchain_meshes/" + visuals.length;
+    const path = "/kinchain_meshes/" + id;
     viewer.handle_command({ type: "set_object", path: path, object: {
       metadata: { version: 4.5, type: "Object" }, geometries: [json],
-      materials: [{ uuid: "kc-mat-" + visuals.length, type: "MeshLambertMaterial", color: 0xb0b0b8 }],
-      object: { uuid: THREE.MathUtils.generateUUID(), type: "Mesh", geometry: json.uuid, material: "kc-mat-" + visuals.length },
+      materials: [{ uuid: "kc-mat-" + id, type: "MeshLambertMaterial", color: 0xb0b0b8 }],
+      object: { uuid: THREE.MathUtils.generateUUID(), type: "Mesh", geometry: json.uuid, material: "kc-mat-" + id },
     } });
     const node = viewer.scene_tree.find(path.split("/").filter(Boolean).concat(["<object>"]));
     const geometry = node.object.geometry;
     viewer.handle_command({ type: "delete", path: path });
     return geometry;
   }
-  for (const v of D.visuals) {
+  // a capsule along z: radius r, straight part of length h (a lathe of its outline about y, turned onto z)
+  function capsuleGeometry(r, h) {
+    const pts = [];
+    for (let k = 0; k <= 12; k++) { const a = -Math.PI / 2 + Math.PI / 2 * k / 12; pts.push(new THREE.Vector2(r * Math.cos(a), -h / 2 + r * Math.sin(a))); }
+    for (let k = 0; k <= 12; k++) { const a = Math.PI / 2 * k / 12; pts.push(new THREE.Vector2(r * Math.cos(a), h / 2 + r * Math.sin(a))); }
+    return new THREE.LatheGeometry(pts, 32);
+  }
+  // {geom, pre} for a visual or collision entry (box, cylinder, sphere, capsule, mesh); null when not drawable
+  function shapeGeometry(v) {
     let geom, pre = new THREE.Matrix4();
     if (v.geometry === "box") { geom = new THREE.BoxGeometry(v.size[0], v.size[1], v.size[2]); }
     else if (v.geometry === "cylinder") { geom = new THREE.CylinderGeometry(v.size[0], v.size[0], v.size[1], 32); pre.makeRotationX(Math.PI / 2); }
+    else if (v.geometry === "capsule") { geom = capsuleGeometry(v.size[0], v.size[1]); pre.makeRotationX(Math.PI / 2); }
     else if (v.geometry === "sphere") { geom = new THREE.SphereGeometry(v.size[0], 32, 16); }
-    else { try { geom = meshGeometry(v.mesh); } catch (e) { console.error("kinchain: mesh not drawn", e); continue; }
+    else { try { geom = meshGeometry(v.mesh); } catch (e) { console.error("kinchain: mesh not drawn", e); return null; }
       pre.makeScale(v.size[0], v.size[1], v.size[2]); }
+    return { geom: geom, pre: pre };
+  }
+  for (const v of D.visuals) {
+    const shape = shapeGeometry(v);
+    if (!shape) continue;
+    const geom = shape.geom, pre = shape.pre;
     const obj = new THREE.Mesh(geom, visualMaterial(v));
     const holder = new THREE.Group(); holder.add(obj);
     obj.matrixAutoUpdate = false; obj.matrix.copy(pre);
@@ -278,10 +295,12 @@
       outputs[i].textContent = D.revolute[i] ? (q[i] * DEG).toFixed(2) + "\u00b0" : q[i].toFixed(4) + " " + D.unit;
     }
   }
+  const updateHooks = [];            // functions (fk, q) run after every redraw (scene.js: the collision check)
   function update(moveSliders) {
     fk = fkAll(q);
     if (moveSliders) sliders.forEach((s, i) => { s.value = String(toSlider(i, q[i])); });
     draw(); readout();
+    for (const h of updateHooks) h(fk, q);
     viewer.render();                 // redraw now (meshcat would on the next animation frame)
   }
 
@@ -381,7 +400,8 @@
   const hi = D.qlim.map((l, i) => l[1] === null ? (D.revolute[i] ? Infinity : D.range[i][1]) : l[1]);
   const clip = x => x.map((v, i) => Math.min(hi[i], Math.max(lo[i], v)));
   // rows: the task rows solved for (0..5 = full pose; 0..2 = position only, the orientation is free)
-  function dls(G, q0, maxIter, rows) {
+  // fixed: index of a joint held at q0's value (its Jacobian column dropped), or -1
+  function dls(G, q0, maxIter, rows, fixed) {
     const W = 1 / D.lengthScale;         // position errors weighed in units of the arm's length scale
     const weigh = e => rows.map(r => r < 3 ? e[r] * W : e[r]);
     const done = err => err.pos <= D.ik.tolPos * D.lengthScale && (rows.length < 6 || err.rot <= D.ik.tolRot);
@@ -389,7 +409,7 @@
     let lambda = 1e-2;
     for (; it < maxIter && !done(err); it++) {
       const Jf = jacobian(f);
-      const J = rows.map(r => Jf[r].map(v => r < 3 ? v * W : v));
+      const J = rows.map(r => Jf[r].map((v, j) => j === fixed ? 0 : r < 3 ? v * W : v));
       const e = weigh(err.e);
       const E = e.reduce((s, v) => s + v * v, 0);
       const k = rows.length;
@@ -464,8 +484,10 @@
   };
 
   // several solutions of one target: DLS from random starts, each kept only if a fresh FK meets the
-  // tolerances within the limits; duplicates (revolute differences wrapped to (-pi, pi]) dropped.
+  // tolerances within the limits; duplicates (revolute differences wrapped to (-pi, pi]) merged.
   // For closed-form arms these are branches of robot.ik_all found numerically, not its closed form.
+  // A 7-joint arm holds D.ik.freeJoint (ik_all's free joint) at its current value (options.free to
+  // choose another), as robot.ik_all(T, free=...) does: distinct branches, not points of the self-motion.
   api.solveAll = function (target, options) {
     const opts = Object.assign({ restarts: 100, maxIter: 150, seed: 7 }, options || {});
     const G = target.length === 16 ? target.slice() : fromRpy(target.slice(0, 3), target.slice(3, 6));
@@ -473,10 +495,14 @@
     const rand = () => { rnd ^= rnd << 13; rnd >>>= 0; rnd ^= rnd >>> 17; rnd ^= rnd << 5; rnd >>>= 0; return rnd / 4294967296; };
     const found = [];
     const wrap = a => a - 2 * Math.PI * Math.round(a / (2 * Math.PI));
-    const same = (a, b) => a.every((v, i) => Math.abs(D.revolute[i] ? wrap(v - b[i]) : v - b[i]) < 1e-6);
+    const same = (a, b) => a.every((v, i) => Math.abs(D.revolute[i] ? wrap(v - b[i]) : v - b[i]) < 1e-5);
+    const j = D.ik.freeJoint === null || D.ik.freeJoint === undefined ? -1 : D.ik.freeJoint;
+    const held = j < 0 ? null : (opts.free !== undefined ? opts.free : q[j]);
+    api.held = j < 0 ? null : { joint: j, value: held };
     for (let r = 0; r <= opts.restarts; r++) {
-      const start = r === 0 ? q : D.range.map(([a, b]) => a + (b - a) * rand());
-      const res = dls(G, start, opts.maxIter, [0, 1, 2, 3, 4, 5]);
+      const start = r === 0 ? q.slice() : D.range.map(([a, b]) => a + (b - a) * rand());
+      if (j >= 0) start[j] = held;
+      const res = dls(G, start, opts.maxIter, [0, 1, 2, 3, 4, 5], j);
       const check = poseError(fkAll(res.q).frames[m], G);
       const ok = res.q.every((v, i) => v >= lo[i] && v <= hi[i]) && check.pos <= D.ik.tolPos * D.lengthScale && check.rot <= D.ik.tolRot;
       if (ok && !found.some(f => same(f.q, res.q))) found.push({ q: res.q, positionError: check.pos, rotationError: check.rot });
@@ -493,7 +519,9 @@
       sel.append(o);
     });
     $("kc-ik-branches").hidden = sols.length < 2;
-    $("kc-ik-count").textContent = sols.length + " solutions found";
+    const h = api.held;
+    $("kc-ik-count").textContent = sols.length + " solutions found" + (h ? " (" + D.jointNames[h.joint] + " = " +
+      (D.revolute[h.joint] ? (h.value * DEG).toFixed(1) + "\u00b0" : h.value.toFixed(3) + " " + D.unit) + " held)" : "");
   }
   $("kc-ik-branch").addEventListener("change", () => { const s = api.solutions[parseInt($("kc-ik-branch").value, 10)]; if (s) api.setQ(s.q); });
 
@@ -560,9 +588,10 @@
   api.visualVertexCounts = () => visuals.map(v => v.holder.children[0].geometry.attributes.position.count);
 
   // camera: look at the arm (frame origins at the start, the trajectory's path) from azimuth -60, elevation 30 deg
-  (function frameCamera() {
+  // (extra: more points to keep in view, e.g. a scene's obstacles)
+  function frameCamera(extra) {
     const pts = fk.frames.map(origin).concat(fk.joints.map(origin), pathPoints,
-      visuals.map(v => origin(mul(fk.frames[v.data.frame], v.data.T))));
+      visuals.map(v => origin(mul(fk.frames[v.data.frame], v.data.T))), extra || []);
     const lo3 = [0, 1, 2].map(k => Math.min(...pts.map(p => p[k]))), hi3 = [0, 1, 2].map(k => Math.max(...pts.map(p => p[k])));
     floor.position.z = Math.min(0, lo3[2]);
     const c = [0, 1, 2].map(k => (lo3[k] + hi3[k]) / 2 / L);
@@ -575,8 +604,13 @@
     viewer.controls.target.set(c[0], c[2], -c[1]);
     viewer.camera.near = 0.01 * r; viewer.camera.far = 100 * r; viewer.camera.updateProjectionMatrix();
     viewer.controls.update();
-  })();
+  }
+  frameCamera();
 
+  // what the page's other scripts (scene.js) build on; not a public API
+  api._ext = { D: D, THREE: THREE, root: root, viewer: viewer, material: material, setMatrix: setMatrix, mul: mul,
+    fkAll: fkAll, shapeGeometry: shapeGeometry, visuals: visuals, L: L, updateHooks: updateHooks, frameCamera: frameCamera,
+    refresh: () => update(false) };
   update(true);
   api.readyMs = performance.now();
   api.ready = true;

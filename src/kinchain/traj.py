@@ -1024,6 +1024,14 @@ def _state_vector(x, name, n):
 
 
 _NUM = (float, int)
+_FAST: list = []          # (compiled kernels or None, _jerk.profile_eval) once looked up
+
+
+def _fast_kernels() -> list:
+    from . import _jerk, _topp_kernels
+
+    _FAST[:] = [_topp_kernels.load(), _jerk.profile_eval]
+    return _FAST
 
 
 def _rest_fast(q0, q1, vmax, amax, jmax) -> Trajectory | None:
@@ -1032,12 +1040,10 @@ def _rest_fast(q0, q1, vmax, amax, jmax) -> Trajectory | None:
     One compiled call does the checks, the profiles and the default samples; None (the caller takes
     the general path, which also words any error) for other inputs or when a check fails.
     """
-    from . import _jerk, _topp_kernels
-
     if type(q0) is not np.ndarray or type(q1) is not np.ndarray or q0.dtype != np.float64 \
             or q1.dtype != np.float64 or q0.ndim != 1 or q0.shape != q1.shape:
         return None
-    K = _topp_kernels.load()
+    K, profile_eval = _FAST or _fast_kernels()
     if K is None:
         return None
     n = q0.shape[0]
@@ -1058,7 +1064,7 @@ def _rest_fast(q0, q1, vmax, amax, jmax) -> Trajectory | None:
     if total < 0.0:
         return None
     q, qd, qdd, qddd = out
-    return Trajectory._make(_jerk.profile_eval(T, jerk, P, V, A, K), times, q, qd, qdd, qddd)
+    return Trajectory._make(profile_eval(T, jerk, P, V, A, K), times, q, qd, qdd, qddd)
 
 
 def jerk_limited(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLike, jmax: ArrayLike,
@@ -1102,13 +1108,13 @@ def jerk_limited(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLi
     >>> bool(np.all(np.abs(tr.qddd) <= 10.0))
     True
     """
-    from . import _jerk, _topp_kernels
-
     if t is None and type(qd0) in _NUM and type(qdd0) in _NUM and type(qd1) in _NUM and type(qdd1) in _NUM \
             and qd0 == 0.0 and qdd0 == 0.0 and qd1 == 0.0 and qdd1 == 0.0:
         fast = _rest_fast(q0, q1, vmax, amax, jmax)
         if fast is not None:
             return fast
+    from . import _jerk, _topp_kernels
+
     q0, q1 = _endpoints(q0, q1)
     n = q0.shape[0]
     v, a, j = _jerk_limits(n, vmax, amax, jmax)

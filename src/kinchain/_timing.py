@@ -23,6 +23,7 @@ from ._checks import as_float_array
 __all__ = ["PathPoly", "path_from", "resolve_limits", "waypoint_law", "grid_law", "timed_eval", "polygon_path"]
 
 GRID = 1000          # default number of grid intervals of the reachability pass
+FIRST = 5            # the first (density-finding) pass has grid // FIRST intervals
 
 
 @dataclasses.dataclass(frozen=True)
@@ -258,19 +259,20 @@ def _grid(pp: PathPoly, s: np.ndarray) -> np.ndarray:
     return s
 
 
-def _solve(mod, pp: PathPoly, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
-    """sd^2 at the grid nodes s (the reachability kernel); ValueError when infeasible or at a cusp."""
-    piece = pp.piece_of(s[:-1]).astype(np.int64)
-    xcap = np.full(s.shape[0], np.inf)
-    _corners(pp, s, xcap)
-    xmax = np.empty(s.shape[0])
-    x = np.empty(s.shape[0])
-    speed2 = np.empty(s.shape[0] - 1)
-    status = mod.topp2(pp.coef, np.ascontiguousarray(pp.xb[piece]), piece, s, xcap, vmax, amax, xmax, x, speed2)
+def _solve(mod, pp: PathPoly, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+           corners: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(sd^2 at the grid nodes s, path piece per interval) by the reachability kernel; ValueError when
+    infeasible or at a cusp. `corners`: `_corner_s(pp)` when the caller has it.
+    """
+    corners = _corner_s(pp) if corners is None else corners
+    work = np.empty((4, s.shape[0]))
+    piece = np.empty(s.shape[0] - 1, np.int64)
+    status = mod.topp2_grid(pp.coef, pp.xb, s, corners, vmax, amax, work, piece)
+    xcap, x, speed2 = work[0], work[2], work[3, :-1]
     _cusps(s, speed2, xcap)
     if status:
         raise ValueError(f"no feasible timing along `path` near s = {s[status - 1]:g} (the limits cannot be met).")
-    return x
+    return x, piece
 
 
 def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID) -> TimeLaw:
@@ -285,8 +287,9 @@ def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID)
 
     mod = K.load() or K
     xb = pp.xb
-    s1 = _grid(pp, np.linspace(xb[0], xb[-1], max(grid // 5, 8) + 1))
-    x1 = _solve(mod, pp, s1, vmax, amax)
+    s1 = _grid(pp, np.linspace(xb[0], xb[-1], max(grid // FIRST, 8) + 1))
+    corners = _corner_s(pp)
+    x1, _ = _solve(mod, pp, s1, vmax, amax, corners)
     u = np.diff(x1) / (2.0 * np.diff(s1))
     jump = np.abs(np.diff(u))
     w = np.zeros(u.shape[0])
@@ -297,8 +300,7 @@ def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID)
     dens = 0.2 * np.diff(s1) / (xb[-1] - xb[0]) + (0.8 * w / mean if mean > 0 else 0.8 * np.diff(s1) / (xb[-1] - xb[0]))
     cum = np.concatenate([[0.0], np.cumsum(dens)])
     s = _grid(pp, np.interp(np.linspace(0.0, cum[-1], max(grid // 2, 8) + 1), cum, s1))
-    x = _solve(mod, pp, s, vmax, amax)
-    piece = pp.piece_of(s[:-1]).astype(np.int64)
+    x, piece = _solve(mod, pp, s, vmax, amax, corners)
     sd = np.sqrt(np.maximum(x, 0.0))
     D = np.diff(s)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -311,17 +313,18 @@ def grid_law(pp: PathPoly, vmax: np.ndarray, amax: np.ndarray, grid: int = GRID)
     return TimeLaw(t, s[:-1].copy(), sd[:-1].copy(), u, np.zeros(u.shape[0]), piece)
 
 
-def _corners(pp: PathPoly, s: np.ndarray, xcap: np.ndarray) -> None:
-    """Zero caps where q' jumps (a corner: the motion must stop there)."""
+def _corner_s(pp: PathPoly) -> np.ndarray:
+    """The interior breakpoints where q' jumps (a corner: the motion must stop there), sorted."""
     xb = pp.xb
-    if xb.shape[0] > 2:
-        inner = xb[1:-1]
-        p = np.arange(1, xb.shape[0] - 1)
-        right = pp.derivs(inner, p, 1)[1]
-        left = pp.derivs(inner, p - 1, 1)[1]
-        scale = np.maximum(np.linalg.norm(right, axis=1), np.linalg.norm(left, axis=1))
-        jump = np.linalg.norm(right - left, axis=1) > 1e-9 * np.maximum(scale, 1e-300)
-        xcap[np.searchsorted(s, inner[jump])] = 0.0
+    if xb.shape[0] <= 2:
+        return np.empty(0)
+    inner = xb[1:-1]
+    p = np.arange(1, xb.shape[0] - 1)
+    right = pp.derivs(inner, p, 1)[1]
+    left = pp.derivs(inner, p - 1, 1)[1]
+    scale = np.maximum(np.linalg.norm(right, axis=1), np.linalg.norm(left, axis=1))
+    jump = np.linalg.norm(right - left, axis=1) > 1e-9 * np.maximum(scale, 1e-300)
+    return np.ascontiguousarray(inner[jump])
 
 
 def _cusps(s: np.ndarray, speed2: np.ndarray, xcap: np.ndarray) -> None:
@@ -338,9 +341,25 @@ def _cusps(s: np.ndarray, speed2: np.ndarray, xcap: np.ndarray) -> None:
 
 # -- evaluation -------------------------------------------------------------------------------------------
 
-def timed_eval(pp: PathPoly, law: TimeLaw, t0: float, jerk: bool):
-    """ev(times) -> (q, qd, qdd, qddd or None, s): exact along the path's pieces."""
+def timed_eval(pp: PathPoly, law: TimeLaw, t0: float, jerk: bool, compiled: bool = True):
+    """ev(times) -> (q, qd, qdd, qddd or None, s): exact along the path's pieces (`compiled`: by the kernel)."""
     T = law.t
+    from . import _topp_kernels
+
+    K = _topp_kernels.load() if compiled else None
+    if K is not None:
+        xb = np.ascontiguousarray(pp.xb)
+        arrays = [np.ascontiguousarray(x) for x in (law.t, law.s, law.sd, law.sdd, law.sddd)]
+        piece = np.ascontiguousarray(law.piece, dtype=np.int64)
+
+        def ev_kernel(tn):
+            tt = np.ascontiguousarray(tn, dtype=np.float64)
+            out = np.empty((4, tt.shape[0], pp.n))
+            s = np.empty(tt.shape[0])
+            K.law_samples(pp.coef, xb, *arrays, piece, tt, float(t0), out, s)
+            return out[0], out[1], out[2], out[3] if jerk else None, s
+
+        return ev_kernel
 
     def ev(tn):
         tt = np.asarray(tn, dtype=np.float64) - t0

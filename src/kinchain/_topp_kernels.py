@@ -246,6 +246,37 @@ def topp2(coef, xstart, piece, s, xcap, vmax, amax, xmax, x, speed2):
     return 0
 
 
+def topp2_grid(coef, xb, s, corners, vmax, amax, work, piece):
+    """topp2 on the grid s with its setup done here: work (4, N + 1) gets xcap, xmax, x, speed2 (N);
+    piece (N,) the path piece of each interval. `corners` (sorted): breakpoints where q' jumps, which
+    are grid nodes (x capped to 0 there). Returns topp2's status.
+    """
+    N = s.shape[0] - 1
+    xcap = work[0]
+    for k in range(N + 1):
+        xcap[k] = math.inf
+    for c in range(corners.shape[0]):
+        lo = 0
+        hi = N + 1
+        while lo < hi:                      # first node >= the corner (np.searchsorted, side="left")
+            mid = (lo + hi) // 2
+            if s[mid] < corners[c]:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo <= N:
+            xcap[lo] = 0.0
+    xstart = np.empty(N)
+    P = xb.shape[0] - 1
+    p = 0
+    for k in range(N):                      # s sorted: the piece index only moves forward
+        while p < P - 1 and s[k] >= xb[p + 1]:
+            p += 1
+        piece[k] = p
+        xstart[k] = xb[p]
+    return topp2(coef, xstart, piece, s, xcap, vmax, amax, work[1], work[2], work[3, :N])
+
+
 # -- jerk-limited rest-to-rest moves (traj.jerk_limited, jerk_limited_batch) -------------------------------
 
 def scurve_one(D, v, a, j, dur):
@@ -373,6 +404,95 @@ def eval_phases(T, jerk, P, V, A, times, q, qd, qdd, qddd):
     return 0
 
 
+def rest_sampled(q0, q1, v, a, j, nlin, T, jerk, P, V, A, times, out):
+    """One rest-to-rest move in one call: profiles, phase states, samples; returns the duration.
+
+    Samples: every phase start of every joint plus `nlin` even times, sorted, into `times`
+    (n * 8 + nlin,) and out (4, M, n) = q, qd, qdd, qddd. Returns -1.0 (nothing written that counts) when
+    q0 or q1 is not finite or a limit is not finite and > 0: the caller re-checks for the message.
+    """
+    n = q0.shape[0]
+    for i in range(n):
+        if not (math.isfinite(q0[i]) and math.isfinite(q1[i])):
+            return -1.0
+        if not (v[i] > 0.0 and a[i] > 0.0 and j[i] > 0.0 and v[i] < np.inf and a[i] < np.inf and j[i] < np.inf):
+            return -1.0
+    total = scurve_sync(q0, q1, v, a, j, T, jerk, np.empty(n), np.empty((n, 7)))
+    phase_states(q0, T, jerk, q1, P, V, A)
+    m = 0
+    for i in range(n):
+        for k in range(8):
+            times[m] = T[i, k]
+            m += 1
+    step = total / (nlin - 1) if nlin > 1 else 0.0
+    for k in range(nlin):
+        times[m + k] = k * step                  # as np.linspace(0, total, nlin)
+    if nlin > 1:
+        times[m + nlin - 1] = total
+    times.sort()
+    eval_phases(T, jerk, P, V, A, times, out[0], out[1], out[2], out[3])
+    return total
+
+
+def law_samples(coef, xb, T, s0, sd0, sdd0, sddd, piece, times, t0, out, ss):
+    """A time law along a path at `times`: out (4, M, n) = q, qd, qdd, qddd and ss (M,) = s.
+
+    The law (`_timing.TimeLaw`): interval starts T (L + 1,), per interval s, sd, sdd at its start, the
+    constant sddd and the path piece (< 0: found from s). Times past the end give the end at rest.
+    """
+    L = T.shape[0] - 1
+    K = coef.shape[1]
+    n = coef.shape[2]
+    top = xb[xb.shape[0] - 1]
+    for m in range(times.shape[0]):
+        tt = times[m] - t0
+        lo = 0
+        hi = L - 1
+        while lo < hi:                       # last k with T[k] <= tt, clipped to [0, L - 1]
+            mid = (lo + hi + 1) // 2
+            if T[mid] <= tt:
+                lo = mid
+            else:
+                hi = mid - 1
+        k = lo
+        tau = tt - T[k]
+        if tau < 0.0:
+            tau = 0.0
+        j3 = sddd[k]
+        sdd = sdd0[k] + j3 * tau
+        sd = sd0[k] + sdd0[k] * tau + 0.5 * j3 * tau * tau
+        s = s0[k] + sd0[k] * tau + 0.5 * sdd0[k] * tau * tau + j3 * tau * tau * tau / 6.0
+        p = piece[k]
+        if p < 0:
+            s = min(max(s, xb[0]), top)
+            p = find_piece(xb, s)
+        s = min(s, xb[p + 1])
+        if tt >= T[L]:
+            s = top
+            sd = 0.0
+        ss[m] = s
+        x = s - xb[p]
+        for j in range(n):
+            d0 = 0.0
+            d1 = 0.0
+            d2 = 0.0
+            d3 = 0.0
+            for i in range(K - 1, -1, -1):
+                c = coef[p, i, j]
+                d0 = d0 * x + c
+                if i >= 1:
+                    d1 = d1 * x + i * c
+                if i >= 2:
+                    d2 = d2 * x + i * (i - 1) * c
+                if i >= 3:
+                    d3 = d3 * x + i * (i - 1) * (i - 2) * c
+            out[0, m, j] = d0
+            out[1, m, j] = d1 * sd
+            out[2, m, j] = d2 * sd * sd + d1 * sdd
+            out[3, m, j] = d3 * sd * sd * sd + 3.0 * d2 * sd * sdd + d1 * j3
+    return 0
+
+
 # -- verification of a jerk-limited time law (traj.time_optimal with jmax) ---------------------------------
 
 def find_piece(xb, s):
@@ -492,7 +612,8 @@ def verify_intervals(coef, xb, h, s0, sd0, a0, j3, vmax, amax, jmax, out):
 
 _INTERNAL = ("shift_poly", "stage_constraints", "push", "band", "max_x", "scurve_one", "find_piece",
              "derivs_at")
-_CALLED = ("topp2", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "verify_intervals")
+_CALLED = ("topp2", "topp2_grid", "scurve_sync", "scurve_batch", "phase_states", "eval_phases", "rest_sampled",
+           "law_samples", "verify_intervals")
 _state: dict = {"loaded": None}
 
 

@@ -13,7 +13,8 @@ import sys
 
 import numpy as np
 
-from ._common import parse_joint_values, print_json, resolve_robot
+from ._common import add_robot_argument, add_scene_options, parse_joint_values, print_json, robot_from_args, \
+    scene_from_args
 
 __all__ = ["register"]
 
@@ -23,10 +24,8 @@ def register(subparsers) -> None:
         "plan", help="collision-free motion between two configurations or to a pose",
         description="Plan a collision-free joint-space path with RRT-Connect (kinchain.plan.motion) among the "
         "obstacles of a MoveIt PlanningScene YAML, shortcut it and time it within the robot's limits.")
-    p.add_argument("robot", metavar="ROBOT", help="a model name or a .yaml/.json/.urdf/.xacro file")
-    p.add_argument("--scene", metavar="FILE", default=None,
-                   help="MoveIt PlanningScene YAML (world.collision_objects); default: no obstacles")
-    p.add_argument("--srdf", metavar="FILE", default=None, help="SRDF whose <disable_collisions> pairs are skipped")
+    add_robot_argument(p)
+    add_scene_options(p)
     p.add_argument("--from", dest="q_from", nargs="+", metavar="Q", required=True,
                    help="start joint values or a configuration name")
     p.add_argument("--to", dest="q_to", nargs="+", metavar="Q", default=None, help="goal joint values or a name")
@@ -42,33 +41,10 @@ def register(subparsers) -> None:
                    help="acceleration limit(s) for the timing, 1 or n values (default: the robot's alim)")
     p.add_argument("--blend", type=float, default=0.0, help="round corners by at most this much (rad; default 0)")
     p.add_argument("--no-simplify", action="store_true", help="keep the raw RRT-Connect path")
-    p.add_argument("--package-dir", action="append", default=None, metavar="DIR",
-                   help="folder holding ROS packages for package:// paths (repeatable)")
     p.add_argument("-o", "--output", default=None, help="write the timed trajectory (.csv or .json)")
     p.add_argument("--view", metavar="PAGE.html", default=None, help="write an offline page playing the plan")
     p.add_argument("--json", action="store_true", help="JSON on stdout")
     p.set_defaults(func=_run)
-
-
-def _robot(args):
-    if args.package_dir:
-        import os
-
-        from kinchain import load_robot
-
-        if os.path.splitext(args.robot)[1].lower() in (".urdf", ".xacro"):
-            if not os.path.exists(args.robot):
-                raise ValueError(f"robot file {args.robot!r} does not exist.")
-            return load_robot(args.robot, package_dirs=args.package_dir)
-    return resolve_robot(args.robot)
-
-
-def _scene(args, robot):
-    from kinchain import collision
-
-    if args.scene is None:
-        return collision.Scene(robot, srdf=args.srdf)
-    return collision.Scene.from_moveit(robot, args.scene, srdf=args.srdf)
 
 
 def _run(args) -> int:
@@ -76,8 +52,8 @@ def _run(args) -> int:
 
     if (args.q_to is None) == (args.to_pose is None):
         raise ValueError("give exactly one of `--to Q...` and `--to-pose X Y Z R P Y`.")
-    robot = _robot(args)
-    scene = _scene(args, robot)
+    robot = robot_from_args(args, meshes=("collisions",))
+    scene = scene_from_args(robot, args)
     start = parse_joint_values(robot, args.q_from, degrees=args.deg, what="`--from`")
     if args.q_to is not None:
         goal = parse_joint_values(robot, args.q_to, degrees=args.deg, what="`--to`")

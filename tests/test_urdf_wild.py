@@ -20,8 +20,13 @@ from kinchain.io.urdf import URDFError, URDFNotSupportedError, URDFWarning, from
 
 WILD = {  # file -> (tip to pass or None for the default, text the one warning must contain or None)
     "clean.urdf": (None, None),
-    "fixed_mimic.urdf": ("tool0", "joint 'finger_left_joint': only revolute, continuous and prismatic joints"),
-    "mimic_missing.urdf": ("tool0", "joint 'finger_a_joint': mimic joint 'gripper_joint' is not"),
+    "fixed_mimic.urdf": ("tool0", "joint 'finger_left_joint': a fixed joint with <mimic>, read as fixed"),
+    "mimic_missing.urdf": ("tool0", "joint 'finger_a_joint': mimic joint 'gripper_joint' does not exist, read as an "
+                           "independent joint"),
+    "fixed_mimic_on_chain.urdf": (None, "joint 'tool0_joint': a fixed joint with <mimic>, read as fixed (the mimic "
+                                  "is ignored)"),
+    "mimic_missing_on_chain.urdf": (None, "joint 'joint3': mimic joint 'gripper_joint' does not exist, read as an "
+                                    "independent joint"),
     "gazebo_prefix.urdf": (None, None),
     "swapped_limits.urdf": ("tool0", "joint 'pan_joint': limit lower 1 > upper -1, read as unlimited"),
     "xacro_leftover.urdf": (None, "<xacro:insert_block> in <material>"),
@@ -68,13 +73,51 @@ def test_wild_file_loads_with_the_arms_fk_and_at_most_one_warning(urdf_dir, rng,
 
 
 @pytest.mark.parametrize("fname, tip, match", [
-    ("fixed_mimic.urdf", "finger_left", r"fixed_mimic.urdf: joint 'finger_left_joint': only revolute, continuous"),
-    ("mimic_missing.urdf", "finger_a", r"mimic_missing.urdf: joint 'finger_a_joint': mimic joint 'gripper_joint'"),
     ("fixed_mimic.urdf", None, r"has 2 leaf links below it \(finger_left, finger_right\) reached through a moving"),
 ])
 def test_a_chain_through_the_broken_part_still_raises(urdf_dir, fname, tip, match):
     with pytest.raises(URDFError, match=match):
         load_robot(urdf_dir / "wild" / fname, tip=tip)
+
+
+def _pinocchio_fk(path, joint_names, tip, q):
+    """T_root_tip by Pinocchio (it reads mimic tags of fixed joints and missing masters as plain joints)."""
+    pin = pytest.importorskip("pinocchio")
+    model = pin.buildModelFromUrdf(str(path))
+    data, out = model.createData(), []
+    for row in q:
+        x = pin.neutral(model)
+        for name, v in zip(joint_names, row):
+            j = model.joints[model.getJointId(name)]
+            x[j.idx_q:j.idx_q + j.nq] = [np.cos(v), np.sin(v)] if j.nq == 2 else [v]
+        pin.framesForwardKinematics(model, data, x)
+        out.append(data.oMf[model.getFrameId(tip)].homogeneous)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("path, tip, joints, warned", [
+    ("wild/fixed_mimic.urdf", "finger_right", 3, "joint 'finger_right_joint': a fixed joint with <mimic>"),
+    ("wild/fixed_mimic_on_chain.urdf", "tool0", 3, "joint 'tool0_joint': a fixed joint with <mimic>"),
+    ("wild/mimic_missing.urdf", "finger_a", 4, "joint 'finger_b_joint': mimic joint 'gripper_joint' does not exist"),
+    ("wild/mimic_missing_on_chain.urdf", "tool0", 3, "joint 'joint3': mimic joint 'gripper_joint' does not exist"),
+    ("../mbm/panda/panda.urdf", "panda_rightfinger", 7, "joint 'panda_finger_joint2': a fixed joint with <mimic>"),
+    ("../mbm/panda/panda.urdf", "panda_leftfinger", 7, "joint 'panda_finger_joint2': a fixed joint with <mimic>"),
+])
+def test_mimic_defects_on_the_chain_load_as_pinocchio_reads_them(urdf_dir, rng, path, tip, joints, warned):
+    robot, caught = _load(urdf_dir / path, tip=tip)
+    assert robot.n == joints and robot.chain.coupling is None      # every joint independent: no mimic coupling
+    assert len(caught) == 1 and warned in str(caught[0].message)
+    q = robot.random_q(20, rng=rng)
+    np.testing.assert_allclose(robot.fk(q), _pinocchio_fk(urdf_dir / path, robot.joint_names, tip, q), atol=1e-12)
+
+
+def test_a_mimic_of_a_fixed_joint_is_an_independent_joint():
+    text = urdf(LINKS + J1 + _joint("k", "b", "c", '<axis xyz="1 0 0"/><mimic joint="f" multiplier="3"/>')
+                + '<link name="d"/>' + _joint("f", "a", "d", jtype="fixed"))
+    with pytest.warns(URDFWarning, match=r"joint 'k': mimic joint 'f' is a fixed joint, read as an independent"):
+        robot = from_urdf_string(text, base="a", tip="c")
+    assert robot.joint_names == ("j1", "k") and robot.chain.coupling is None
+    np.testing.assert_allclose(robot.fk([0.4, 0.7]), _T(rotvec=(0, 0, 0.4)) @ _T(rotvec=(0.7, 0, 0)), atol=1e-15)
 
 
 def test_swapped_limit_on_the_chain_warns_and_is_unlimited(urdf_dir):
@@ -110,7 +153,7 @@ def _joint(name, parent, child, inner="", jtype="revolute"):
 OFF_CHAIN = [   # (extra xml outside the chain a -> b, text of the warning)
     (_joint("k", "a", "c", '<origin xyz="1 2"/>'), r"joint 'k': origin xyz must be 3 numbers; got '1 2', ignored"),
     (_joint("k", "a", "c", jtype="screw"), r"joint 'k': type must be one of"),
-    (_joint("k", "a", "c", '<mimic joint="nope"/>'), r"joint 'k': mimic joint 'nope' is not"),
+    (_joint("k", "a", "c", '<mimic joint="nope"/>'), r"joint 'k': mimic joint 'nope' does not exist, read as an"),
     (_joint("k", "a", "zz"), r"joint 'k': child link 'zz' is not defined by a <link>, ignored"),
     (_joint("k", "a", "c") + _joint("k", "b", "c"), r"joint 'k' is defined twice, ignored"),
     ('<link name="c"/>', r"link 'c' is defined twice, its first definition is used"),

@@ -209,7 +209,8 @@ def _read_joint(el, link_names, src, maybe_xacro=True):
             axis, big = np.array([1.0, 0.0, 0.0]), 1.0
         axis = axis / big               # scale first: no overflow or underflow in the norm
         lower, upper, note = _limits(el, jtype, src, where)
-        mimic = _mimic(el, jtype, src, where)
+        mimic, mimic_note = _mimic(el, jtype, src, where)
+        note = mimic_note if note is None else note if mimic_note is None else f"{note}; {mimic_note}"
     except URDFError as exc:
         good = None
         try:
@@ -237,18 +238,22 @@ def _limits(el, jtype, src, where):
 
 
 def _mimic(el, jtype, src, where):
+    """((master, multiplier, offset) or None, note): a <mimic> on a joint that does not move is ignored.
+
+    A fixed joint with a <mimic> (a frozen gripper finger, as in MotionBenchMaker's Panda) stays a
+    fixed joint, as Pinocchio and ROS read it; the note becomes part of the load's one warning.
+    """
     mim = el.find("mimic")
     if mim is None:
-        return None
+        return None, None
+    if jtype not in _MOVING:
+        return None, f"a {jtype} joint with <mimic>, read as {jtype} (the mimic is ignored)"
     master = mim.get("joint")
     if not master:
         raise URDFError(f"{src}: {where}: <mimic> needs a joint attribute.")
-    if jtype not in _MOVING:
-        raise URDFError(f"{src}: {where}: only revolute, continuous and prismatic joints can mimic; "
-                        f"got type {jtype!r}.")
     mult = float(_numbers(mim, "multiplier", 1, (1.0,), src, where)[0])
     offset = float(_numbers(mim, "offset", 1, (0.0,), src, where)[0])
-    return master, mult, offset
+    return (master, mult, offset), None
 
 
 def _read_tree(root, src, maybe_xacro=True) -> Tree:
@@ -311,9 +316,11 @@ def _read_tree(root, src, maybe_xacro=True) -> Tree:
     for name, j in list(joints.items()):
         if j.mimic is not None and j.broken is None and (j.mimic[0] not in joints
                                                          or joints[j.mimic[0]].type not in _MOVING):
-            joints[name] = dataclasses.replace(j, broken=URDFError(
-                f"{src}: joint {name!r}: mimic joint {j.mimic[0]!r} is not a revolute, continuous or prismatic "
-                "joint of this file."))
+            # Pinocchio's reading (and what the PSYONIC hand files need): the joint moves on its own
+            what = "does not exist" if j.mimic[0] not in joints else f"is a {joints[j.mimic[0]].type} joint"
+            joints[name] = dataclasses.replace(j, mimic=None)
+            notes[f"joint {name!r}"] = (f"joint {name!r}: mimic joint {j.mimic[0]!r} {what}, "
+                                        f"read as an independent joint")
     for j in joints.values():
         if j.child in link_problems:
             continue

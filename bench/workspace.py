@@ -4,7 +4,9 @@ Run: ``.venv/bin/python bench/workspace.py [fk] [dask] [puma] [panda] [paper]`` 
 puma, which takes minutes). Prints Markdown tables of medians over repeats, with the load average.
 
 - fk: `reachability` (counts only, and with manipulability) against plain batched `robot.fk` on
-  the same number of configurations, in this process (Numba's threads) and on the process pool.
+  the same number of configurations: the default (threads of this process), one chunk after the
+  other (workers=1) and the process pool (workers=2). Goals (issue 21): the default call (with
+  manipulability) >= 0.3x, counts only >= 0.7x the FK throughput.
 - dask: the same map on a `LocalCluster` of 1 and of 2 worker processes (cluster start and the
   workers' first, compiling run excluded).
 - puma: the Zacharias-size capability map of the Puma 560 (5 cm voxels, 200 directions x 12 rolls),
@@ -63,20 +65,26 @@ def bench_fk(repeat: int) -> None:
     t_fk = _median(plain, repeat)
     run: dict[str, Any] = {"voxel": 0.05, "chunk": block, "progress": False}
     workspace.reachability(puma, 2**16, 0.05, manipulability=False, workers=1, progress=False)  # warm-up
-    t_in = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=1, **run), repeat)
+    workspace.reachability(puma, 2**16, 0.05, workers=1, progress=False)
+    t_in = _median(lambda: workspace.reachability(puma, n, manipulability=False, **run), repeat)
+    t_one = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=1, **run), repeat)
     t_pool = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=2, **run), repeat)
     nd = n // 4
-    t_dir = _median(lambda: workspace.reachability(puma, nd, manipulability=False, directions=200, workers=2,
-                                                   **run), repeat)
-    m = 2**20
-    t_man = _median(lambda: workspace.reachability(puma, m, 0.05, chunk=2**18, workers=2, progress=False), repeat)
+    t_dir = _median(lambda: workspace.reachability(puma, nd, manipulability=False, directions=200, **run), repeat)
+    m = n // 4
+    t_man = _median(lambda: workspace.reachability(puma, m, 0.05, progress=False), repeat)
+    t_man_pool = _median(lambda: workspace.reachability(puma, m, 0.05, workers=2, progress=False), repeat)
     per = t_fk / n
     rows = [["plain batched robot.fk (4 calls of 2**22)", n, t_fk, n / t_fk / 1e6, 1.0],
-            ["reachability, counts, in-process (Numba threads)", n, t_in, n / t_in / 1e6, per * n / t_in],
+            ["reachability, counts (default: threads of this process)", n, t_in, n / t_in / 1e6, per * n / t_in],
+            ["reachability, counts, workers=1 (chunks in turn, FK threads)", n, t_one, n / t_one / 1e6,
+             per * n / t_one],
             ["reachability, counts, pool of 2 processes (start-up included)", n, t_pool, n / t_pool / 1e6,
              per * n / t_pool],
-            ["reachability, counts + 200 direction bins, pool of 2", nd, t_dir, nd / t_dir / 1e6, per * nd / t_dir],
-            ["reachability + manipulability_max, pool of 2", m, t_man, m / t_man / 1e6, per * m / t_man]]
+            ["reachability, counts + 200 direction bins (default)", nd, t_dir, nd / t_dir / 1e6, per * nd / t_dir],
+            ["reachability + manipulability_max (the default call)", m, t_man, m / t_man / 1e6, per * m / t_man],
+            ["reachability + manipulability_max, pool of 2", m, t_man_pool, m / t_man_pool / 1e6,
+             per * m / t_man_pool]]
     print_table(f"FK mode vs plain robot.fk, Puma 560, 5 cm voxels (median of {repeat}; load {_load()})",
                 ["what", "configurations", "time s", "M configs/s", "x robot.fk throughput"], rows)
 

@@ -133,6 +133,41 @@ def test_manipulability_and_condition(puma, lecture_arm, rng):
                                np.sqrt(np.linalg.det(np.swapaxes(J4, -1, -2) @ J4)), rtol=1e-9)
 
 
+def _svd_manipulability(robot, q, mask=None):
+    J = robot.jacobian(q)                  # the IK kernels' Jacobian, its own code path
+    if mask is not None:
+        J = J[..., np.asarray(mask, dtype=bool), :]
+    return np.prod(np.linalg.svd(J, compute_uv=False), axis=-1)
+
+
+def _qs(robot, rng):
+    """Random q within the limits (unlimited: [-2.5, 2.5]), then singular ones: one joint at a time at 0
+    (aligned wrist axes, a stretched elbow) and q = 0, clipped to the limits."""
+    lo, hi = np.maximum(robot.qlim[:, 0], -2.5), np.minimum(robot.qlim[:, 1], 2.5)
+    q = rng.uniform(lo, hi, size=(230, robot.n))
+    for j in range(robot.n):
+        q[200 + j:230:robot.n, j] = 0.0
+    return np.clip(np.concatenate([q, np.zeros((1, robot.n))]), lo, hi)
+
+
+@pytest.mark.parametrize("name", ["puma560", "panda", "lecture_arm", "ur5", "stanford", "scara", "random",
+                                  "coupled"])
+@pytest.mark.parametrize("mask", [None, [1, 1, 1, 0, 0, 0], [0, 0, 1, 1, 1, 1]])
+def test_one_pass_manipulability_equals_the_svd_formula(rng, name, mask):
+    robot = (random_robot(rng, "standard") if name == "random" else coupled_robot(rng) if name == "coupled"
+             else getattr(models, name)())
+    q = _qs(robot, rng)
+    want = _svd_manipulability(robot, q, mask)
+    scale = max(float(np.max(want)), 1.0)          # an always-singular task (SCARA: z and tilts) has max 0
+    for backend in ("numba", "numpy"):
+        T, w = _jacobian.fk_manipulability(robot.chain, q, mask, backend=backend)
+        np.testing.assert_allclose(w, want, rtol=1e-9, atol=1e-13 * scale)
+        np.testing.assert_allclose(T, robot.fk(q), atol=1e-12)
+    np.testing.assert_allclose(robot.manipulability(q, mask=mask), want, rtol=1e-9, atol=1e-13 * scale)
+    np.testing.assert_allclose(robot.manipulability(q[0], mask=mask), want[0], rtol=1e-9, atol=1e-13 * scale)
+    assert robot.manipulability(q.reshape(-1, 1, robot.n)).shape == (len(q), 1)
+
+
 def test_singularities(puma):
     # Puma 560 wrist singularity: q5 = 0 aligns axes 4 and 6
     q = np.array([0.3, 0.5, -0.4, 0.7, 0.0, 0.2])

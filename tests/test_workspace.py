@@ -83,13 +83,13 @@ def test_map_equals_a_histogram_of_the_documented_samples():
     hist, _ = np.histogramdd(T[:, :3, 3], bins=edges)
     np.testing.assert_array_equal(m.counts, hist.astype(np.int64))
     ijk = m.index_of(T[:, :3, 3])
-    w = puma.manipulability(q)
+    w = np.prod(np.linalg.svd(puma.jacobian(q), compute_uv=False), axis=-1)   # the SVD, not the map's QR pass
     flat = np.ravel_multi_index(ijk.T, m.shape)
     order = np.lexsort((w, flat))                      # by voxel, then value: the last of each run is the max
     last = np.r_[np.flatnonzero(np.diff(flat[order])), len(order) - 1]
     best = np.full(m.shape, -np.inf).reshape(-1)
     best[flat[order][last]] = w[order][last]
-    np.testing.assert_array_equal(m.manipulability_max.reshape(-1), best)
+    np.testing.assert_allclose(m.manipulability_max.reshape(-1), best, rtol=1e-12, atol=1e-15)
     # direction bins: the tool z axis nearest to each Fibonacci direction
     dirs = workspace.fibonacci_sphere(12)
     k = np.argmax(T[:, :3, 2] @ dirs.T, axis=-1)

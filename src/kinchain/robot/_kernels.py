@@ -46,6 +46,10 @@ Kernels (compiled calls): ``walk(P, q, out)`` (the chain product for one q;
 ``fk_one(P, q, out)`` (out (4, 4)), ``fk_all_one(P, q, out)``,
 ``fk_batch(P, Q, out)`` (Q (N, n), out (N, F, 4, 4); ``robot/fk.py`` runs it on
 row blocks in threads, ``_jit.run_split``); each returns the status bits over all rows.
+``fk_manip_batch(P, Q, rows, out, w)``: the tool pose and Yoshikawa's
+manipulability of each row in one walk (the Jacobian's columns from the axes
+and origins met on the way, then the product of the diagonal of a Householder
+QR; ``robot/jacobian.py`` `fk_manipulability`).
 """
 
 from __future__ import annotations
@@ -238,9 +242,124 @@ def fk_batch(P, Q, out):
     return (1 if nan else 0) | (2 if lim else 0)
 
 
+def qr_abs_det(A, r, c):
+    """Product of |R_jj| of the Householder QR of A[:r, :c] (r >= c), A overwritten: sqrt(det(A^T A)).
+
+    Backward stable (unlike a Cholesky of A^T A, whose Gram matrix squares the condition):
+    near a singularity the result is off by about eps * |A|, as the product of the SVD's values.
+    """
+    prod = 1.0
+    for j in range(c):
+        s = 0.0
+        for i in range(j, r):
+            s += A[i, j] * A[i, j]
+        norm = math.sqrt(s)
+        if norm == 0.0:
+            return 0.0
+        prod *= norm
+        ajj = A[j, j]
+        alpha = -norm if ajj >= 0.0 else norm
+        A[j, j] = ajj - alpha                 # v = A[j:, j]: the reflector I - 2 v v^T / (v^T v)
+        vv = 2.0 * (s - ajj * alpha)          # v^T v = (ajj - alpha)^2 + s - ajj^2 > 0
+        for col in range(j + 1, c):
+            d = 0.0
+            for i in range(j, r):
+                d += A[i, j] * A[i, col]
+            f = 2.0 * d / vv
+            for i in range(j, r):
+                A[i, col] -= f * A[i, j]
+    return prod
+
+
+def lu_abs_det(A, c):
+    """|det(A[:c, :c])| by Gaussian elimination with partial pivoting, A overwritten (half a QR's work)."""
+    det = 1.0
+    for j in range(c):
+        p, big = j, abs(A[j, j])
+        for i in range(j + 1, c):
+            if abs(A[i, j]) > big:
+                p, big = i, abs(A[i, j])
+        if big == 0.0:
+            return 0.0
+        det *= big
+        if p != j:
+            for col in range(j, c):
+                A[j, col], A[p, col] = A[p, col], A[j, col]
+        inv = 1.0 / A[j, j]
+        for i in range(j + 1, c):
+            f = A[i, j] * inv
+            if f != 0.0:
+                for col in range(j + 1, c):
+                    A[i, col] -= f * A[j, col]
+    return det
+
+
+def fk_manip_row(P, q, rows, out, Z, A):
+    """Tool pose of q into out (4, 4); returns the manipulability over the task `rows` (indices into 0..5).
+
+    Z (m, 6) gets each motion's axis and origin (base frame) during the walk, then its Jacobian column;
+    A (>= max(n, k), >= max(n, k)) is the QR work matrix.
+    """
+    m, n, k = int(P[0]), int(P[1]), len(rows)
+    T = load12(P, 5)
+    for i in range(m):
+        o = HEADER + REC * i
+        kind = int(P[o])
+        T = fixed_right(P, o + 5, kind & 2, kind & 16, T)
+        ax, ay, az = P[o + 2], P[o + 3], P[o + 4]
+        Z[i, 0] = T[0] * ax + T[1] * ay + T[2] * az
+        Z[i, 1] = T[4] * ax + T[5] * ay + T[6] * az
+        Z[i, 2] = T[8] * ax + T[9] * ay + T[10] * az
+        Z[i, 3], Z[i, 4], Z[i, 5] = T[3], T[7], T[11]
+        T = motion_right(P, o, kind, joint_value(P, q, i), T)
+        T = fixed_right(P, o + 17, kind & 4, kind & 32, T)
+    T = fixed_right(P, 17, int(P[2]) & 4, 0, T)
+    write44(T, out)
+    for i in range(m):                       # column i: [z x (p - o), z] (revolute) or [z, 0] (prismatic)
+        zx, zy, zz = Z[i, 0], Z[i, 1], Z[i, 2]
+        if int(P[HEADER + REC * i]) & 1:
+            Z[i, 3], Z[i, 4], Z[i, 5] = 0.0, 0.0, 0.0
+        else:
+            dx, dy, dz = T[3] - Z[i, 3], T[7] - Z[i, 4], T[11] - Z[i, 5]
+            Z[i, 3], Z[i, 4], Z[i, 5] = zx, zy, zz
+            Z[i, 0], Z[i, 1], Z[i, 2] = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
+    coupled = int(P[2]) & 1
+    co = int(P[3])
+    for j in range(n):                       # A = J_rows^T (n x k) when k <= n, else J_rows (k x n)
+        for a in range(k):
+            r = rows[a]
+            if coupled:
+                v = 0.0
+                for i in range(m):
+                    v += Z[i, r] * P[co + i * n + j]
+            else:
+                v = Z[j, r]
+            if k <= n:
+                A[j, a] = v
+            else:
+                A[a, j] = v
+    if k == n:                               # square: sqrt(det(J J^T)) = |det J|
+        return lu_abs_det(A, n)
+    if k < n:
+        return qr_abs_det(A, n, k)
+    return qr_abs_det(A, k, n)
+
+
+def fk_manip_batch(P, Q, rows, out, w):
+    """Rows Q (N, n): tool poses into out (N, 4, 4), manipulability over the task `rows` into w (N,)."""
+    m, n = int(P[0]), int(P[1])
+    s = max(n, len(rows))
+    Z = np.empty((m, 6))
+    A = np.empty((s, s))
+    for r in range(Q.shape[0]):
+        w[r] = fk_manip_row(P, Q[r], rows, out[r], Z, A)
+    return 0
+
+
 _INLINE = ("load12", "compose", "dh_right", "rotz_right", "shift_right", "axis_rotation", "joint_value",
            "write44", "check_q", "fixed_right", "motion_right")
-_CALLED = ("walk", "fk_one", "fk_all_one", "fk_batch")
+_CALLED = ("walk", "fk_one", "fk_all_one", "fk_batch", "fk_manip_batch")
+_INTERNAL = ("qr_abs_det", "lu_abs_det", "fk_manip_row")
 _state = {"loaded": None}
 
 
@@ -254,7 +373,7 @@ def load():
         return _state["loaded"] or None
     from ._jit import jit_into
 
-    if not jit_into(globals(), inline=_INLINE, plain=_CALLED):
+    if not jit_into(globals(), inline=_INLINE, plain=_CALLED, internal=_INTERNAL):
         _state["loaded"] = False
         return None
     import sys

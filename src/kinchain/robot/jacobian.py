@@ -12,7 +12,10 @@ one ``[z_i, 0]``. With a `coupling` matrix C (mimic joints) the Jacobian with
 respect to the independent variables is ``J_motions @ C``.
 
 The compiled kernel (``_ik_kernels``, numba) is used when numba is installed;
-the NumPy path gives the same numbers and is the fallback.
+the NumPy path gives the same numbers and is the fallback. `fk_manipulability`
+(``robot.manipulability``, workspace maps) runs the FK kernels' one-pass
+``fk_manip_batch`` instead: pose, Jacobian columns and the QR's diagonal per
+configuration at about twice the cost of FK, against 30-50x for an SVD per sample.
 """
 
 from __future__ import annotations
@@ -21,10 +24,11 @@ import weakref
 
 import numpy as np
 
+from . import fk as _fk
 from ._jit import run_split
 from .chain import Chain, joint_motion
 
-__all__ = ["jacobian", "fk_jacobian_numpy", "singular_values", "manipulability", "condition",
+__all__ = ["jacobian", "fk_jacobian_numpy", "fk_manipulability", "singular_values", "manipulability", "condition",
            "is_singular", "packed"]
 
 _PACKED: "weakref.WeakKeyDictionary[Chain, np.ndarray]" = weakref.WeakKeyDictionary()
@@ -111,6 +115,42 @@ def fk_jacobian_numpy(chain: Chain, q: np.ndarray):
     if chain.coupling is not None:
         J = J @ chain.coupling
     return T, J
+
+
+def fk_manipulability(chain: Chain, q: np.ndarray, mask=None, *,
+                      backend: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """(T_base_tool (..., 4, 4), manipulability (...)) for validated q (..., n), in one pass per configuration.
+
+    `mask` (6 bools or None: every row) selects the task rows as in `manipulability`. With the
+    FK kernels loaded (the rules of `robot/fk.py`: big batches, Numba already imported) each
+    configuration is one compiled walk that also collects the Jacobian's columns and
+    multiplies the diagonal of their Householder QR; otherwise NumPy (`fk_jacobian_numpy`
+    and the SVD). Both give the product of the singular values.
+
+    Examples
+    --------
+    >>> from kinchain import models
+    >>> T, w = fk_manipulability(models.planar(2).chain, np.array([[0.0, np.pi / 2], [0.0, 0.0]]),
+    ...                          [1, 1, 0, 0, 0, 0])
+    >>> T[:, :2, 3].round(12) + 0.0, w.round(12) + 0.0                  # a1 a2 |sin q2| in the plane
+    (array([[1., 1.],
+           [2., 0.]]), array([1., 0.]))
+    """
+    rows = np.arange(6) if mask is None else np.flatnonzero(np.asarray(mask, dtype=bool))
+    lead = q.shape[:-1]
+    size = int(np.prod(lead, dtype=np.int64))
+    K = _fk._pick(size, backend)
+    if K is None:
+        T, J = fk_jacobian_numpy(chain, q)
+        return T, manipulability(J, None if mask is None else np.asarray(mask, dtype=bool))
+    Q = np.ascontiguousarray(q.reshape(size, q.shape[-1]), dtype=np.float64)
+    if not Q.flags.writeable:  # one compiled signature: C-contiguous, writeable float64
+        Q = Q.copy()
+    P = _fk.pack(chain)
+    out, w = np.empty((size, 4, 4)), np.empty(size)
+    run_split(lambda a, b: K.fk_manip_batch(P, Q[a:b], rows, out[a:b], w[a:b]), size,
+              _fk.PARALLEL_MIN_BATCH // 2)
+    return out.reshape(lead + (4, 4)), w.reshape(lead)
 
 
 def _jacobian_numpy(chain: Chain, q: np.ndarray, tool: bool) -> np.ndarray:

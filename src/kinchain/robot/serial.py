@@ -465,7 +465,7 @@ class SerialRobot:
         >>> arm.manipulability([[0.3, np.pi / 2], [0.3, np.pi / 6]], mask=[1, 1, 0, 0, 0, 0]).round(12)
         array([1. , 0.5])
         """
-        return _jacobian.manipulability(self.jacobian(q, degrees=degrees), _task_rows(mask))
+        return _jacobian.fk_manipulability(self._chain, self._q(q, degrees), _task_rows(mask))[1]
 
     def condition(self, q: ArrayLike, *, degrees: bool = False, mask: ArrayLike | None = None) -> np.ndarray:
         """Condition number of J (largest / smallest singular value; inf when singular), (...).

@@ -142,12 +142,15 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     progress : bool, optional
         tqdm bar; None shows one on a terminal for >= 10**6 samples.
     manipulability : bool, default True
-        Keep the largest `robot.manipulability(q)` per voxel (its SVD costs
-        30 to 50 times the FK; False leaves `manipulability_max` NaN).
+        Keep the largest `robot.manipulability(q)` per voxel (computed in the
+        same compiled pass as the pose: about half the FK throughput; False
+        leaves `manipulability_max` NaN).
     workers : int, optional
-        Local processes; 1 runs in this process. Default: every core, but this
-        process for counts only (no manipulability, no directions), where
-        Numba's FK threads already use every core.
+        None (default): the chunks run on threads of this process, one per
+        core, over the compiled ``nogil`` kernels; no second process starts,
+        so a script needs no ``if __name__ == "__main__":`` guard. 1: one
+        chunk after the other in this process. N > 1: a pool of N spawned
+        processes (then the calling script needs that guard).
     path : str or path-like, optional
         Output .npz, also written during the run (every 30 s) with the chunks done so far.
     resume : bool
@@ -185,8 +188,6 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     arrays: dict[str, Any] = {"counts": np.zeros(grid.shape, np.int64),
               "manipulability_max": np.full(grid.shape, -np.inf if manipulability else np.nan),
               "direction_counts": np.zeros(grid.shape + (k,), np.int64) if k else None}
-    if workers is None and not manipulability and not k:
-        workers = 1     # FK and binning only: Numba's FK threads already use every core, a pool only adds start-up
     run = _Run(WorkspaceMap, robot, params, task.nchunks, arrays, path, resume)
     counts, mmax, dcounts = arrays["counts"].reshape(-1), arrays["manipulability_max"].reshape(-1), None
     if k:

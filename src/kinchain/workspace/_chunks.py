@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import so3
+from ..robot.jacobian import fk_manipulability
 
 # samples per inner FK block: bounds the memory of a chunk whatever its size
 _BLOCK = 1 << 16
@@ -211,11 +212,14 @@ def reach_chunk(i: int, task: ReachTask, robot, single_thread: bool = False) -> 
         rng.random(out=q)          # in place, the same numbers as rng.uniform(q_lo, q_hi)
         q *= span
         q += task.q_lo
-        T = robot.fk(q)
+        if mmax is None:
+            T = robot.fk(q)
+        else:              # pose and manipulability in one compiled pass (q is within the limits)
+            T, w = fk_manipulability(robot.chain, q)
         flat, inside = grid.flat_index(T[:, :3, 3])
         counts += np.bincount(flat, minlength=grid.size)
         if mmax is not None:
-            np.maximum.at(mmax, flat, robot.manipulability(q[inside]))
+            np.maximum.at(mmax, flat, w[inside])
         if task.directions is not None:
             k = np.argmax(T[inside, :3, 2] @ task.directions.T, axis=-1)
             dkeys.append(flat * len(task.directions) + k)

@@ -1,4 +1,4 @@
-"""Who calls the chunk functions: this process, a local process pool, or Dask.
+"""Who calls the chunk functions: threads of this process (the default), a local process pool, or Dask.
 
 The engines differ only in who calls ``fn(i, task, robot)``; each result is
 handed to ``collect(i, result)`` as it arrives (in any order: the reductions
@@ -18,9 +18,9 @@ from concurrent.futures.process import BrokenProcessPool
 
 _DASK_EXTRA = 'this needs dask.distributed, which is not installed: pip install "kinchain[dask]".'
 
-_BROKEN = ("a local worker process died. Scripts that run maps on several processes (workers > 1, the "
-           "default) must guard their top level with `if __name__ == \"__main__\":` (Python's spawn start "
-           "method runs the main module again in every worker); or pass workers=1.")
+_BROKEN = ("a local worker process died. Scripts that run maps on several processes (workers > 1) must "
+           "guard their top level with `if __name__ == \"__main__\":` (Python's spawn start method runs the "
+           "main module again in every worker); or leave `workers` at its default (threads in this process).")
 
 # per pool worker: the robot and the task, unpickled once by the initializer
 _WORKER: dict = {}
@@ -71,7 +71,9 @@ def _done(collect, bar, task, i, result) -> None:
 
 
 def _run_local(fn, task, robot, todo, collect, workers, bar) -> None:
-    workers = os.cpu_count() or 1 if workers is None else workers
+    if workers is None:
+        _run_threads(fn, task, robot, todo, collect, bar)
+        return
     if workers <= 1 or len(todo) <= 1:
         for i in todo:               # in this process: Numba's own threads, no start-up cost
             _done(collect, bar, task, i, fn(i, task, robot))
@@ -92,6 +94,37 @@ def _run_local(fn, task, robot, todo, collect, workers, bar) -> None:
             for fut in futures:
                 fut.cancel()
             raise
+
+
+def _run_threads(fn, task, robot, todo, collect, bar) -> None:
+    """The default: chunks on a thread pool of this process, one thread per core.
+
+    The kernels a chunk spends its time in (FK, closed-form and numerical IK) are compiled
+    ``nogil``, so threads run them side by side; a kernel that splits its own batch over the
+    cores (FK, numerical IK) only shares the same cores. No second Python process starts, so a
+    script needs no ``if __name__ == "__main__":`` guard and nothing is pickled. Results are
+    reduced in this thread, in completion order (the reductions are order-independent).
+    """
+    from ..robot._jit import threads
+
+    nthreads = min(threads(), len(todo))
+    if nthreads <= 1:
+        for i in todo:
+            _done(collect, bar, task, i, fn(i, task, robot))
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor(max_workers=nthreads, thread_name_prefix="kinchain-map")
+    futures = {pool.submit(fn, i, task, robot): i for i in todo}
+    try:
+        for fut in as_completed(futures):
+            _done(collect, bar, task, futures[fut], fut.result())
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def connect(client, connect_timeout: float = 10.0):

@@ -64,16 +64,16 @@ def bench_fk(repeat: int) -> None:
 
     t_fk = _median(plain, repeat)
     run: dict[str, Any] = {"voxel": 0.05, "chunk": block, "progress": False}
-    workspace.reachability(puma, 2**16, 0.05, manipulability=False, workers=1, progress=False)  # warm-up
-    workspace.reachability(puma, 2**16, 0.05, workers=1, progress=False)
+    workspace.reachability(puma, 2**16, voxel=0.05, manipulability=False, workers=1, progress=False)  # warm-up
+    workspace.reachability(puma, 2**16, voxel=0.05, workers=1, progress=False)
     t_in = _median(lambda: workspace.reachability(puma, n, manipulability=False, **run), repeat)
     t_one = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=1, **run), repeat)
     t_pool = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=2, **run), repeat)
     nd = n // 4
     t_dir = _median(lambda: workspace.reachability(puma, nd, manipulability=False, directions=200, **run), repeat)
     m = n // 4
-    t_man = _median(lambda: workspace.reachability(puma, m, 0.05, progress=False), repeat)
-    t_man_pool = _median(lambda: workspace.reachability(puma, m, 0.05, workers=2, progress=False), repeat)
+    t_man = _median(lambda: workspace.reachability(puma, m, voxel=0.05, progress=False), repeat)
+    t_man_pool = _median(lambda: workspace.reachability(puma, m, voxel=0.05, workers=2, progress=False), repeat)
     per = t_fk / n
     rows = [["plain batched robot.fk (4 calls of 2**22)", n, t_fk, n / t_fk / 1e6, 1.0],
             ["reachability, counts (default: threads of this process)", n, t_in, n / t_in / 1e6, per * n / t_in],
@@ -90,7 +90,7 @@ def bench_fk(repeat: int) -> None:
 
 
 def _dask_map(client, puma):
-    return workspace.capability(puma, 0.1, directions=40, rolls=6, envelope=2 * 10**5, chunk=24_000,
+    return workspace.capability(puma, voxel=0.1, directions=40, rolls=6, envelope=2 * 10**5, chunk=24_000,
                                 client=client, progress=False)
 
 
@@ -117,7 +117,7 @@ def bench_dask(repeat: int) -> None:
 def bench_puma(out: str) -> None:
     puma = models.puma560()
     t0 = time.perf_counter()
-    c = workspace.capability(puma, 0.05, directions=200, rolls=12, envelope=4 * 10**6, path=out,
+    c = workspace.capability(puma, voxel=0.05, directions=200, rolls=12, envelope=4 * 10**6, path=out,
                              progress=sys.stderr.isatty())
     t = time.perf_counter() - t0
     RATES["puma"] = c.ik_tried / t / (os.cpu_count() or 1)
@@ -133,11 +133,11 @@ def bench_puma(out: str) -> None:
 def bench_panda(voxel: float, directions: int, rolls: int) -> None:
     panda = models.panda()
     t0 = time.perf_counter()
-    c = workspace.capability(panda, voxel, directions=directions, rolls=rolls, envelope=10**6, progress=False)
+    c = workspace.capability(panda, voxel=voxel, directions=directions, rolls=rolls, envelope=10**6, progress=False)
     t = time.perf_counter() - t0
     cores = os.cpu_count() or 1
     RATES["panda"] = c.ik_tried / t / cores
-    env = workspace.reachability(panda, 4 * 10**6, 0.05, manipulability=False, progress=False)
+    env = workspace.reachability(panda, 4 * 10**6, voxel=0.05, manipulability=False, progress=False)
     tried_5cm = int(workspace._dilate(env.reachable).sum())
     full = tried_5cm * 2400
     print_table(f"Panda capability map (default: 7R closed form, q7 swept over {c.params.get('free_samples')} values; "
@@ -156,7 +156,7 @@ def _cpu_rate(robot, method: str, voxels: int, options: tuple = (), directions: 
     """IK problems per CPU second on one core (process time, one Numba thread): insensitive to the load."""
     from kinchain.workspace import _chunks
 
-    env = workspace.reachability(robot, 10**6, 0.05, manipulability=False, workers=1, progress=False)
+    env = workspace.reachability(robot, 10**6, voxel=0.05, manipulability=False, workers=1, progress=False)
     tried = np.flatnonzero(workspace._dilate(env.reachable))
     pick = tried[np.linspace(0, len(tried) - 1, voxels).astype(int)]      # spread over the envelope
     grid = _chunks.Grid(env.origin, 0.05, env.shape)

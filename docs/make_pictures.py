@@ -101,8 +101,8 @@ def workspace_pictures() -> list[pathlib.Path]:
     from kinchain import models, plot, workspace
     puma = models.puma560()
     maps = {
-        "workspace_puma560_reach.png": (workspace.reachability(puma, 2 * 10**6, 0.05), "manipulability"),
-        "workspace_puma560_capability.png": (workspace.capability(puma, 0.1, directions=50, rolls=6), None),
+        "workspace_puma560_reach.png": (workspace.reachability(puma, 2 * 10**6, voxel=0.05), "manipulability"),
+        "workspace_puma560_capability.png": (workspace.capability(puma, voxel=0.1, directions=50, rolls=6), None),
     }
     out = []
     for name, (wmap, value) in maps.items():

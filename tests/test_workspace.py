@@ -29,7 +29,7 @@ def _square_radii(m):
 
 def test_planar_2r_reaches_exactly_the_annulus(arm2r):
     v = 0.1
-    m = workspace.reachability(arm2r, 200_000, v, bounds=[[-1.7, 1.7], [-1.7, 1.7], [-v / 2, v / 2]],
+    m = workspace.reachability(arm2r, 200_000, voxel=v, bounds=[[-1.7, 1.7], [-1.7, 1.7], [-v / 2, v / 2]],
                                manipulability=False, workers=1)
     assert m.shape == (34, 34, 1)
     assert int(m.counts.sum()) == 200_000          # every tool position fell in the box
@@ -45,7 +45,7 @@ def test_planar_2r_reaches_exactly_the_annulus(arm2r):
 def test_restricted_joint_range_leaves_its_sector_empty():
     arm = SerialRobot([Link(a=1.0, qlim=(0.0, np.pi / 2)), Link(a=0.5)], name="quarter")
     v = 0.1
-    m = workspace.reachability(arm, 200_000, v, bounds=[[-1.6, 1.6], [-1.6, 1.6], [-v / 2, v / 2]],
+    m = workspace.reachability(arm, 200_000, voxel=v, bounds=[[-1.6, 1.6], [-1.6, 1.6], [-v / 2, v / 2]],
                                manipulability=False, workers=1)
     c = m.centres()[:, :, 0, :2]
     # distance of each centre to the arc of elbow positions (radius 1, angles 0..pi/2)
@@ -67,7 +67,7 @@ def test_map_equals_a_histogram_of_the_documented_samples():
     """The seed contract (chunk i <- SeedSequence(seed).spawn(n)[i], blocks of 2**13 with directions) by hand."""
     puma = models.puma560()
     samples, chunk, seed, v = 50_000, 20_000, 7, 0.2
-    m = workspace.reachability(puma, samples, v, seed=seed, chunk=chunk, directions=12, workers=1)
+    m = workspace.reachability(puma, samples, voxel=v, seed=seed, chunk=chunk, directions=12, workers=1)
     nchunks = -(-samples // chunk)
     children = np.random.SeedSequence(seed).spawn(nchunks)
     lo, hi = puma.qlim[:, 0], puma.qlim[:, 1]
@@ -136,7 +136,7 @@ def _documented_poses(centre, directions, rolls):
 
 @pytest.fixture(scope="module")
 def puma_cmap():
-    return workspace.capability(models.puma560(), 0.25, directions=10, rolls=3, envelope=100_000, workers=1)
+    return workspace.capability(models.puma560(), voxel=0.25, directions=10, rolls=3, envelope=100_000, workers=1)
 
 
 def test_capability_index_agrees_with_direct_ik(puma_cmap, rng):
@@ -163,7 +163,7 @@ def test_capability_index_agrees_with_direct_ik(puma_cmap, rng):
 
 def test_numerical_ik_map_is_bounded_by_the_closed_form(puma_cmap):
     puma = models.puma560()
-    num = workspace.capability(puma, 0.25, directions=10, rolls=3, envelope=100_000, method="ik",
+    num = workspace.capability(puma, voxel=0.25, directions=10, rolls=3, envelope=100_000, method="ik",
                                ik_options={"restarts": 10, "method": "numeric"}, workers=1)
     assert num.method == "ik"
     np.testing.assert_array_equal(num.tried, puma_cmap.tried)
@@ -198,7 +198,7 @@ def se3_pose(rx, p):
 
 
 def test_save_load_round_trip_and_wrong_robot(tmp_path, arm2r):
-    m = workspace.reachability(arm2r, 20_000, 0.2, directions=4, workers=1)
+    m = workspace.reachability(arm2r, 20_000, voxel=0.2, directions=4, workers=1)
     path = m.save(tmp_path / "m.npz")
     back = workspace.WorkspaceMap.load(path, robot=arm2r)
     for name in ("origin", "counts", "manipulability_max", "direction_counts", "directions"):
@@ -275,14 +275,14 @@ def test_local_pool_gives_the_same_map(arm2r):
 def test_bad_input(arm2r, kwargs, match):
     args = {"samples": 1000, "voxel": 0.1, **kwargs}
     with pytest.raises(ValueError, match=match):
-        workspace.reachability(arm2r, args.pop("samples"), args.pop("voxel"), **args)
+        workspace.reachability(arm2r, args.pop("samples"), voxel=args.pop("voxel"), **args)
 
 
 def test_unlimited_prismatic_joint_needs_bounds():
     slider = SerialRobot([Link(a=0.0, joint="prismatic", name="slide"), Link(a=0.5)], name="slider")
     with pytest.raises(ValueError, match="prismatic joint\\(s\\) slide of slider have no \\(finite\\) qlim"):
-        workspace.reachability(slider, 1000, 0.1)
-    m = workspace.reachability(slider, 20_000, 0.1, bounds=[[-1, 1], [-1, 1], [-1, 1]], manipulability=False,
+        workspace.reachability(slider, 1000, voxel=0.1)
+    m = workspace.reachability(slider, 20_000, voxel=0.1, bounds=[[-1, 1], [-1, 1], [-1, 1]], manipulability=False,
                                workers=1)
     assert m.counts.sum() > 0
     # the slide moves the arm along z (d): positions inside the box on every z layer
@@ -292,11 +292,11 @@ def test_unlimited_prismatic_joint_needs_bounds():
 def test_capability_bad_input():
     puma = models.puma560()
     with pytest.raises(ValueError, match="`rolls` must be an int >= 1"):
-        workspace.capability(puma, 0.2, rolls=0)
+        workspace.capability(puma, voxel=0.2, rolls=0)
     with pytest.raises(ValueError, match="`method` must be 'ik_all' or 'ik'"):
-        workspace.capability(puma, 0.2, method="jacobian")
+        workspace.capability(puma, voxel=0.2, method="jacobian")
     with pytest.raises(ValueError, match="`ik_options` may not set rng"):
-        workspace.capability(puma, 0.2, method="ik", ik_options={"rng": 1})
+        workspace.capability(puma, voxel=0.2, method="ik", ik_options={"rng": 1})
 
 
 def test_memory_is_bounded_by_the_chunk_not_the_samples(arm2r):
@@ -304,7 +304,7 @@ def test_memory_is_bounded_by_the_chunk_not_the_samples(arm2r):
 
     def peak(samples):
         tracemalloc.start()
-        workspace.reachability(arm2r, samples, 0.1, chunk=2**16, manipulability=False, workers=1)
+        workspace.reachability(arm2r, samples, voxel=0.1, chunk=2**16, manipulability=False, workers=1)
         _, top = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         return top
@@ -320,7 +320,7 @@ def test_plot_slice_shows_the_map_layer(arm2r):
 
     from kinchain import plot
 
-    m = workspace.reachability(arm2r, 20_000, 0.2, manipulability=False, workers=1)
+    m = workspace.reachability(arm2r, 20_000, voxel=0.2, manipulability=False, workers=1)
     ax = plot.workspace(m, z=0.0)
     k = int(m.index_of([0.0, 0.0, 0.0])[2])
     shown = np.ma.filled(ax.images[0].get_array(), np.nan)
@@ -341,7 +341,7 @@ def test_seven_joint_capability_sweeps_the_free_joint(rng):
     """Panda: method 'ik_all' holds q7 at `free_samples` values; the map equals that sweep done by hand,
     every accepted pose has an FK-verified in-limit solution, and numerical IK agrees on nearly every pose."""
     panda = models.panda()
-    c = workspace.capability(panda, 0.3, directions=8, rolls=2, envelope=20_000, free_samples=12, workers=1)
+    c = workspace.capability(panda, voxel=0.3, directions=8, rolls=2, envelope=20_000, free_samples=12, workers=1)
     assert c.method == "ik_all" and c.params["free_samples"] == 12
     free = np.linspace(*panda.qlim[6], 12)
     tried = np.argwhere(c.tried)

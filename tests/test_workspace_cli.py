@@ -21,7 +21,7 @@ def test_reachability_json_matches_the_written_map(tmp_path, capsys):
     assert s["reachable_voxels"] == int(m.reachable.sum())
     assert s["volume"] == pytest.approx(m.reachable.sum() * 0.25**3)
     # the same call from Python gives the same map
-    again = workspace.reachability(models.planar(2), 20000, 0.25, manipulability=False, workers=1)
+    again = workspace.reachability(models.planar(2), 20000, voxel=0.25, manipulability=False, workers=1)
     np.testing.assert_array_equal(again.counts, m.counts)
 
 
@@ -30,7 +30,7 @@ def test_capability_line_and_picture(tmp_path, capsys):
     assert main(["workspace", "puma560", "--capability", "--samples", "20000", "--voxel", "0.3",
                  "--directions", "6", "--rolls", "2", "--workers", "1", "--plot", str(png)]) == 0
     line = capsys.readouterr().out.strip()
-    c = workspace.capability(models.puma560(), 0.3, directions=6, rolls=2, envelope=20000, workers=1)
+    c = workspace.capability(models.puma560(), voxel=0.3, directions=6, rolls=2, envelope=20000, workers=1)
     assert line.startswith("puma560: reachable volume")
     assert f"solved {c.ik_solved:,} of {c.ik_tried:,} problems in {int(c.tried.sum())} voxels" in line
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -83,7 +83,7 @@ def test_unreachable_scheduler_fails_within_its_timeout(puma):
 
     def attempt():
         try:
-            workspace.reachability(puma, 1000, 0.1, client="tcp://127.0.0.1:9", connect_timeout=2.0)
+            workspace.reachability(puma, 1000, voxel=0.1, client="tcp://127.0.0.1:9", connect_timeout=2.0)
         except Exception as exc:   # noqa: BLE001 - checked below
             outcome["exc"] = exc
 
@@ -97,4 +97,4 @@ def test_unreachable_scheduler_fails_within_its_timeout(puma):
 
 def test_client_of_the_wrong_type(puma):
     with pytest.raises(TypeError, match="`client` must be a dask.distributed.Client, a scheduler address or None"):
-        workspace.reachability(puma, 1000, 0.1, client=8786)
+        workspace.reachability(puma, 1000, voxel=0.1, client=8786)

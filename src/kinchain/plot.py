@@ -711,7 +711,7 @@ def workspace(wmap, z: float | None = None, *, ax=None, kind: str = "slice", val
     >>> import matplotlib
     >>> matplotlib.use("Agg")
     >>> from kinchain import models, plot, workspace
-    >>> m = workspace.reachability(models.planar(2), 20_000, 0.25, manipulability=False, workers=1)
+    >>> m = workspace.reachability(models.planar(2), 20_000, voxel=0.25, manipulability=False, workers=1)
     >>> ax = plot.workspace(m, z=0.0)
     >>> ax.get_title()
     'planar2: samples per voxel at z = 0 m'

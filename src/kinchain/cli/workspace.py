@@ -38,7 +38,8 @@ def register(subparsers) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDR", default=None,
                        help="Dask scheduler address, e.g. tcp://10.0.0.1:8786 (extra `dask`)")
-    where.add_argument("--workers", type=int, default=None, help="local processes (default every core)")
+    where.add_argument("--workers", type=int, default=None,
+                       help="local processes (default: threads of this process, one per core)")
     p.add_argument("-o", "--output", metavar="MAP.npz", default=None,
                    help="write the map (also partial results during the run)")
     p.add_argument("--resume", action="store_true", help="continue the partial -o file of an interrupted run")
@@ -98,10 +99,11 @@ def _workspace(args) -> int:
     t0 = time.perf_counter()
     wmap: Any
     if args.capability:
-        wmap = workspace.capability(robot, args.voxel, directions=200 if args.directions is None else args.directions,
+        wmap = workspace.capability(robot, voxel=args.voxel,
+                                    directions=200 if args.directions is None else args.directions,
                                     rolls=args.rolls, envelope=args.samples, **common)
     else:
-        wmap = workspace.reachability(robot, args.samples, args.voxel, directions=args.directions or 0,
+        wmap = workspace.reachability(robot, args.samples, voxel=args.voxel, directions=args.directions or 0,
                                       manipulability=not args.no_manipulability, **common)
     summary = _summary(robot, wmap, time.perf_counter() - t0, args.capability)
     if args.plot:

@@ -13,12 +13,13 @@ See docs/workspace.md for the definitions, pictures, speed and cluster use.
 
 from __future__ import annotations
 
+import functools
 import json
 import numbers
 import os
 import time
 import warnings
-from typing import Any
+from typing import Any, Callable, TypeVar, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -110,7 +111,42 @@ class _Run:
         return result
 
 
-def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: ArrayLike | None = None,
+REMOVAL = "0.4.0"   # kinchain version that drops the positional `voxel` of the 0.2 signatures
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _voxel_keyword(before: tuple[str, ...]) -> Callable[[_F], _F]:
+    """Let the old positional `voxel` (after `before`) through with a DeprecationWarning naming `REMOVAL`.
+
+    `reachability(robot, samples, voxel)` and `capability(robot, voxel)` put their one common
+    parameter at different places; both now take it as a keyword (``voxel=``).
+    """
+    def wrap(fn: _F) -> _F:
+        name = fn.__name__
+        shown = ", ".join(("robot",) + before)
+
+        @functools.wraps(fn)
+        def call(robot, *args, **kwargs):
+            if len(args) > len(before):
+                if len(args) > len(before) + 1:
+                    raise TypeError(f"{name}() takes at most {len(before) + 2} positional arguments "
+                                    f"({shown}, voxel); got {len(args) + 1}.")
+                if "voxel" in kwargs:
+                    raise TypeError(f"{name}() got `voxel` both positionally and as a keyword.")
+                kwargs["voxel"] = args[-1]
+                args = args[:-1]
+                warnings.warn(f"{name}({shown}, voxel): pass `voxel` as a keyword ({name}({shown}, "
+                              f"voxel={kwargs['voxel']!r})); the positional form is deprecated and will be "
+                              f"removed in kinchain {REMOVAL}.", DeprecationWarning, stacklevel=2)
+            return fn(robot, *args, **kwargs)
+
+        return cast(_F, call)
+    return wrap
+
+
+@_voxel_keyword(("samples",))
+def reachability(robot, samples: int = 10**7, *, voxel: float = 0.05, bounds: ArrayLike | None = None,
                  seed: int = 0, directions: int = 0, chunk: int | None = None, client=None, progress=None,
                  manipulability: bool = True, workers: int | None = None, path=None,
                  resume: bool = False, connect_timeout: float = 10.0) -> WorkspaceMap:
@@ -124,7 +160,9 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
         joints: [-pi, pi]; an unlimited prismatic joint needs `bounds`).
         Memory is bounded by the chunk, never by `samples`.
     voxel : float
-        Voxel edge (model unit).
+        Voxel edge (model unit), keyword-only as in `capability` (the 0.2
+        positional form ``reachability(robot, samples, voxel)`` still works
+        with a DeprecationWarning until kinchain 0.4.0).
     bounds : array_like, shape (3, 2), optional
         ``[[xmin, xmax], [ymin, ymax], [zmin, zmax]]`` in the base frame,
         rounded up to whole voxels from the lower corner. None: a cube around
@@ -166,7 +204,7 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     --------
     >>> from kinchain import models, workspace
     >>> arm = models.planar(2, lengths=[1.0, 0.5])
-    >>> m = workspace.reachability(arm, 20_000, 0.25, manipulability=False, workers=1)
+    >>> m = workspace.reachability(arm, 20_000, voxel=0.25, manipulability=False, workers=1)
     >>> m.shape, bool(m.reachable[m.index_of([1.2, 0.0, 0.0])[0], m.index_of([1.2, 0.0, 0.0])[1], 6])
     ((13, 13, 13), True)
     >>> int(m.counts.sum())
@@ -252,7 +290,8 @@ def _free_values(robot, method, count):
     return tuple(np.linspace(lo, hi, count).tolist())
 
 
-def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int = 12,
+@_voxel_keyword(())
+def capability(robot, *, voxel: float = 0.05, directions: int = 200, rolls: int = 12,
                bounds: ArrayLike | None = None, seed: int = 0, client=None, progress=None, chunk: int | None = None,
                envelope: int = 10**6, method: str | None = None, ik_options: dict | None = None,
                workers: int | None = None, path=None, resume: bool = False,
@@ -275,7 +314,9 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     ----------
     robot : SerialRobot
     voxel : float
-        Voxel edge (model unit).
+        Voxel edge (model unit), keyword-only as in `reachability` (the 0.2
+        positional form ``capability(robot, voxel)`` still works with a
+        DeprecationWarning until kinchain 0.4.0).
     directions, rolls : int
         K tool z axes per voxel, rotations about each.
     bounds, seed, client, progress, workers, path, resume, connect_timeout
@@ -304,7 +345,7 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     Examples
     --------
     >>> from kinchain import models, workspace
-    >>> c = workspace.capability(models.puma560(), 0.3, directions=8, rolls=2, envelope=20_000, workers=1)
+    >>> c = workspace.capability(models.puma560(), voxel=0.3, directions=8, rolls=2, envelope=20_000, workers=1)
     >>> c.method, c.index.shape, bool(0.0 <= c.index.min() and c.index.max() <= 1.0)
     ('ik_all', (7, 7, 7), True)
     >>> c.ik_tried == int(c.tried.sum()) * 16, c.ik_solved == int(c.solved.sum())
@@ -330,7 +371,7 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     if client is not None:
         client, own = _engine.connect(client, connect_timeout)
     try:
-        env = reachability(robot, envelope, voxel, bounds=b, seed=seed, manipulability=False, client=client,
+        env = reachability(robot, envelope, voxel=voxel, bounds=b, seed=seed, manipulability=False, client=client,
                            workers=workers, progress=False)
         tried = _dilate(env.reachable)
         grid = _chunks.Grid(env.origin, voxel, env.shape)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import so3
+from ..robot.fk import use_numba
 from ..robot.jacobian import fk_manipulability
 
 # samples per inner FK block: bounds the memory of a chunk whatever its size
@@ -199,6 +200,7 @@ def reach_chunk(i: int, task: ReachTask, robot, single_thread: bool = False) -> 
     """Counts (and maxima) of chunk i, sparse: flat voxel indices with their values."""
     if single_thread:
         one_thread()
+    use_numba()        # the compiled FK in every process (where installed): the same numbers on every engine
     rng = chunk_rng(task.seed, i)
     grid, n_total = task.grid, task.size(i)
     counts = np.zeros(grid.size, np.int64)

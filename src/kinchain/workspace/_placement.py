@@ -84,7 +84,7 @@ def base_placement(cmap, targets: ArrayLike, *, x: ArrayLike, y: ArrayLike, yaw:
     --------
     >>> from kinchain import models, se3, workspace
     >>> puma = models.puma560()
-    >>> cmap = workspace.capability(puma, 0.15, directions=20, rolls=4, envelope=50_000, workers=1)
+    >>> cmap = workspace.capability(puma, voxel=0.15, directions=20, rolls=4, envelope=50_000, workers=1)
     >>> T_world_tool = se3.from_rt(se3.rotx(np.pi)[:3, :3], [2.0, 1.0, 0.3])   # tool pointing down
     >>> plan = workspace.base_placement(cmap, T_world_tool, x=np.linspace(1.0, 3.0, 9),
     ...                                 y=np.linspace(0.0, 2.0, 9), robot=puma, top=3)

@@ -454,7 +454,11 @@ def to_urdf(robot: SerialRobot, path) -> None:
     A DH robot becomes links ``base_link``, ``link1``... and one joint per DH
     row with the row's fixed transforms as its origin; a non-identity base adds
     a root link ``world``, a non-identity tool a leaf link ``tool0``. Coupled
-    joints become ``<mimic>`` joints. See `to_urdf_string` and docs/urdf.md.
+    joints become ``<mimic>`` joints. `robot.visuals` and `robot.collisions`
+    are written as ``<visual>``/``<collision>`` elements of the link of their
+    frame (a link of the source file that sits on that frame lends its name),
+    so loading the file again gives the same geometry in the same frames.
+    See `to_urdf_string` and docs/urdf.md.
 
     Examples
     --------
@@ -485,18 +489,25 @@ def to_urdf_string(robot: SerialRobot) -> str:
     """
     if not isinstance(robot, SerialRobot):
         raise TypeError(f"`robot` must be a kinchain.SerialRobot; got {type(robot).__name__}.")
+    from ._urdf_geometry_out import frame_links, place, write_geometry
+
     ch, scale = robot.chain, _UNIT_TO_M[robot.unit]
     roles = _export_roles(robot)
+    m = len(roles)
+    has_tool = not np.allclose(ch.post[m - 1] @ ch.tool, np.eye(4), rtol=0, atol=1e-15)
+    names, where = place(robot, ["base_link"] + [f"link{i + 1}" for i in range(m)]
+                         + (["tool0"] if has_tool else []), frame_links(ch, has_tool))
     root = ET.Element("robot", name=robot.name or "robot")
-    parent = "base_link"
+    links: dict = {}
+    parent = names[0]
     if not np.allclose(ch.base, np.eye(4), rtol=0, atol=1e-15):
         ET.SubElement(root, "link", name="world")
         _fixed(root, "base_joint", "world", parent, ch.base, scale)
-    ET.SubElement(root, "link", name=parent)
+    links[parent] = ET.SubElement(root, "link", name=parent)
     carry = np.eye(4)
     for i, (jname, jtype, axis, origin_motion, mimic, lim) in enumerate(roles):
-        child = f"link{i + 1}"
-        ET.SubElement(root, "link", name=child)
+        child = names[i + 1]
+        links[child] = ET.SubElement(root, "link", name=child)
         origin = carry @ ch.pre[i] @ origin_motion
         if jtype == "fixed":
             _fixed(root, jname, parent, child, origin, scale)
@@ -511,10 +522,10 @@ def to_urdf_string(robot: SerialRobot) -> str:
             if mimic is not None:
                 ET.SubElement(el, "mimic", joint=mimic[0], multiplier=_fmt([mimic[1]]), offset="0")
         carry, parent = ch.post[i], child
-    tool = carry @ ch.tool
-    if not np.allclose(tool, np.eye(4), rtol=0, atol=1e-15):
-        ET.SubElement(root, "link", name="tool0")
-        _fixed(root, "tool_joint", parent, "tool0", tool, scale)
+    if has_tool:
+        links[names[-1]] = ET.SubElement(root, "link", name=names[-1])
+        _fixed(root, "tool_joint", parent, names[-1], carry @ ch.tool, scale)
+    write_geometry(links, robot, names, where, scale, _fmt, _rpy)
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 

@@ -23,10 +23,12 @@ Numba's own pool.
 from __future__ import annotations
 
 import os
+import threading
 
 __all__ = ["jit_into", "run_split", "threads"]
 
 _POOL: list = [None]
+_LOCK = threading.Lock()
 
 
 def jit_into(g: dict, *, inline=(), plain=(), internal=(), depends=(), **options) -> bool:
@@ -45,11 +47,14 @@ def jit_into(g: dict, *, inline=(), plain=(), internal=(), depends=(), **options
         return False
     variants: tuple[tuple[tuple, dict], ...] = ((tuple(inline), {"inline": "always"}), (tuple(plain), {}),
                                                 (tuple(internal), {"no_cpython_wrapper": True}))
-    for names, flags in variants:
-        for name in names:
-            g[name] = numba.njit(cache=True, nogil=True, **flags, **options)(g[name])
-            if depends:
-                _fold_stamp(g[name], depends)
+    with _LOCK:       # two threads may reach a loader at once (workspace maps run chunks on threads)
+        for names, flags in variants:
+            for name in names:
+                if hasattr(g[name], "py_func"):     # already compiled-on-demand by the other thread
+                    continue
+                g[name] = numba.njit(cache=True, nogil=True, **flags, **options)(g[name])
+                if depends:
+                    _fold_stamp(g[name], depends)
     return True
 
 

@@ -28,6 +28,7 @@ from .._checks import check_positive
 from . import _chunks, _engine
 from ._maps import CapabilityMap, WorkspaceMap, chain_hash
 from ._placement import BasePlacement, base_placement
+from ._scene import check_scene
 
 __all__ = [
     "BasePlacement",
@@ -295,7 +296,7 @@ def capability(robot, *, voxel: float = 0.05, directions: int = 200, rolls: int 
                bounds: ArrayLike | None = None, seed: int = 0, client=None, progress=None, chunk: int | None = None,
                envelope: int = 10**6, method: str | None = None, ik_options: dict | None = None,
                workers: int | None = None, path=None, resume: bool = False,
-               connect_timeout: float = 10.0, free_samples: int = 32) -> CapabilityMap:
+               connect_timeout: float = 10.0, free_samples: int = 32, scene=None) -> CapabilityMap:
     """Zacharias' capability map: per voxel centre, the share of `directions` x `rolls` poses IK solves.
 
     Direction k is ``fibonacci_sphere(directions)[k]``; its poses have the tool
@@ -337,6 +338,13 @@ def capability(robot, *, voxel: float = 0.05, directions: int = 200, rolls: int 
     ik_options : dict, optional
         Keywords for `robot.ik` (e.g. ``{"restarts": 20}``); its random restarts
         draw from the chunk's seed.
+    scene : kinchain.collision.Scene, optional
+        Count only solutions free in this scene (its obstacles in the robot's
+        base frame): a pose is solved when one of its in-limit solutions passes
+        ``scene.in_collision`` (the conservative sphere tier: never a colliding
+        solution, possibly fewer free ones than the exact geometry allows). The
+        scene must be built on `robot`; a fingerprint of its obstacles is part
+        of the map's parameters (so `resume` refuses another scene).
 
     Returns
     -------
@@ -363,6 +371,7 @@ def capability(robot, *, voxel: float = 0.05, directions: int = 200, rolls: int 
     if bad:
         raise ValueError(f"`ik_options` may not set {', '.join(bad)} (the map seeds each chunk itself).")
     free = _free_values(robot, method, _count(free_samples, "free_samples"))
+    scene_id = check_scene(scene, robot)
     if chunk is None:
         chunk = 2**12 if method == "ik" else 2**17 if free is None else max(2**18 // len(free), 1)
     else:
@@ -376,12 +385,15 @@ def capability(robot, *, voxel: float = 0.05, directions: int = 200, rolls: int 
         tried = _dilate(env.reachable)
         grid = _chunks.Grid(env.origin, voxel, env.shape)
         task = _chunks.CapabilityTask(grid, np.flatnonzero(tried), max(1, chunk // (k * r)), seed,
-                                      _chunks.fibonacci_sphere(k), r, method, tuple(sorted(opts.items())), free)
+                                      _chunks.fibonacci_sphere(k), r, method, tuple(sorted(opts.items())), free,
+                                      scene)
         params = {"kind": "capability", "unit": robot.unit, "voxel": voxel, "directions": k, "rolls": r,
                   "bounds": None if b is None else b.tolist(), "seed": seed, "chunk": chunk, "envelope": envelope,
                   "method": method, "ik_options": opts, "shape": list(grid.shape), "origin": grid.origin.tolist()}
         if free is not None:
             params["free_samples"] = len(free)
+        if scene_id is not None:
+            params["scene"] = scene_id
         arrays: dict[str, Any] = {"solved": np.zeros(grid.shape + (k,), np.int32)}
         run = _Run(CapabilityMap, robot, params, max(task.nchunks, 1), arrays, path, resume)
         if task.nchunks == 0:

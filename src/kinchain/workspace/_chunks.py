@@ -20,6 +20,7 @@ import numpy as np
 from .. import so3
 from ..robot.fk import use_numba
 from ..robot.jacobian import fk_manipulability
+from ._scene import keep_free
 
 # samples per inner FK block: bounds the memory of a chunk whatever its size
 _BLOCK = 1 << 16
@@ -173,6 +174,7 @@ class CapabilityTask:
     method: str               # "ik_all" or "ik"
     ik_options: tuple         # sorted (key, value) pairs for robot.ik
     free: tuple | None = None  # 7-joint arms with method "ik_all": the swept values of the free joint
+    scene: object = None       # count only solutions free in this scene (duck-typed kinchain.collision.Scene)
 
     @property
     def nchunks(self) -> int:
@@ -255,13 +257,16 @@ def capability_chunk(i: int, task: CapabilityTask, robot, single_thread: bool = 
     K, r = len(task.directions), task.rolls
     Tf = T.reshape(-1, 4, 4)
     if task.method == "ik_all" and task.free is not None:   # 7 joints: a sweep over the self-motion
-        ok = np.any(robot.ik_all(Tf[:, None], free=np.asarray(task.free)).within_limits, axis=(-2, -1))
+        sol = robot.ik_all(Tf[:, None], free=np.asarray(task.free))
+        ok = np.any(keep_free(sol.within_limits, sol.q, task.scene), axis=(-2, -1))
     elif task.method == "ik_all":
-        ok = np.any(robot.ik_all(Tf).within_limits, axis=-1)
+        sol = robot.ik_all(Tf)
+        ok = np.any(keep_free(sol.within_limits, sol.q, task.scene), axis=-1)
     else:
         opts = dict(task.ik_options)
         opts.setdefault("rng", chunk_rng(task.seed, i))
         opts.setdefault("progress", False)
-        ok = np.asarray(robot.ik(Tf, **opts).success)
+        res = robot.ik(Tf, **opts)
+        ok = keep_free(np.asarray(res.success), np.asarray(res.q), task.scene)
     solved = ok.reshape(len(flat), K, r).sum(axis=-1).astype(np.int32)
     return {"flat": flat, "solved": solved}

@@ -107,7 +107,10 @@ def _run_threads(fn, task, robot, todo, collect, bar) -> None:
     """
     from ..robot._jit import threads
 
-    nthreads = min(threads(), len(todo))
+    nthreads = min(threads(), len(todo) - 1)
+    if todo:      # the first chunk alone: kernels load (or compile) and lazy caches fill once, in this thread
+        _done(collect, bar, task, todo[0], fn(todo[0], task, robot))
+        todo = todo[1:]
     if nthreads <= 1:
         for i in todo:
             _done(collect, bar, task, i, fn(i, task, robot))

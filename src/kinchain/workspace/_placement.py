@@ -9,6 +9,7 @@ from numpy.typing import ArrayLike
 
 from .. import se3
 from .._checks import as_batch, check_finite
+from ._scene import at_base, check_scene, keep_free
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,7 +51,7 @@ def _axis(values, name: str) -> np.ndarray:
 
 
 def base_placement(cmap, targets: ArrayLike, *, x: ArrayLike, y: ArrayLike, yaw: ArrayLike | None = None,
-                   z: float = 0.0, robot=None, top: int = 5) -> BasePlacement:
+                   z: float = 0.0, robot=None, top: int = 5, scene=None) -> BasePlacement:
     """Score base poses on a floor grid for reaching target tool poses, best verified by exact IK.
 
     The map's frame (the frame `robot.fk` returns poses in) is placed at
@@ -75,6 +76,16 @@ def base_placement(cmap, targets: ArrayLike, *, x: ArrayLike, y: ArrayLike, yaw:
         `robot.ik_all` (closed-form maps) or `robot.ik`.
     top : int
         Candidates to verify.
+    scene : kinchain.collision.Scene, optional
+        Obstacles in the world frame (the scene built on the map's robot
+        standing at the world origin; `robot` defaults to ``scene.robot``).
+        Candidates are verified in score order with the robot moved to their
+        ``T_world_base`` (``scene.in_collision``, sphere tier): a target counts
+        as reached only by a collision-free solution (the first free one in
+        `q`). A placement whose solutions collide is passed over: verification
+        goes on down the list until `top` candidates reach every target freely
+        (or the candidates scored above 0 run out), and the first `top` rows are
+        the verified ones that reach the most targets (ties by score).
 
     Returns
     -------
@@ -101,8 +112,12 @@ def base_placement(cmap, targets: ArrayLike, *, x: ArrayLike, y: ArrayLike, yaw:
     z = float(check_finite(np.asarray(z, dtype=np.float64), "z"))
     if isinstance(top, bool) or not isinstance(top, (int, np.integer)) or top < 0:
         raise ValueError(f"`top` must be an int >= 0; got {top!r}.")
+    if robot is None and scene is not None:
+        robot = scene.robot
     if robot is not None:
         cmap._check_robot(robot)
+    if scene is not None:
+        check_scene(scene, robot)
     X, Y, W = np.meshgrid(xs, ys, yaws, indexing="ij")
     cand = np.stack([X.ravel(), Y.ravel(), W.ravel()], axis=-1)          # (M, 3)
     T_w_b = se3.rotz(cand[:, 2])
@@ -118,21 +133,57 @@ def base_placement(cmap, targets: ArrayLike, *, x: ArrayLike, y: ArrayLike, yaw:
     cand, score, T_w_b, T_b_t = cand[order], score[order], T_w_b[order], T_b_t[order]
     reached = q = None
     if robot is not None:
-        reached, q = _verify(cmap, robot, T_b_t[:top])
+        if scene is None:
+            reached, q = _verify(cmap, robot, T_b_t[:top])
+        else:
+            head, reached, q = _verify_in_scene(cmap, robot, scene, T_b_t, T_w_b, score, top)
+            rest = np.setdiff1d(np.arange(len(cand)), head, assume_unique=True)      # stays in score order
+            order = np.r_[head, rest].astype(np.int64)
+            cand, score, T_w_b = cand[order], score[order], T_w_b[order]
     return BasePlacement(cand, score, T_w_b, reached, q)
 
 
-def _verify(cmap, robot, T_b_t: np.ndarray):
+def _verify_in_scene(cmap, robot, scene, T_b_t, T_w_b, score, top):
+    """Verify candidates in score order, each with the robot moved there, until `top` reach every target
+    collision-free (or the candidates the map scores above 0 run out); the verified ones ordered by the
+    targets they reach freely, ties by score. Returns (their indices (top,), reached, q)."""
+    done, full = [], 0
+    for c in range(len(T_b_t)):
+        if full >= top or (score[c] <= 0.0 and len(done) >= top):
+            break
+        r, q = _verify(cmap, robot, T_b_t[c:c + 1], at_base(scene, T_w_b[c]))
+        done.append((c, r[0], q[0]))
+        full += bool(r[0].all())
+    done.sort(key=lambda d: -int(d[1].sum()))             # stable: ties keep the score order
+    done = done[:top]
+    n_t = T_b_t.shape[1]
+    if not done:
+        return np.zeros(0, np.int64), np.zeros((0, n_t), bool), np.zeros((0, n_t, robot.n))
+    return (np.array([d[0] for d in done], dtype=np.int64), np.stack([d[1] for d in done]),
+            np.stack([d[2] for d in done]))
+
+
+def _verify(cmap, robot, T_b_t: np.ndarray, scene=None):
+    """(reached (c, N), q (c, N, n)) for the targets in the frames of c candidates; `scene`: only free solutions."""
     shape = T_b_t.shape[:2]
     Tf = T_b_t.reshape(-1, 4, 4)
     if cmap.method == "ik_all":
-        sol = robot.ik_all(Tf)
-        ok = sol.within_limits
+        free = cmap.params.get("free_samples")
+        if free is not None and robot.n == 7 and scene is not None:
+            from . import _free_values     # a 7-joint map: sweep the free joint as the map did
+
+            sol = robot.ik_all(Tf[:, None], free=np.asarray(_free_values(robot, "ik_all", free)))
+            ok = keep_free(sol.within_limits, sol.q, scene).reshape(len(Tf), -1)
+            Q = sol.q.reshape(len(Tf), -1, robot.n)
+        else:
+            sol = robot.ik_all(Tf)
+            ok, Q = keep_free(sol.within_limits, sol.q, scene), sol.q
         first = np.argmax(ok, axis=-1)
-        q = np.take_along_axis(sol.q, first[:, None, None], axis=1)[:, 0]
-        reached = ok.any(axis=-1)
+        q = np.take_along_axis(Q, first[:, None, None], axis=1)[:, 0]
+        reached = np.asarray(ok.any(axis=-1))
     else:
         res = robot.ik(Tf, **dict(cmap.params.get("ik_options", {})), rng=cmap.seed, progress=False)
-        reached, q = np.asarray(res.success), np.asarray(res.q).reshape(-1, robot.n)
+        q = np.asarray(res.q).reshape(-1, robot.n)
+        reached = keep_free(np.asarray(res.success).reshape(-1), q, scene)
     q = np.where(reached[:, None], q, np.nan)
     return reached.reshape(shape), q.reshape(shape + (robot.n,))

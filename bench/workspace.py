@@ -87,6 +87,24 @@ def bench_fk(repeat: int) -> None:
              per * m / t_man_pool]]
     print_table(f"FK mode vs plain robot.fk, Puma 560, 5 cm voxels (median of {repeat}; load {_load()})",
                 ["what", "configurations", "time s", "M configs/s", "x robot.fk throughput"], rows)
+    # the same ratios in CPU time of this process (all its threads), interleaved: on a machine shared with
+    # other jobs the wall-clock ratios above move with the load, the CPU work per configuration does not
+    cases = {"plain batched robot.fk": (plain, n),
+             "reachability, counts (default)": (lambda: workspace.reachability(
+                 puma, n, manipulability=False, **run), n),
+             "reachability + manipulability_max (default call)": (lambda: workspace.reachability(
+                 puma, m, voxel=0.05, progress=False), m)}
+    cpu: dict = {k: [] for k in cases}
+    for _ in range(repeat):
+        for k, (fn, _size) in cases.items():
+            t0 = time.process_time()
+            fn()
+            cpu[k].append(time.process_time() - t0)
+    base = statistics.median(cpu["plain batched robot.fk"]) / n
+    crows = [[k, size, statistics.median(cpu[k]), size / statistics.median(cpu[k]) / 1e6,
+              base * size / statistics.median(cpu[k])] for k, (_fn, size) in cases.items()]
+    print_table(f"The same in CPU seconds of this process, interleaved (median of {repeat}; load {_load()})",
+                ["what", "configurations", "CPU s", "M configs / CPU s", "x robot.fk"], crows)
 
 
 def _dask_map(client, puma):

@@ -26,13 +26,15 @@ def _steps():
     from kinchain import models
 
     from kinchain.robot import fk as _fk
+    from kinchain.robot import jacobian as _jac
 
     arm = models.puma560()
     q = arm.random_q(64, rng=0)
     T = _fk.fk(arm.chain, q, backend="numpy")  # targets without touching the kernels yet
     return [
         ("FK (fk, fk_all)", lambda: _fk_all(arm, q)),
-        ("Jacobian", lambda: (arm.jacobian(q[0]), arm.jacobian(q), arm.jacobian(q[0], frame="tool"))),
+        ("Jacobian, manipulability", lambda: (arm.jacobian(q[0]), arm.jacobian(q), arm.jacobian(q[0], frame="tool"),
+                                             _jac.fk_manipulability(arm.chain, q, backend="numba"))),
         ("IK (ik, ik_path)", lambda: (arm.ik(T[0], backend="numba"), arm.ik(T, backend="numba"),
                                       arm.ik_path(T[:3], q[0]))),
         ("closed-form IK (ik_all)", lambda: arm.ik_all(T[:2])),

@@ -16,6 +16,8 @@ puma, which takes minutes). Prints Markdown tables of medians over repeats, with
   would take here, extrapolated from the measured rate and voxel count (the numerical-IK rate is in
   the rates section).
 - paper: the 2.5 cm Kinova-size map on 20 cores from the measured per-core rates.
+- scene: a Panda capability map counting only collision-free solutions (a table and a shelf) against the
+  same map without the scene (not in the default set: it needs the collision extra).
 """
 
 from __future__ import annotations
@@ -202,6 +204,36 @@ def bench_rates() -> None:
                 ["robot", "method", "ik options", "IK problems", "solved", "problems / CPU s", "us / problem"], rows)
 
 
+def bench_scene(repeat: int) -> None:
+    """Capability maps that count only collision-free solutions: the MotionBenchMaker Panda (7R sweep) with
+    and without its table scene (sphere tier of kinchain.collision)."""
+    import warnings
+
+    from kinchain import collision, load_robot
+
+    data = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests", "data", "mbm",
+                        "panda")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        panda = load_robot(os.path.join(data, "panda.urdf"), tip="panda_grasptarget", package_dirs=[data])
+    scene = collision.Scene(panda, srdf=os.path.join(data, "panda.srdf"))
+    scene.add_box("table", [0.5, 0.0, -0.02], (0.8, 1.2, 0.04))
+    scene.add_box("shelf", [0.0, 0.6, 0.5], (1.0, 0.1, 1.0))
+    kw: dict[str, Any] = {"voxel": 0.2, "directions": 20, "rolls": 4, "envelope": 200_000, "progress": False,
+                          "free_samples": 8}
+    scene.in_collision(panda.random_q(10, rng=0))                      # fit, tables, kernels: excluded
+    workspace.capability(panda, **{**kw, "voxel": 0.5})
+    rows = []
+    for name, extra in (("no scene", {}), ("table + shelf scene", {"scene": scene})):
+        maps: list = []
+        t = _median(lambda: maps.append(workspace.capability(panda, **kw, **extra)), repeat)
+        c = maps[-1]
+        rows.append([name, c.ik_tried, c.ik_solved, t, c.ik_tried / t])
+    print_table(f"Panda capability map with a scene ({kw['voxel']} m, {kw['directions']} x {kw['rolls']}, q7 swept "
+                f"over {kw['free_samples']} values; default threads; median of {repeat}; load {_load()})",
+                ["map", "poses tried", "poses solved", "time s", "poses/s"], rows)
+
+
 def bench_paper() -> None:
     # Kinova Gen3: 7 joints, reach 0.902 m; its 2.5 cm map: the voxels of a 0.902 m ball, 200 x 12 each
     vox = 4 / 3 * np.pi * 0.902**3 / 0.025**3
@@ -239,6 +271,8 @@ def main() -> None:
             bench_rates()
         elif s == "paper":
             bench_paper()
+        elif s == "scene":
+            bench_scene(a.repeat)
         else:
             raise SystemExit(f"unknown section {s!r}")
         sys.stdout.flush()

@@ -31,7 +31,8 @@ from ._traj_kernels import (_CUBIC, _CUBIC_POW, _QUINTIC, _QUINTIC_POW, _MARGIN,
                             _rotvec, _scaling_eval, _steps_or_times, _time_grid, _via_eval, _via_layout)
 
 __all__ = ["Trajectory", "CartesianTrajectory", "FollowResult", "cubic", "quintic", "trapezoidal",
-           "via_points", "bspline", "cartesian", "follow"]
+           "via_points", "bspline", "cartesian", "follow", "time_optimal", "jerk_limited", "jerk_limited_batch",
+           "JerkProfiles"]
 
 
 # -- result types ----------------------------------------------------------------------------
@@ -86,6 +87,12 @@ class Trajectory:
     q, qd, qdd : array_like, shape (N, n)
         Joint positions (rad or model length unit), velocities (per s) and
         accelerations (per s^2) at `t`.
+    qddd : array_like, shape (N, n), optional
+        Jerk (per s^3), where the generator defines it (None otherwise):
+        :func:`time_optimal` with `jmax`, :func:`jerk_limited`.
+    s : array_like, shape (N,), optional
+        Path parameter at `t` for a trajectory timed along a path
+        (:func:`time_optimal`); None otherwise.
 
     Notes
     -----
@@ -106,23 +113,42 @@ class Trajectory:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    qddd: np.ndarray | None = None
+    s: np.ndarray | None = None
     _eval: Callable | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         t = _sample_times(self.t)
         object.__setattr__(self, "t", t)
         shape = None
-        for name in ("q", "qd", "qdd"):
+        for name in ("q", "qd", "qdd", "qddd"):
+            if getattr(self, name) is None and name == "qddd":
+                continue
             arr = _frozen_array(getattr(self, name), name, 2)
             shape = arr.shape if shape is None else shape
             if arr.shape[0] != t.shape[0] or arr.shape != shape:
                 raise ValueError(f"`{name}` must have shape ({t.shape[0]}, n) like `q`; got {arr.shape}.")
             object.__setattr__(self, name, arr)
+        if self.s is not None:
+            arr = _frozen_array(self.s, "s", 1)
+            if arr.shape != t.shape:
+                raise ValueError(f"`s` must have shape ({t.shape[0]},) like `t`; got {arr.shape}.")
+            object.__setattr__(self, "s", arr)
 
     @classmethod
-    def _make(cls, ev, t, q, qd, qdd) -> "Trajectory":
-        """Internal: wrap freshly computed arrays without re-validating or copying them."""
-        return _wrap(cls, ev, t=t, q=q, qd=qd, qdd=qdd)
+    def _make(cls, ev, t, q, qd, qdd, qddd=None, s=None, *, knots=None) -> "Trajectory":
+        """Internal: wrap freshly computed arrays without re-validating or copying them.
+
+        `knots`: the generator's piece boundaries in time (q is a polynomial between them), for
+        :func:`time_optimal` to take the geometry apart exactly.
+        """
+        self = _wrap(cls, ev, t=t, q=q, qd=qd, qdd=qdd)
+        for name, arr in (("qddd", qddd), ("s", s)):
+            if arr is not None:
+                arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "_knots", knots)
+        return self
 
     def __len__(self) -> int:
         return self.t.shape[0]
@@ -144,10 +170,14 @@ class Trajectory:
         """
         tn = _check_times_new(t_new, self.t)
         ev = self._eval if self._eval is not None else _hermite_eval(self.t, self.q, self.qd)
-        return Trajectory._make(ev, tn, *ev(tn))
+        out = Trajectory._make(ev, tn, *ev(tn), knots=getattr(self, "_knots", None))
+        geometry = getattr(self, "_geometry", None)
+        if geometry is not None:
+            object.__setattr__(out, "_geometry", geometry)
+        return out
 
     def to_csv(self, path) -> None:
-        """Write columns t, q1..qn, qd1..qdn, qdd1..qddn with a header line.
+        """Write columns t, q1..qn, qd1..qdn, qdd1..qddn (then qddd1..qdddn and s where defined) with a header.
 
         Examples
         --------
@@ -160,8 +190,11 @@ class Trajectory:
         array([1., 1., 2.])
         """
         n = self.n
-        header = ",".join(["t"] + [f"{k}{i + 1}" for k in ("q", "qd", "qdd") for i in range(n)])
-        data = np.column_stack([self.t, self.q, self.qd, self.qdd]) + 0.0   # no "-0"
+        kinds = ("q", "qd", "qdd") + (("qddd",) if self.qddd is not None else ())
+        names = ["t"] + [f"{k}{i + 1}" for k in kinds for i in range(n)] + (["s"] if self.s is not None else [])
+        header = ",".join(names)
+        cols = [self.t] + [getattr(self, k) for k in kinds] + ([self.s] if self.s is not None else [])
+        data = np.column_stack(cols) + 0.0   # no "-0"
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.17g")
 
 
@@ -248,7 +281,7 @@ def _poly(C, P, bounds, names, t, duration):
         V[row] = b if isinstance(b, float) and np.isfinite(b) else _like(b, name, q0.shape[0])
     at_rest = not V[P != 0].any()
     ev = _poly_eval(C, P, V, t0, T, at_rest)
-    return Trajectory._make(ev, times, *ev(times))
+    return Trajectory._make(ev, times, *ev(times), knots=np.array([t0, t0 + T]))
 
 
 def cubic(q0: ArrayLike, q1: ArrayLike, t, *, qd0: ArrayLike = 0.0, qd1: ArrayLike = 0.0,
@@ -374,14 +407,16 @@ def trapezoidal(q0: ArrayLike, q1: ArrayLike, t, *, vmax: ArrayLike | None = Non
         V = _lspb_fixed(T, vs, as_)
     tb = 0.0 if T == 0.0 else max(T - 1.0 / V, V / as_)   # V / as_: no cancellation when amax binds
     ev = _lspb_eval(q0, q1, float(times[0]), T, V, tb)
-    return Trajectory._make(ev, times, *ev(times))
+    t0 = float(times[0])
+    return Trajectory._make(ev, times, *ev(times), knots=np.unique([t0, t0 + tb, t0 + T - tb, t0 + T]))
 
 
 # -- via points: linear segments with parabolic blends ----------------------------------------------
 
 
 def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: ArrayLike | None = None,
-               amax: ArrayLike | None = None, blend: ArrayLike | None = None, t=100) -> Trajectory:
+               amax: ArrayLike | None = None, blend: ArrayLike | None = None, t=100, optimal: bool = False,
+               corner: float = 0.0, jmax: ArrayLike | None = None, robot=None) -> Trajectory:
     """Multi-segment motion through (near) via points: lines joined by parabolic blends.
 
     The path starts at rest at ``points[0]``, ends at rest at ``points[-1]`` (both
@@ -408,6 +443,13 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
     t : int or array_like, default 100
         Number of samples over the whole motion, or sample times (the motion
         starts at ``t[0]``; times past its end are not allowed).
+    optimal : bool, default False
+        Instead: the time-optimal motion through the points within `vmax`,
+        `amax` (and `jmax`; defaults from `robot`), :func:`time_optimal` on the
+        waypoints, each corner rounded within `corner` (joint-space distance;
+        0: at rest at every point). `durations` and `blend` do not apply.
+    corner, jmax, robot
+        For ``optimal=True`` only.
 
     Returns
     -------
@@ -415,6 +457,9 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
 
     Examples
     --------
+    >>> fast = via_points([[0.0], [1.0], [3.0]], vmax=1.0, amax=2.0, optimal=True, t=5)
+    >>> round(fast.duration, 6)                     # 1.5 s + 2.5 s at rest in between
+    4.0
     >>> tr = via_points([[0.0], [1.0], [1.0]], durations=1.0, blend=0.5, t=5)
     >>> tr.t[-1], tr.q[[0, -1], 0], tr.qd[[0, -1], 0]
     (np.float64(2.0), array([0., 1.]), array([0., 0.]))
@@ -423,6 +468,12 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
     if P.ndim != 2 or P.shape[0] < 2:
         raise ValueError(f"`points` must have shape (K + 1, n) with K >= 1; got {P.shape}.")
     check_finite(P, "points")
+    if optimal:
+        if durations is not None or blend is not None:
+            raise ValueError("`durations` and `blend` do not apply with `optimal=True` (use `corner`).")
+        return time_optimal(P, vmax=vmax, amax=amax, jmax=jmax, robot=robot, blend=corner, t=t)
+    if jmax is not None or robot is not None or corner:
+        raise ValueError("`jmax`, `robot` and `corner` apply with `optimal=True` only.")
     a, b, v = _via_layout(P, durations, vmax, amax, blend)
     total = float(a[-1] + 0.5 * b[-1])
     K, n = v.shape
@@ -433,14 +484,16 @@ def via_points(points: ArrayLike, *, durations: ArrayLike | None = None, vmax: A
     elif times[-1] - times[0] > total * (1 + 1e-12):
         raise ValueError(f"`t` spans {times[-1] - times[0]:g} s but the motion takes {total:g} s.")
     ev = _via_eval(P, a, b, vel, float(times[0]))
-    return Trajectory._make(ev, times, *ev(times))
+    knots = float(times[0]) + np.unique(np.clip(np.concatenate([a - 0.5 * b, a + 0.5 * b]), 0.0, total))
+    return Trajectory._make(ev, times, *ev(times), knots=knots)
 
 
 # -- B-splines ---------------------------------------------------------------------------------------
 
 
 def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, rest: bool = True,
-            duration: float | None = None) -> Trajectory:
+            duration: float | None = None, optimal: bool = False, vmax: ArrayLike | None = None,
+            amax: ArrayLike | None = None, jmax: ArrayLike | None = None, robot=None) -> Trajectory:
     """B-spline through (or guided by) joint-space points, with its derivatives.
 
     Parameters
@@ -462,6 +515,12 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
         free (scipy's not-a-knot condition when interpolating).
     duration : float, optional
         Motion time when `t` is an int (default 1.0 s).
+    optimal : bool, default False
+        Keep the spline's geometry but time it as fast as `vmax`, `amax` (and
+        `jmax`; defaults from `robot`) allow (:func:`time_optimal` along it);
+        `t` is then a number of samples (or None for the time law's own).
+    vmax, amax, jmax, robot
+        For ``optimal=True`` only.
 
     Returns
     -------
@@ -482,6 +541,13 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
     if P.ndim != 2 or P.shape[0] < 2:
         raise ValueError(f"`points` must have shape (M, n) with M >= 2; got {P.shape}.")
     check_finite(P, "points")
+    samples = t
+    if optimal:
+        if t is not None and not isinstance(t, (int, np.integer)):
+            raise ValueError("with `optimal=True`, `t` must be a number of samples (or None).")
+        t = 2
+    elif vmax is not None or amax is not None or jmax is not None or robot is not None:
+        raise ValueError("`vmax`, `amax`, `jmax` and `robot` apply with `optimal=True` only.")
     if rest and k % 2 == 0:
         raise ValueError(f"`rest=True` needs an odd `degree` (1, 3 or 5); got {k}. Pass rest=False.")
     times, t0, T = _time_grid(t, duration)
@@ -499,6 +565,8 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
             raise ValueError(f"`points` needs at least {k + 1 - 2 * m} rows for degree {k}; got {P.shape[0]}.")
         inner = np.linspace(x0, x1, C.shape[0] - k + 1)[1:-1]
         spl = BSpline(np.concatenate([[x0] * (k + 1), inner, [x1] * (k + 1)]), C, k)
+    if optimal:
+        return time_optimal(spl, vmax=vmax, amax=amax, jmax=jmax, robot=robot, t=samples)
     d1 = spl.derivative(1)
     d2 = spl.derivative(2) if k >= 2 else None
 
@@ -508,7 +576,7 @@ def bspline(points: ArrayLike, t, *, degree: int = 3, interpolate: bool = True, 
         qdd = d2(tn) if d2 is not None else np.zeros_like(q)
         return q, d1(tn), qdd
 
-    return Trajectory._make(ev, times, *ev(times))
+    return Trajectory._make(ev, times, *ev(times), knots=np.unique(spl.t))
 
 
 # -- Cartesian straight lines ----------------------------------------------------------------------
@@ -605,6 +673,15 @@ class FollowResult:
         solution left its branch.
     singular : ndarray of bool, shape (N,)
         ``ik_path`` found the arm at or across a singularity there.
+    collides : ndarray of bool, shape (N,)
+        With ``follow(..., scene=)``: the solution collides in the scene (exact geometry);
+        None without a scene.
+    too_fast : ndarray of bool, shape (N,)
+        Some joint speed ``|qd|`` exceeds ``robot.vlim`` there (all False when the robot has no
+        speed limits); :meth:`retime` gives the path a timing within the limits.
+    at_limit : tuple of str, length N
+        For a sample IK did not reach: the names of the joints at a limit there
+        ("" where none, or where the sample was reached).
     """
 
     traj: Trajectory
@@ -613,12 +690,90 @@ class FollowResult:
     within_limits: np.ndarray
     jump: np.ndarray
     singular: np.ndarray
+    collides: np.ndarray | None = None
+    too_fast: np.ndarray | None = None
+    at_limit: tuple = ()
+
+    @property
+    def first_collision(self) -> int | None:
+        """Index of the first sample whose solution collides in the scene, or None."""
+        idx = np.flatnonzero(self.collides) if self.collides is not None else np.zeros(0, int)
+        return int(idx[0]) if idx.size else None
 
     @property
     def ok(self) -> bool:
-        """True when every sample succeeded, within limits and without a jump."""
+        """True when every sample succeeded, within limits (position and speed), without a jump and
+        (with a scene) free."""
+        fast = self.too_fast is not None and bool(np.any(self.too_fast))
         return bool(np.all(self.success) and np.all(self.within_limits)
-                    and not np.any(self.jump) and not np.any(self.singular))
+                    and not np.any(self.jump) and not np.any(self.singular) and not fast
+                    and (self.collides is None or not np.any(self.collides)))
+
+    def retime(self, *, vmax: ArrayLike | None = None, amax: ArrayLike | None = None,
+               jmax: ArrayLike | None = None, tool_speed: float | None = None, t=None) -> Trajectory:
+        """The followed joint path timed as fast as the joint limits (and a tool speed) allow.
+
+        Parameters
+        ----------
+        vmax, amax, jmax : float or array_like (n,), optional
+            Joint limits; default the robot's (``amax`` must end up finite).
+        tool_speed : float, optional
+            Largest speed of the tool point along the Cartesian path (model length unit per s).
+            Imposed on the path's own positions and velocities at its samples (cubic Hermite
+            between them): along the chord for a straight line, per axis at ``tool_speed / sqrt(3)``
+            otherwise (a safe bound).
+        t : int or array_like, optional
+            Samples, as for :func:`time_optimal`.
+
+        Returns
+        -------
+        Trajectory
+            :func:`time_optimal` along ``self.traj`` (its q and qd samples, cubic Hermite between).
+
+        Examples
+        --------
+        >>> from kinchain import models
+        >>> ur5 = models.ur5()
+        >>> q0 = np.array([0.1, -1.2, 1.1, -1.3, -1.5, 0.2])
+        >>> res = follow(ur5, cartesian(ur5.fk(q0), ur5.fk(q0 + 0.3), 30, duration=0.1), q0)
+        >>> res.ok, bool(res.too_fast.any())                        # 0.3 rad in 0.1 s: too fast for the UR5
+        (False, True)
+        >>> tr = res.retime(amax=5.0)
+        >>> bool(np.all(np.abs(tr.qd) <= ur5.vlim * (1 + 1e-9))), tr.duration > 0.1
+        (True, True)
+        """
+        robot, path = getattr(self, "_robot", None), getattr(self, "_path", None)
+        src = self.traj
+        if tool_speed is None or path is None:
+            return time_optimal(src, vmax=vmax, amax=amax, jmax=jmax, robot=robot, t=t)
+        vt = check_positive(tool_speed, "tool_speed")
+        n = src.n
+        p, v = path.T[:, :3, 3], path.v
+        chord = p[-1] - p[0]
+        L = float(np.linalg.norm(chord))
+        R = np.eye(3)
+        if L > 0:                                           # first axis along the chord
+            R = np.linalg.qr(np.column_stack([chord / L, np.eye(3)]))[0][:, :3].T
+            R[0] *= np.sign(R[0] @ chord)
+        pl, vl = p @ R.T, v @ R.T
+        straight = np.ptp(pl[:, 1:], axis=0).max() <= 1e-12 * max(1.0, L)
+        extra_v = np.array([vt, np.inf, np.inf]) if straight else np.full(3, vt / np.sqrt(3.0))
+        from ._timing import resolve_limits
+
+        vq, aq, jq = resolve_limits(n, vmax, amax, jmax, robot)
+        big = np.full(3, 1e300)
+        both = Trajectory(src.t, np.hstack([src.q, pl]), np.hstack([src.qd, vl]), np.hstack([src.qdd, 0 * vl]))
+        out = time_optimal(both, vmax=np.concatenate([vq, extra_v]), amax=np.concatenate([aq, big]),
+                           jmax=None if jq is None else np.concatenate([jq, big]), t=t)
+        ev = out._eval
+        assert ev is not None
+
+        def ev_joints(tn):
+            res = ev(tn)
+            return tuple(None if a is None else (a[:, :n] if a.ndim == 2 else a) for a in res)
+
+        q, qd, qdd, qddd, s_ = ev_joints(out.t)
+        return Trajectory._make(ev_joints, out.t, q, qd, qdd, qddd, s_)
 
     def problems(self) -> list[str]:
         """One line per kind of problem, naming the sample indices and times.
@@ -632,22 +787,35 @@ class FollowResult:
         >>> res = follow(arm, cartesian(arm.fk([0.3, 0.6]), T_far, 4), [0.3, 0.6])
         >>> res.ok
         False
-        >>> res.problems()[0].startswith("IK did not converge")
-        True
+        >>> res.problems()[0]
+        'unreachable (no IK solution) at 3 sample(s): 1 (t=0.333333), 2 (t=0.666667), 3 (t=1)'
         """
+        status = getattr(self.ik, "status", None)
+        failed = ~self.success
+        why = np.broadcast_to(np.asarray(status), failed.shape) if status is not None else np.full(failed.shape, "")
+        limit = np.array(self.at_limit if len(self.at_limit) == failed.size else [""] * failed.size, dtype=object)
+        groups = [(failed & (why == "unreachable"), "unreachable (no IK solution)"),
+                  (failed & (why == "limit"), "stopped by a joint limit on the followed branch"),
+                  (failed & (why == "singular"), "stopped next to a singularity on the followed branch"),
+                  (failed & ~np.isin(why, ("unreachable", "limit", "singular")), "IK did not converge"),
+                  (~self.within_limits, "joint limits violated"), (self.jump, "left the branch (joint jump)"),
+                  (self.singular & self.success, "at or across a singularity")]
         out = []
-        for mask, what in ((~self.success, "IK did not converge"), (~self.within_limits, "joint limits violated"),
-                           (self.jump, "left the branch (joint jump)"),
-                           (self.singular, "at or across a singularity")):
+        fast = np.zeros_like(self.success) if self.too_fast is None else self.too_fast
+        groups.append((fast, "joint speed above robot.vlim (see FollowResult.retime)"))
+        if self.collides is not None:
+            groups.append((self.collides, "in collision (exact geometry)"))
+        for mask, what in groups:
             idx = np.flatnonzero(mask)
             if idx.size:
-                shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
+                shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" + (f": {limit[i]}" if limit[i] else "")
+                                  for i in idx[:5]) + (" ..." if idx.size > 5 else "")
                 out.append(f"{what} at {idx.size} sample(s): {shown}")
         return out
 
 
 def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float | None = None,
-           velocity: str = "differences", **ik_options) -> FollowResult:
+           velocity: str = "differences", scene=None, **ik_options) -> FollowResult:
     """Turn a Cartesian path into a joint trajectory with ``robot.ik_path`` (the same as ``robot.follow``).
 
     Parameters
@@ -665,6 +833,9 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         ``t`` (``np.gradient``), or ``qd = pinv(J(q)) [v, w]`` with the
         base-frame Jacobian and the path's exact twist (exact away from
         singularities). ``qdd`` is always the finite difference of ``qd``.
+    scene : collision.Scene, optional
+        Check every solution in this scene (exact geometry): ``.collides``,
+        ``.first_collision`` and a line of ``.problems()`` report where the arm hits.
     **ik_options
         Passed to ``robot.ik_path`` (e.g. ``tol_pos``, ``max_iter``, ``singular_tol``).
 
@@ -692,6 +863,8 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         raise ValueError(f"`path` must have at least 2 samples; got {len(path)}.")
     if max_step is not None:
         ik_options["max_step"] = check_positive(max_step, "max_step")
+    if scene is not None:
+        ik_options["scene"] = scene
     res = robot.ik_path(path.T, q0, **ik_options)
     N, t = len(path), path.t
     q = np.asarray(res.q, dtype=np.float64).reshape(N, robot.n)
@@ -705,13 +878,303 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
     if code is not None:                 # ik_path's own verdict (ik/numerical.py STATUS codes)
         code = np.asarray(code).reshape(N)
         jump, singular = code == 4, code == 2
+        collides = code == 6 if scene is not None else None
     else:
         step = np.max(np.abs(np.diff(q, axis=0)), axis=1)
         jump = np.concatenate([[False], step > (0.5 if max_step is None else max_step)])
         singular = np.zeros(N, bool)
+        collides = None if scene is None else np.asarray(scene.in_collision(q, exact=True), dtype=bool).reshape(N)
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     within = np.all((q >= lo) & (q <= hi), axis=1)
     success = np.broadcast_to(np.asarray(res.success, dtype=bool), (N,)).copy()
-    return FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular)
+    names = getattr(robot, "joint_names", None) or tuple(f"q{i + 1}" for i in range(robot.n))
+    near = (np.abs(q - lo) <= 1e-6) | (np.abs(hi - q) <= 1e-6)
+    at_limit = tuple("" if ok else ", ".join(f"{names[j]} at its limit" for j in np.flatnonzero(row))
+                     for ok, row in zip(success, near))
+    vlim = getattr(robot, "vlim", np.full(robot.n, np.inf))
+    too_fast = np.any(np.abs(qd) > vlim, axis=1)
+    out = FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular, collides=collides,
+                       too_fast=too_fast, at_limit=at_limit)
+    object.__setattr__(out, "_robot", robot)
+    object.__setattr__(out, "_path", path)
+    return out
 
 
+
+
+# -- time along a path (kinchain/_timing.py, _topp_kernels.py) ------------------------------------------
+
+
+def time_optimal(path, *, vmax: ArrayLike | None = None, amax: ArrayLike | None = None,
+                 jmax: ArrayLike | None = None, robot=None, blend: float = 0.0, t=None,
+                 grid: int | None = None) -> Trajectory:
+    """The fastest timing along a geometric path within per-joint velocity and acceleration limits.
+
+    Parameters
+    ----------
+    path : array_like (m, n), spline or Trajectory
+        Waypoints (the straight joint-space segments between them), a spline
+        callable as ``path(s, nu)`` with breakpoints ``path.x`` (scipy
+        ``CubicSpline``, ``PPoly``; ``BSpline`` by its knots), or a
+        :class:`Trajectory` (retimed along its own geometry, its time as the
+        path parameter).
+    vmax, amax : float or array_like, shape (n,), optional
+        Joint velocity and acceleration limits (> 0; ``vmax`` may be inf).
+        Default: ``robot.vlim`` and ``robot.alim``. Every joint needs a finite
+        acceleration limit.
+    jmax : float or array_like, shape (n,), optional
+        Joint jerk limits: the timing then keeps jerk within them too (``qddd``).
+    robot : SerialRobot, optional
+        Supplies the limits not given.
+    blend : float, default 0
+        Waypoints only: round each corner by a quadratic blend that leaves the
+        polygon by at most `blend` (joint-space distance); 0 stops at each corner.
+    t : int or array_like, optional
+        Samples of the result: a count over the whole motion, or times from 0.
+        Default: every switching time of the time law plus 200 evenly spaced times.
+    grid : int, optional
+        Grid intervals of the reachability pass for curved paths (default 1000,
+        plus every breakpoint of the path).
+
+    Returns
+    -------
+    Trajectory
+        Starts at 0 and at rest, ends at rest, ``tr.s`` holds the path
+        parameter (waypoints: arc length in joint space along the straight parts),
+        ``tr(t)`` evaluates the path's own polynomial pieces at the exact time
+        law (no refit).
+
+    Notes
+    -----
+    Straight segments (``blend=0``) are timed in closed form: per segment the
+    bang-bang profile of its tightest joint, which is the optimum. Curved paths
+    use reachability analysis (TOPP-RA) in a compiled kernel with ``sdd``
+    constant per grid interval; the velocity and acceleration constraints are
+    imposed at both ends of every interval with a remainder bound for the
+    inside, so the limits hold at every instant, not only at grid points (a
+    relative margin of 1e-9 covers round-off). At the default grid the duration
+    is at most 0.5 % longer than the true optimum (bench/timing.py measures it
+    against a 20,000-point reference).
+
+    Examples
+    --------
+    >>> tr = time_optimal([[0.0, 0.0], [1.0, 0.5]], vmax=1.0, amax=2.0)
+    >>> round(tr.duration, 6)                              # 1/V + V/A for the tighter joint
+    1.5
+    >>> bool(np.all(np.abs(tr.qd) <= 1.0)), tr.qd[[0, -1]].tolist()
+    (True, [[0.0, 0.0], [0.0, 0.0]])
+    """
+    from . import _timing
+
+    tr_in = path if isinstance(path, Trajectory) else None
+    if tr_in is None and not callable(path):
+        P = np.array(as_float_array(path, "path"), dtype=np.float64, copy=True)
+        if P.ndim != 2 or P.shape[0] < 2:
+            raise ValueError(f"`path` as waypoints must have shape (m, n) with m >= 2; got {P.shape}.")
+        check_finite(P, "path")
+        n = P.shape[1]
+    else:
+        pp, _kind = _timing.trajectory_path(tr_in) if tr_in is not None else _timing.path_from(path)
+        n = pp.n
+        P = None
+    v, a, j = _timing.resolve_limits(n, vmax, amax, jmax, robot)
+    b = check_positive(blend, "blend", strict=False)
+    if b > 0 and P is None:
+        raise ValueError("`blend` applies to waypoints only; a spline or Trajectory path is timed as it is.")
+    g = _timing.GRID if grid is None else int(check_positive(grid, "grid"))
+    if P is not None:
+        if not np.any(np.abs(np.diff(P, axis=0)) > 0):
+            raise ValueError("`path` waypoints are all equal: there is nothing to time.")
+        if b == 0:
+            pp, law = _timing.waypoint_law(P, v, a) if j is None else _timing.polygon_jerk_law(P, v, a, j)
+        else:
+            pp, _ = _timing.polygon_path(P, b, smooth=j is not None)
+            law = _timing.grid_law(pp, v, a, g) if j is None else _timing.jerk_law(pp, v, a, j, g)
+    else:
+        law = _timing.grid_law(pp, v, a, g) if j is None else _timing.jerk_law(pp, v, a, j, g)
+    ev = _timing.timed_eval(pp, law, 0.0, jerk=j is not None)
+    times = _timing.sample_times(law, t)
+    q, qd, qdd, qddd, s = ev(times)
+    out = Trajectory._make(ev, times, q, qd, qdd, qddd, s)
+    object.__setattr__(out, "_geometry", pp)
+    return out
+
+
+def _jerk_limits(n, vmax, amax, jmax):
+    out = []
+    for value, name in ((vmax, "vmax"), (amax, "amax"), (jmax, "jmax")):
+        arr = value if isinstance(value, np.ndarray) and value.dtype == np.float64 else as_float_array(value, name)
+        if arr.shape != (n,):
+            if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
+                raise ValueError(f"`{name}` must be a number or have shape ({n},) like `q0`; got {arr.shape}.")
+            arr = np.full(n, float(arr))
+        lo, hi = arr.min(), arr.max()
+        if not (lo > 0 and hi < np.inf):       # NaN fails both
+            raise ValueError(f"`{name}` must be finite and > 0; got {np.atleast_1d(arr).tolist()}.")
+        out.append(np.ascontiguousarray(arr))
+    return out
+
+
+def _state_vector(x, name, n):
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        if not np.isfinite(x):
+            raise ValueError(f"`{name}` must be finite; got {x!r}.")
+        return None if x == 0 else np.full(n, float(x))
+    return _like(x, name, n)
+
+
+def jerk_limited(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLike, jmax: ArrayLike,
+                 qd0: ArrayLike = 0.0, qdd0: ArrayLike = 0.0, qd1: ArrayLike = 0.0, qdd1: ArrayLike = 0.0,
+                 t=None) -> Trajectory:
+    """The time-optimal jerk-limited motion from one joint state to another, all joints arriving together.
+
+    Parameters
+    ----------
+    q0, q1 : array_like, shape (n,)
+        Start and goal positions.
+    vmax, amax, jmax : float or array_like, shape (n,)
+        Velocity, acceleration and jerk limits (finite, > 0).
+    qd0, qdd0, qd1, qdd1 : float or array_like, shape (n,), default 0
+        Start and goal velocities and accelerations.
+    t : int or array_like, optional
+        Samples: a count over the motion or times from 0. Default: every
+        phase switch of every joint plus 101 evenly spaced times.
+
+    Returns
+    -------
+    Trajectory
+        With ``qddd`` (piecewise constant); ``tr(t)`` evaluates the phases exactly.
+
+    Notes
+    -----
+    The duration is Ruckig's (time synchronisation: the smallest duration every
+    joint can meet). Rest-to-rest moves are solved in closed form (per joint the
+    seven-phase S-curve; the joints that could be faster are stretched in
+    time), compiled with Numba when the ``fast`` extra is installed; other
+    boundary states are solved by Ruckig (PyPI ``ruckig``, the ``timing``
+    extra). :func:`jerk_limited_batch` solves many rest-to-rest moves at once.
+
+    Examples
+    --------
+    >>> tr = jerk_limited([0.0, 0.0], [1.0, 0.5], vmax=1.0, amax=2.0, jmax=10.0)
+    >>> round(tr.duration, 6)                       # 1/v + v/a + a/j for the first joint
+    1.7
+    >>> tr.q[-1].tolist(), tr.qd[-1].tolist()
+    ([1.0, 0.5], [0.0, 0.0])
+    >>> bool(np.all(np.abs(tr.qddd) <= 10.0))
+    True
+    """
+    from . import _jerk, _topp_kernels
+
+    q0, q1 = _endpoints(q0, q1)
+    n = q0.shape[0]
+    v, a, j = _jerk_limits(n, vmax, amax, jmax)
+    states = [_state_vector(x, name, n) for x, name in ((qd0, "qd0"), (qdd0, "qdd0"), (qd1, "qd1"), (qdd1, "qdd1"))]
+    K = _topp_kernels.load()
+    if all(x is None or not x.any() for x in states):
+        T, jerk, p, vv, aa, total = _jerk.rest_move(q0, q1, v, a, j, K)
+    else:
+        z = np.zeros(n)
+        qd0_, qdd0_, qd1_, qdd1_ = (z if x is None else x for x in states)
+        T, jerk, p, vv, aa, total = _jerk.ruckig_profiles(q0, q1, qd0_, qdd0_, qd1_, qdd1_, v, a, j)
+    total = float(total)
+    ev = _jerk.profile_eval(T, jerk, p, vv, aa, K)
+    if t is None:
+        times = np.sort(np.concatenate([T.reshape(-1), np.linspace(0.0, total, 101)]))
+    else:
+        steps, times = _steps_or_times(t)
+        if times is None:
+            times = np.linspace(0.0, total, steps)
+        elif times[0] < 0 or times[-1] > total * (1 + 1e-12):
+            raise ValueError(f"`t` must lie within [0, {total:g}] (the motion's duration).")
+    q, qd, qdd, qddd = ev(times)
+    return Trajectory._make(ev, times, q, qd, qdd, qddd)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class JerkProfiles:
+    """Many synchronised rest-to-rest jerk-limited moves (:func:`jerk_limited_batch`).
+
+    Attributes
+    ----------
+    duration : ndarray, shape (...)
+        Time of each move (s).
+    T : ndarray, shape (..., n, 8)
+        Phase start times per joint (the last entry is the move's end).
+    jerk : ndarray, shape (..., n, 7)
+        Constant jerk of each phase.
+    q0, q1 : ndarray, shape (..., n)
+    """
+
+    duration: np.ndarray
+    T: np.ndarray
+    jerk: np.ndarray
+    q0: np.ndarray
+    q1: np.ndarray
+
+    def trajectory(self, index=(), t=None) -> Trajectory:
+        """Move `index` (an index into the batch shape) as a Trajectory (as :func:`jerk_limited` returns it).
+
+        Examples
+        --------
+        >>> batch = jerk_limited_batch([[0.0], [0.0]], [[1.0], [2.0]], vmax=1.0, amax=2.0, jmax=10.0)
+        >>> round(batch.trajectory(1).duration, 6) == round(float(batch.duration[1]), 6)
+        True
+        """
+        from . import _jerk, _topp_kernels
+
+        T, jerk, q0, q1 = self.T[index], self.jerk[index], self.q0[index], self.q1[index]
+        if T.ndim != 2:
+            raise ValueError(f"`index` must select one move of the batch shape {self.duration.shape}.")
+        K = _topp_kernels.load()
+        T, jerk, q0, q1 = (np.ascontiguousarray(x) for x in (T, jerk, q0, q1))
+        P, V, A = (np.empty_like(T) for _ in range(3))
+        if K is not None:
+            K.phase_states(q0, T, jerk, q1, P, V, A)
+        else:
+            P, V, A = _jerk.integrate_phases(q0, 0.0, 0.0, np.diff(T, axis=-1), jerk)
+            P[:, -1], V[:, -1], A[:, -1] = q1, 0.0, 0.0
+        ev = _jerk.profile_eval(T, jerk, P, V, A, K)
+        total = float(self.duration[index])
+        times = np.sort(np.concatenate([T.reshape(-1), np.linspace(0.0, total, 101)])) if t is None \
+            else np.linspace(0.0, total, int(t))
+        q, qd, qdd, qddd = ev(times)
+        return Trajectory._make(ev, times, q, qd, qdd, qddd)
+
+
+def jerk_limited_batch(q0: ArrayLike, q1: ArrayLike, *, vmax: ArrayLike, amax: ArrayLike,
+                       jmax: ArrayLike) -> JerkProfiles:
+    """:func:`jerk_limited` for many rest-to-rest moves at once (closed form, no loop over the batch).
+
+    Parameters
+    ----------
+    q0, q1 : array_like, shape (..., n)
+        Start and goal positions (broadcast against each other).
+    vmax, amax, jmax : float or array_like, shape (n,)
+
+    Returns
+    -------
+    JerkProfiles
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> batch = jerk_limited_batch(rng.uniform(-1, 1, (1000, 7)), rng.uniform(-1, 1, (1000, 7)),
+    ...                            vmax=2.0, amax=10.0, jmax=1000.0)
+    >>> batch.duration.shape, bool(np.all(batch.duration > 0))
+    ((1000,), True)
+    """
+    from . import _jerk
+
+    A = as_float_array(q0, "q0")
+    B = as_float_array(q1, "q1")
+    if A.ndim < 1 or B.ndim < 1 or A.shape[-1] != B.shape[-1]:
+        raise ValueError(f"`q0` and `q1` must have shape (..., n) with the same n; got {A.shape} and {B.shape}.")
+    A, B = np.broadcast_arrays(A, B)
+    check_finite(A, "q0")
+    check_finite(B, "q1")
+    v, a, j = _jerk_limits(A.shape[-1], vmax, amax, jmax)
+    from . import _topp_kernels
+
+    T, jerk, total = _jerk.rest_batch(A, B, v, a, j, _topp_kernels.load())
+    return JerkProfiles(total, T, jerk, np.array(A), np.array(B))

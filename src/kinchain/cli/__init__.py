@@ -15,7 +15,8 @@ import sys
 __all__ = ["main"]
 
 # subcommand modules, in the order `kinchain --help` lists them
-_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert", "view", "compile", "workspace")
+_MODULES = ("fk", "rot", "ik", "traj", "plot", "convert", "view", "compile", "workspace", "collide",
+            "plan")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,7 +48,8 @@ def _version() -> str:
 
 # optional dependency -> the extra that installs it
 _EXTRAS = {"matplotlib": "plot", "PIL": "plot", "mpl_toolkits": "plot", "sympy": "symbolic",
-           "scipy": "traj", "yaml": "files", "tqdm": "progress", "numba": "fast"}
+           "scipy": "traj", "yaml": "files", "tqdm": "progress", "numba": "fast", "xacro": "xacro",
+           "meshcat": "view", "dask": "dask", "distributed": "dask"}
 
 
 def _missing(exc: ModuleNotFoundError) -> str:
@@ -55,6 +57,16 @@ def _missing(exc: ModuleNotFoundError) -> str:
     if top in _EXTRAS:
         return f"this needs {top}, which is not installed: pip install 'kinchain[{_EXTRAS[top]}]'."
     return str(exc)
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that Python's final flush does not raise again."""
+    import os
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,8 +86,14 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    from ._common import _WARNED
+    _WARNED.clear()            # each warning once per command (also when main runs several in one process)
     try:
         status = args.func(args)
+        sys.stdout.flush()     # inside the try: a closed pipe shows up here, not at interpreter exit
+    except BrokenPipeError:    # `kinchain robots | head -1`: the reader has gone; stop quietly
+        _quiet_stdout()
+        return 141             # 128 + SIGPIPE, what a shell reports for a process killed by it
     except KeyboardInterrupt:
         print("kinchain: interrupted", file=sys.stderr)
         return 130

@@ -4,7 +4,9 @@ Run: ``.venv/bin/python bench/workspace.py [fk] [dask] [puma] [panda] [paper]`` 
 puma, which takes minutes). Prints Markdown tables of medians over repeats, with the load average.
 
 - fk: `reachability` (counts only, and with manipulability) against plain batched `robot.fk` on
-  the same number of configurations, in this process (Numba's threads) and on the process pool.
+  the same number of configurations: the default (threads of this process), one chunk after the
+  other (workers=1) and the process pool (workers=2). Goals (issue 21): the default call (with
+  manipulability) >= 0.3x, counts only >= 0.7x the FK throughput.
 - dask: the same map on a `LocalCluster` of 1 and of 2 worker processes (cluster start and the
   workers' first, compiling run excluded).
 - puma: the Zacharias-size capability map of the Puma 560 (5 cm voxels, 200 directions x 12 rolls),
@@ -14,6 +16,8 @@ puma, which takes minutes). Prints Markdown tables of medians over repeats, with
   would take here, extrapolated from the measured rate and voxel count (the numerical-IK rate is in
   the rates section).
 - paper: the 2.5 cm Kinova-size map on 20 cores from the measured per-core rates.
+- scene: a Panda capability map counting only collision-free solutions (a table and a shelf) against the
+  same map without the scene (not in the default set: it needs the collision extra).
 """
 
 from __future__ import annotations
@@ -62,27 +66,51 @@ def bench_fk(repeat: int) -> None:
 
     t_fk = _median(plain, repeat)
     run: dict[str, Any] = {"voxel": 0.05, "chunk": block, "progress": False}
-    workspace.reachability(puma, 2**16, 0.05, manipulability=False, workers=1, progress=False)  # warm-up
-    t_in = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=1, **run), repeat)
+    workspace.reachability(puma, 2**16, voxel=0.05, manipulability=False, workers=1, progress=False)  # warm-up
+    workspace.reachability(puma, 2**16, voxel=0.05, workers=1, progress=False)
+    t_in = _median(lambda: workspace.reachability(puma, n, manipulability=False, **run), repeat)
+    t_one = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=1, **run), repeat)
     t_pool = _median(lambda: workspace.reachability(puma, n, manipulability=False, workers=2, **run), repeat)
     nd = n // 4
-    t_dir = _median(lambda: workspace.reachability(puma, nd, manipulability=False, directions=200, workers=2,
-                                                   **run), repeat)
-    m = 2**20
-    t_man = _median(lambda: workspace.reachability(puma, m, 0.05, chunk=2**18, workers=2, progress=False), repeat)
+    t_dir = _median(lambda: workspace.reachability(puma, nd, manipulability=False, directions=200, **run), repeat)
+    m = n // 4
+    t_man = _median(lambda: workspace.reachability(puma, m, voxel=0.05, progress=False), repeat)
+    t_man_pool = _median(lambda: workspace.reachability(puma, m, voxel=0.05, workers=2, progress=False), repeat)
     per = t_fk / n
     rows = [["plain batched robot.fk (4 calls of 2**22)", n, t_fk, n / t_fk / 1e6, 1.0],
-            ["reachability, counts, in-process (Numba threads)", n, t_in, n / t_in / 1e6, per * n / t_in],
+            ["reachability, counts (default: threads of this process)", n, t_in, n / t_in / 1e6, per * n / t_in],
+            ["reachability, counts, workers=1 (chunks in turn, FK threads)", n, t_one, n / t_one / 1e6,
+             per * n / t_one],
             ["reachability, counts, pool of 2 processes (start-up included)", n, t_pool, n / t_pool / 1e6,
              per * n / t_pool],
-            ["reachability, counts + 200 direction bins, pool of 2", nd, t_dir, nd / t_dir / 1e6, per * nd / t_dir],
-            ["reachability + manipulability_max, pool of 2", m, t_man, m / t_man / 1e6, per * m / t_man]]
+            ["reachability, counts + 200 direction bins (default)", nd, t_dir, nd / t_dir / 1e6, per * nd / t_dir],
+            ["reachability + manipulability_max (the default call)", m, t_man, m / t_man / 1e6, per * m / t_man],
+            ["reachability + manipulability_max, pool of 2", m, t_man_pool, m / t_man_pool / 1e6,
+             per * m / t_man_pool]]
     print_table(f"FK mode vs plain robot.fk, Puma 560, 5 cm voxels (median of {repeat}; load {_load()})",
                 ["what", "configurations", "time s", "M configs/s", "x robot.fk throughput"], rows)
+    # the same ratios in CPU time of this process (all its threads), interleaved: on a machine shared with
+    # other jobs the wall-clock ratios above move with the load, the CPU work per configuration does not
+    cases = {"plain batched robot.fk": (plain, n),
+             "reachability, counts (default)": (lambda: workspace.reachability(
+                 puma, n, manipulability=False, **run), n),
+             "reachability + manipulability_max (default call)": (lambda: workspace.reachability(
+                 puma, m, voxel=0.05, progress=False), m)}
+    cpu: dict = {k: [] for k in cases}
+    for _ in range(repeat):
+        for k, (fn, _size) in cases.items():
+            t0 = time.process_time()
+            fn()
+            cpu[k].append(time.process_time() - t0)
+    base = statistics.median(cpu["plain batched robot.fk"]) / n
+    crows = [[k, size, statistics.median(cpu[k]), size / statistics.median(cpu[k]) / 1e6,
+              base * size / statistics.median(cpu[k])] for k, (_fn, size) in cases.items()]
+    print_table(f"The same in CPU seconds of this process, interleaved (median of {repeat}; load {_load()})",
+                ["what", "configurations", "CPU s", "M configs / CPU s", "x robot.fk"], crows)
 
 
 def _dask_map(client, puma):
-    return workspace.capability(puma, 0.1, directions=40, rolls=6, envelope=2 * 10**5, chunk=24_000,
+    return workspace.capability(puma, voxel=0.1, directions=40, rolls=6, envelope=2 * 10**5, chunk=24_000,
                                 client=client, progress=False)
 
 
@@ -109,7 +137,7 @@ def bench_dask(repeat: int) -> None:
 def bench_puma(out: str) -> None:
     puma = models.puma560()
     t0 = time.perf_counter()
-    c = workspace.capability(puma, 0.05, directions=200, rolls=12, envelope=4 * 10**6, path=out,
+    c = workspace.capability(puma, voxel=0.05, directions=200, rolls=12, envelope=4 * 10**6, path=out,
                              progress=sys.stderr.isatty())
     t = time.perf_counter() - t0
     RATES["puma"] = c.ik_tried / t / (os.cpu_count() or 1)
@@ -125,11 +153,11 @@ def bench_puma(out: str) -> None:
 def bench_panda(voxel: float, directions: int, rolls: int) -> None:
     panda = models.panda()
     t0 = time.perf_counter()
-    c = workspace.capability(panda, voxel, directions=directions, rolls=rolls, envelope=10**6, progress=False)
+    c = workspace.capability(panda, voxel=voxel, directions=directions, rolls=rolls, envelope=10**6, progress=False)
     t = time.perf_counter() - t0
     cores = os.cpu_count() or 1
     RATES["panda"] = c.ik_tried / t / cores
-    env = workspace.reachability(panda, 4 * 10**6, 0.05, manipulability=False, progress=False)
+    env = workspace.reachability(panda, 4 * 10**6, voxel=0.05, manipulability=False, progress=False)
     tried_5cm = int(workspace._dilate(env.reachable).sum())
     full = tried_5cm * 2400
     print_table(f"Panda capability map (default: 7R closed form, q7 swept over {c.params.get('free_samples')} values; "
@@ -148,7 +176,7 @@ def _cpu_rate(robot, method: str, voxels: int, options: tuple = (), directions: 
     """IK problems per CPU second on one core (process time, one Numba thread): insensitive to the load."""
     from kinchain.workspace import _chunks
 
-    env = workspace.reachability(robot, 10**6, 0.05, manipulability=False, workers=1, progress=False)
+    env = workspace.reachability(robot, 10**6, voxel=0.05, manipulability=False, workers=1, progress=False)
     tried = np.flatnonzero(workspace._dilate(env.reachable))
     pick = tried[np.linspace(0, len(tried) - 1, voxels).astype(int)]      # spread over the envelope
     grid = _chunks.Grid(env.origin, 0.05, env.shape)
@@ -174,6 +202,36 @@ def bench_rates() -> None:
     print_table(f"IK problems per CPU second on one core (process time; voxels spread over the 5 cm envelope, "
                 f"200 x 12 poses each; load {_load()})",
                 ["robot", "method", "ik options", "IK problems", "solved", "problems / CPU s", "us / problem"], rows)
+
+
+def bench_scene(repeat: int) -> None:
+    """Capability maps that count only collision-free solutions: the MotionBenchMaker Panda (7R sweep) with
+    and without its table scene (sphere tier of kinchain.collision)."""
+    import warnings
+
+    from kinchain import collision, load_robot
+
+    data = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests", "data", "mbm",
+                        "panda")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        panda = load_robot(os.path.join(data, "panda.urdf"), tip="panda_grasptarget", package_dirs=[data])
+    scene = collision.Scene(panda, srdf=os.path.join(data, "panda.srdf"))
+    scene.add_box("table", [0.5, 0.0, -0.02], (0.8, 1.2, 0.04))
+    scene.add_box("shelf", [0.0, 0.6, 0.5], (1.0, 0.1, 1.0))
+    kw: dict[str, Any] = {"voxel": 0.2, "directions": 20, "rolls": 4, "envelope": 200_000, "progress": False,
+                          "free_samples": 8}
+    scene.in_collision(panda.random_q(10, rng=0))                      # fit, tables, kernels: excluded
+    workspace.capability(panda, **{**kw, "voxel": 0.5})
+    rows = []
+    for name, extra in (("no scene", {}), ("table + shelf scene", {"scene": scene})):
+        maps: list = []
+        t = _median(lambda: maps.append(workspace.capability(panda, **kw, **extra)), repeat)
+        c = maps[-1]
+        rows.append([name, c.ik_tried, c.ik_solved, t, c.ik_tried / t])
+    print_table(f"Panda capability map with a scene ({kw['voxel']} m, {kw['directions']} x {kw['rolls']}, q7 swept "
+                f"over {kw['free_samples']} values; default threads; median of {repeat}; load {_load()})",
+                ["map", "poses tried", "poses solved", "time s", "poses/s"], rows)
 
 
 def bench_paper() -> None:
@@ -213,6 +271,8 @@ def main() -> None:
             bench_rates()
         elif s == "paper":
             bench_paper()
+        elif s == "scene":
+            bench_scene(a.repeat)
         else:
             raise SystemExit(f"unknown section {s!r}")
         sys.stdout.flush()

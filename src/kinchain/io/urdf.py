@@ -212,7 +212,8 @@ def _read_joint(el, link_names, src, maybe_xacro=True):
         axis = axis / big               # scale first: no overflow or underflow in the norm
         lower, upper, note = _limits(el, jtype, src, where)
         velocity = _velocity(el, jtype, src, where)
-        mimic = _mimic(el, jtype, src, where)
+        mimic, mimic_note = _mimic(el, jtype, src, where)
+        note = mimic_note if note is None else note if mimic_note is None else f"{note}; {mimic_note}"
     except URDFError as exc:
         good = None
         try:
@@ -251,18 +252,22 @@ def _velocity(el, jtype, src, where):
 
 
 def _mimic(el, jtype, src, where):
+    """((master, multiplier, offset) or None, note): a <mimic> on a joint that does not move is ignored.
+
+    A fixed joint with a <mimic> (a frozen gripper finger, as in MotionBenchMaker's Panda) stays a
+    fixed joint, as Pinocchio and ROS read it; the note becomes part of the load's one warning.
+    """
     mim = el.find("mimic")
     if mim is None:
-        return None
+        return None, None
+    if jtype not in _MOVING:
+        return None, f"a {jtype} joint with <mimic>, read as {jtype} (the mimic is ignored)"
     master = mim.get("joint")
     if not master:
         raise URDFError(f"{src}: {where}: <mimic> needs a joint attribute.")
-    if jtype not in _MOVING:
-        raise URDFError(f"{src}: {where}: only revolute, continuous and prismatic joints can mimic; "
-                        f"got type {jtype!r}.")
     mult = float(_numbers(mim, "multiplier", 1, (1.0,), src, where)[0])
     offset = float(_numbers(mim, "offset", 1, (0.0,), src, where)[0])
-    return master, mult, offset
+    return (master, mult, offset), None
 
 
 def _read_tree(root, src, maybe_xacro=True) -> Tree:
@@ -325,9 +330,11 @@ def _read_tree(root, src, maybe_xacro=True) -> Tree:
     for name, j in list(joints.items()):
         if j.mimic is not None and j.broken is None and (j.mimic[0] not in joints
                                                          or joints[j.mimic[0]].type not in _MOVING):
-            joints[name] = dataclasses.replace(j, broken=URDFError(
-                f"{src}: joint {name!r}: mimic joint {j.mimic[0]!r} is not a revolute, continuous or prismatic "
-                "joint of this file."))
+            # Pinocchio's reading (and what the PSYONIC hand files need): the joint moves on its own
+            what = "does not exist" if j.mimic[0] not in joints else f"is a {joints[j.mimic[0]].type} joint"
+            joints[name] = dataclasses.replace(j, mimic=None)
+            notes[f"joint {name!r}"] = (f"joint {name!r}: mimic joint {j.mimic[0]!r} {what}, "
+                                        f"read as an independent joint")
     for j in joints.values():
         if j.child in link_problems:
             continue
@@ -461,7 +468,11 @@ def to_urdf(robot: SerialRobot, path) -> None:
     A DH robot becomes links ``base_link``, ``link1``... and one joint per DH
     row with the row's fixed transforms as its origin; a non-identity base adds
     a root link ``world``, a non-identity tool a leaf link ``tool0``. Coupled
-    joints become ``<mimic>`` joints. See `to_urdf_string` and docs/urdf.md.
+    joints become ``<mimic>`` joints. `robot.visuals` and `robot.collisions`
+    are written as ``<visual>``/``<collision>`` elements of the link of their
+    frame (a link of the source file that sits on that frame lends its name),
+    so loading the file again gives the same geometry in the same frames.
+    See `to_urdf_string` and docs/urdf.md.
 
     Examples
     --------
@@ -492,18 +503,25 @@ def to_urdf_string(robot: SerialRobot) -> str:
     """
     if not isinstance(robot, SerialRobot):
         raise TypeError(f"`robot` must be a kinchain.SerialRobot; got {type(robot).__name__}.")
+    from ._urdf_geometry_out import frame_links, place, write_geometry
+
     ch, scale = robot.chain, _UNIT_TO_M[robot.unit]
     roles = _export_roles(robot)
+    m = len(roles)
+    has_tool = not np.allclose(ch.post[m - 1] @ ch.tool, np.eye(4), rtol=0, atol=1e-15)
+    names, where = place(robot, ["base_link"] + [f"link{i + 1}" for i in range(m)]
+                         + (["tool0"] if has_tool else []), frame_links(ch, has_tool))
     root = ET.Element("robot", name=robot.name or "robot")
-    parent = "base_link"
+    links: dict = {}
+    parent = names[0]
     if not np.allclose(ch.base, np.eye(4), rtol=0, atol=1e-15):
         ET.SubElement(root, "link", name="world")
         _fixed(root, "base_joint", "world", parent, ch.base, scale)
-    ET.SubElement(root, "link", name=parent)
+    links[parent] = ET.SubElement(root, "link", name=parent)
     carry = np.eye(4)
     for i, (jname, jtype, axis, origin_motion, mimic, lim, vel) in enumerate(roles):
-        child = f"link{i + 1}"
-        ET.SubElement(root, "link", name=child)
+        child = names[i + 1]
+        links[child] = ET.SubElement(root, "link", name=child)
         origin = carry @ ch.pre[i] @ origin_motion
         if jtype == "fixed":
             _fixed(root, jname, parent, child, origin, scale)
@@ -519,10 +537,10 @@ def to_urdf_string(robot: SerialRobot) -> str:
             if mimic is not None:
                 ET.SubElement(el, "mimic", joint=mimic[0], multiplier=_fmt([mimic[1]]), offset="0")
         carry, parent = ch.post[i], child
-    tool = carry @ ch.tool
-    if not np.allclose(tool, np.eye(4), rtol=0, atol=1e-15):
-        ET.SubElement(root, "link", name="tool0")
-        _fixed(root, "tool_joint", parent, "tool0", tool, scale)
+    if has_tool:
+        links[names[-1]] = ET.SubElement(root, "link", name=names[-1])
+        _fixed(root, "tool_joint", parent, names[-1], carry @ ch.tool, scale)
+    write_geometry(links, robot, names, where, scale, _fmt, _rpy)
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 

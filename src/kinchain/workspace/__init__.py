@@ -13,12 +13,13 @@ See docs/workspace.md for the definitions, pictures, speed and cluster use.
 
 from __future__ import annotations
 
+import functools
 import json
 import numbers
 import os
 import time
 import warnings
-from typing import Any
+from typing import Any, Callable, TypeVar, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -27,6 +28,7 @@ from .._checks import check_positive
 from . import _chunks, _engine
 from ._maps import CapabilityMap, WorkspaceMap, chain_hash
 from ._placement import BasePlacement, base_placement
+from ._scene import check_scene
 
 __all__ = [
     "BasePlacement",
@@ -110,7 +112,42 @@ class _Run:
         return result
 
 
-def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: ArrayLike | None = None,
+REMOVAL = "0.4.0"   # kinchain version that drops the positional `voxel` of the 0.2 signatures
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _voxel_keyword(before: tuple[str, ...]) -> Callable[[_F], _F]:
+    """Let the old positional `voxel` (after `before`) through with a DeprecationWarning naming `REMOVAL`.
+
+    `reachability(robot, samples, voxel)` and `capability(robot, voxel)` put their one common
+    parameter at different places; both now take it as a keyword (``voxel=``).
+    """
+    def wrap(fn: _F) -> _F:
+        name = fn.__name__
+        shown = ", ".join(("robot",) + before)
+
+        @functools.wraps(fn)
+        def call(robot, *args, **kwargs):
+            if len(args) > len(before):
+                if len(args) > len(before) + 1:
+                    raise TypeError(f"{name}() takes at most {len(before) + 2} positional arguments "
+                                    f"({shown}, voxel); got {len(args) + 1}.")
+                if "voxel" in kwargs:
+                    raise TypeError(f"{name}() got `voxel` both positionally and as a keyword.")
+                kwargs["voxel"] = args[-1]
+                args = args[:-1]
+                warnings.warn(f"{name}({shown}, voxel): pass `voxel` as a keyword ({name}({shown}, "
+                              f"voxel={kwargs['voxel']!r})); the positional form is deprecated and will be "
+                              f"removed in kinchain {REMOVAL}.", DeprecationWarning, stacklevel=2)
+            return fn(robot, *args, **kwargs)
+
+        return cast(_F, call)
+    return wrap
+
+
+@_voxel_keyword(("samples",))
+def reachability(robot, samples: int = 10**7, *, voxel: float = 0.05, bounds: ArrayLike | None = None,
                  seed: int = 0, directions: int = 0, chunk: int | None = None, client=None, progress=None,
                  manipulability: bool = True, workers: int | None = None, path=None,
                  resume: bool = False, connect_timeout: float = 10.0) -> WorkspaceMap:
@@ -124,7 +161,9 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
         joints: [-pi, pi]; an unlimited prismatic joint needs `bounds`).
         Memory is bounded by the chunk, never by `samples`.
     voxel : float
-        Voxel edge (model unit).
+        Voxel edge (model unit), keyword-only as in `capability` (the 0.2
+        positional form ``reachability(robot, samples, voxel)`` still works
+        with a DeprecationWarning until kinchain 0.4.0).
     bounds : array_like, shape (3, 2), optional
         ``[[xmin, xmax], [ymin, ymax], [zmin, zmax]]`` in the base frame,
         rounded up to whole voxels from the lower corner. None: a cube around
@@ -142,12 +181,15 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     progress : bool, optional
         tqdm bar; None shows one on a terminal for >= 10**6 samples.
     manipulability : bool, default True
-        Keep the largest `robot.manipulability(q)` per voxel (its SVD costs
-        30 to 50 times the FK; False leaves `manipulability_max` NaN).
+        Keep the largest `robot.manipulability(q)` per voxel (computed in the
+        same compiled pass as the pose: about half the FK throughput; False
+        leaves `manipulability_max` NaN).
     workers : int, optional
-        Local processes; 1 runs in this process. Default: every core, but this
-        process for counts only (no manipulability, no directions), where
-        Numba's FK threads already use every core.
+        None (default): the chunks run on threads of this process, one per
+        core, over the compiled ``nogil`` kernels; no second process starts,
+        so a script needs no ``if __name__ == "__main__":`` guard. 1: one
+        chunk after the other in this process. N > 1: a pool of N spawned
+        processes (then the calling script needs that guard).
     path : str or path-like, optional
         Output .npz, also written during the run (every 30 s) with the chunks done so far.
     resume : bool
@@ -163,7 +205,7 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     --------
     >>> from kinchain import models, workspace
     >>> arm = models.planar(2, lengths=[1.0, 0.5])
-    >>> m = workspace.reachability(arm, 20_000, 0.25, manipulability=False, workers=1)
+    >>> m = workspace.reachability(arm, 20_000, voxel=0.25, manipulability=False, workers=1)
     >>> m.shape, bool(m.reachable[m.index_of([1.2, 0.0, 0.0])[0], m.index_of([1.2, 0.0, 0.0])[1], 6])
     ((13, 13, 13), True)
     >>> int(m.counts.sum())
@@ -185,8 +227,6 @@ def reachability(robot, samples: int = 10**7, voxel: float = 0.05, *, bounds: Ar
     arrays: dict[str, Any] = {"counts": np.zeros(grid.shape, np.int64),
               "manipulability_max": np.full(grid.shape, -np.inf if manipulability else np.nan),
               "direction_counts": np.zeros(grid.shape + (k,), np.int64) if k else None}
-    if workers is None and not manipulability and not k:
-        workers = 1     # FK and binning only: Numba's FK threads already use every core, a pool only adds start-up
     run = _Run(WorkspaceMap, robot, params, task.nchunks, arrays, path, resume)
     counts, mmax, dcounts = arrays["counts"].reshape(-1), arrays["manipulability_max"].reshape(-1), None
     if k:
@@ -251,11 +291,12 @@ def _free_values(robot, method, count):
     return tuple(np.linspace(lo, hi, count).tolist())
 
 
-def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int = 12,
+@_voxel_keyword(())
+def capability(robot, *, voxel: float = 0.05, directions: int = 200, rolls: int = 12,
                bounds: ArrayLike | None = None, seed: int = 0, client=None, progress=None, chunk: int | None = None,
                envelope: int = 10**6, method: str | None = None, ik_options: dict | None = None,
                workers: int | None = None, path=None, resume: bool = False,
-               connect_timeout: float = 10.0, free_samples: int = 32) -> CapabilityMap:
+               connect_timeout: float = 10.0, free_samples: int = 32, scene=None) -> CapabilityMap:
     """Zacharias' capability map: per voxel centre, the share of `directions` x `rolls` poses IK solves.
 
     Direction k is ``fibonacci_sphere(directions)[k]``; its poses have the tool
@@ -274,7 +315,9 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     ----------
     robot : SerialRobot
     voxel : float
-        Voxel edge (model unit).
+        Voxel edge (model unit), keyword-only as in `reachability` (the 0.2
+        positional form ``capability(robot, voxel)`` still works with a
+        DeprecationWarning until kinchain 0.4.0).
     directions, rolls : int
         K tool z axes per voxel, rotations about each.
     bounds, seed, client, progress, workers, path, resume, connect_timeout
@@ -295,6 +338,13 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     ik_options : dict, optional
         Keywords for `robot.ik` (e.g. ``{"restarts": 20}``); its random restarts
         draw from the chunk's seed.
+    scene : kinchain.collision.Scene, optional
+        Count only solutions free in this scene (its obstacles in the robot's
+        base frame): a pose is solved when one of its in-limit solutions passes
+        ``scene.in_collision`` (the conservative sphere tier: never a colliding
+        solution, possibly fewer free ones than the exact geometry allows). The
+        scene must be built on `robot`; a fingerprint of its obstacles is part
+        of the map's parameters (so `resume` refuses another scene).
 
     Returns
     -------
@@ -303,7 +353,7 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     Examples
     --------
     >>> from kinchain import models, workspace
-    >>> c = workspace.capability(models.puma560(), 0.3, directions=8, rolls=2, envelope=20_000, workers=1)
+    >>> c = workspace.capability(models.puma560(), voxel=0.3, directions=8, rolls=2, envelope=20_000, workers=1)
     >>> c.method, c.index.shape, bool(0.0 <= c.index.min() and c.index.max() <= 1.0)
     ('ik_all', (7, 7, 7), True)
     >>> c.ik_tried == int(c.tried.sum()) * 16, c.ik_solved == int(c.solved.sum())
@@ -321,6 +371,7 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     if bad:
         raise ValueError(f"`ik_options` may not set {', '.join(bad)} (the map seeds each chunk itself).")
     free = _free_values(robot, method, _count(free_samples, "free_samples"))
+    scene_id = check_scene(scene, robot)
     if chunk is None:
         chunk = 2**12 if method == "ik" else 2**17 if free is None else max(2**18 // len(free), 1)
     else:
@@ -329,17 +380,20 @@ def capability(robot, voxel: float = 0.05, *, directions: int = 200, rolls: int 
     if client is not None:
         client, own = _engine.connect(client, connect_timeout)
     try:
-        env = reachability(robot, envelope, voxel, bounds=b, seed=seed, manipulability=False, client=client,
+        env = reachability(robot, envelope, voxel=voxel, bounds=b, seed=seed, manipulability=False, client=client,
                            workers=workers, progress=False)
         tried = _dilate(env.reachable)
         grid = _chunks.Grid(env.origin, voxel, env.shape)
         task = _chunks.CapabilityTask(grid, np.flatnonzero(tried), max(1, chunk // (k * r)), seed,
-                                      _chunks.fibonacci_sphere(k), r, method, tuple(sorted(opts.items())), free)
+                                      _chunks.fibonacci_sphere(k), r, method, tuple(sorted(opts.items())), free,
+                                      scene)
         params = {"kind": "capability", "unit": robot.unit, "voxel": voxel, "directions": k, "rolls": r,
                   "bounds": None if b is None else b.tolist(), "seed": seed, "chunk": chunk, "envelope": envelope,
                   "method": method, "ik_options": opts, "shape": list(grid.shape), "origin": grid.origin.tolist()}
         if free is not None:
             params["free_samples"] = len(free)
+        if scene_id is not None:
+            params["scene"] = scene_id
         arrays: dict[str, Any] = {"solved": np.zeros(grid.shape + (k,), np.int32)}
         run = _Run(CapabilityMap, robot, params, max(task.nchunks, 1), arrays, path, resume)
         if task.nchunks == 0:

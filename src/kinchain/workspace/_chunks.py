@@ -18,6 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import so3
+from ..robot.fk import use_numba
+from ..robot.jacobian import fk_manipulability
+from ._scene import keep_free
 
 # samples per inner FK block: bounds the memory of a chunk whatever its size
 _BLOCK = 1 << 16
@@ -171,6 +174,7 @@ class CapabilityTask:
     method: str               # "ik_all" or "ik"
     ik_options: tuple         # sorted (key, value) pairs for robot.ik
     free: tuple | None = None  # 7-joint arms with method "ik_all": the swept values of the free joint
+    scene: object = None       # count only solutions free in this scene (duck-typed kinchain.collision.Scene)
 
     @property
     def nchunks(self) -> int:
@@ -198,6 +202,7 @@ def reach_chunk(i: int, task: ReachTask, robot, single_thread: bool = False) -> 
     """Counts (and maxima) of chunk i, sparse: flat voxel indices with their values."""
     if single_thread:
         one_thread()
+    use_numba()        # the compiled FK in every process (where installed): the same numbers on every engine
     rng = chunk_rng(task.seed, i)
     grid, n_total = task.grid, task.size(i)
     counts = np.zeros(grid.size, np.int64)
@@ -211,11 +216,14 @@ def reach_chunk(i: int, task: ReachTask, robot, single_thread: bool = False) -> 
         rng.random(out=q)          # in place, the same numbers as rng.uniform(q_lo, q_hi)
         q *= span
         q += task.q_lo
-        T = robot.fk(q)
+        if mmax is None:
+            T = robot.fk(q)
+        else:              # pose and manipulability in one compiled pass (q is within the limits)
+            T, w = fk_manipulability(robot.chain, q)
         flat, inside = grid.flat_index(T[:, :3, 3])
         counts += np.bincount(flat, minlength=grid.size)
         if mmax is not None:
-            np.maximum.at(mmax, flat, robot.manipulability(q[inside]))
+            np.maximum.at(mmax, flat, w[inside])
         if task.directions is not None:
             k = np.argmax(T[inside, :3, 2] @ task.directions.T, axis=-1)
             dkeys.append(flat * len(task.directions) + k)
@@ -249,13 +257,16 @@ def capability_chunk(i: int, task: CapabilityTask, robot, single_thread: bool = 
     K, r = len(task.directions), task.rolls
     Tf = T.reshape(-1, 4, 4)
     if task.method == "ik_all" and task.free is not None:   # 7 joints: a sweep over the self-motion
-        ok = np.any(robot.ik_all(Tf[:, None], free=np.asarray(task.free)).within_limits, axis=(-2, -1))
+        sol = robot.ik_all(Tf[:, None], free=np.asarray(task.free))
+        ok = np.any(keep_free(sol.within_limits, sol.q, task.scene), axis=(-2, -1))
     elif task.method == "ik_all":
-        ok = np.any(robot.ik_all(Tf).within_limits, axis=-1)
+        sol = robot.ik_all(Tf)
+        ok = np.any(keep_free(sol.within_limits, sol.q, task.scene), axis=-1)
     else:
         opts = dict(task.ik_options)
         opts.setdefault("rng", chunk_rng(task.seed, i))
         opts.setdefault("progress", False)
-        ok = np.asarray(robot.ik(Tf, **opts).success)
+        res = robot.ik(Tf, **opts)
+        ok = keep_free(np.asarray(res.success), np.asarray(res.q), task.scene)
     solved = ok.reshape(len(flat), K, r).sum(axis=-1).astype(np.int32)
     return {"flat": flat, "solved": solved}

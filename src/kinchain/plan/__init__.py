@@ -1,4 +1,4 @@
-"""Collision-free IK and motion planning on a `collision.Scene` (API.md "kinchain.plan").
+"""Collision-free IK and motion planning on a `collision.Scene` (docs/plan.md).
 
 ``plan.motion(scene, start, goal)`` plans a joint-space path with RRT-Connect in compiled
 kernels on the scene's sphere model (the goal a configuration, a set of them or a pose),

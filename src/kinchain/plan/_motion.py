@@ -3,7 +3,7 @@
 The search and the shortcutting run in the compiled kernels of ``plan/_kernels.py`` on the
 scene's sphere model (``scene._kernel_model()``, checked by the collision kernels
 ``config_free`` / ``motion_free``); the exact geometry decides what counts as "in
-collision" for the start and the goals (API.md), and a start or goal that only the
+collision" for the start and the goals (docs/plan.md), and a start or goal that only the
 conservative spheres flag is joined to the sphere-free space by a short segment that is
 checked exactly. docs/plan.md describes the algorithm and how it is checked.
 """

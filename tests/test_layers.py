@@ -46,8 +46,11 @@ LAYERS = {
     "kinchain.robot.serial": 7,
     "kinchain.io": 8,         # file formats: io/tables.py (DH tables), io/urdf.py, private _xacro, _xml, ...
     "kinchain.models": 8,
+    "kinchain.io._limits": 9,  # MoveIt joint_limits.yaml -> robot.with_limits (errors: io.tables' RobotFileError)
     "kinchain._traj_kernels": 9,
     "kinchain.traj": 9,
+    "kinchain._timing": 9,        # time_optimal's paths, time laws and evaluator (traj imports it lazily)
+    "kinchain._topp_kernels": 4,  # its compiled reachability kernel (numpy + robot._jit only)
     "kinchain.workspace": 9,
     "kinchain.collision": 9.9,  # the package: Scene, allowed_collisions, SRDF; private sphere fit, kernels, coal
     "kinchain.collision.srdf": 9.1,     # AllowedCollisions, read_srdf

@@ -1,4 +1,4 @@
-"""Import direction (STYLE.md section 1) and a light `import kinchain`."""
+"""Import direction (docs/architecture.md's layer table, docs/design.md) and a light `import kinchain`."""
 
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ LAYERS = {
     "kinchain.ik.numerical": 6,     # robot.ik: closed form first (_nearest), then the LM solver
     "kinchain.ik": 6,               # the package (__init__ re-exports its own modules)
     "kinchain.robot.symbolic": 4,
-    "kinchain.symbolic": 5,   # re-export of robot.symbolic under the API.md name
+    "kinchain.symbolic": 5,   # re-export of robot.symbolic under its public name
     "kinchain.robot.serial": 7,
     "kinchain.io": 8,         # file formats: io/tables.py (DH tables), io/urdf.py, private _xacro, _xml, ...
     "kinchain.models": 8,
@@ -56,12 +56,13 @@ LAYERS = {
     "kinchain.collision.srdf": 9.1,     # AllowedCollisions, read_srdf
     "kinchain.collision.scene": 9.2,    # Scene (robot + obstacles + allowed pairs)
     "kinchain.collision.allowed": 9.3,  # allowed_collisions samples a Scene
+    "kinchain.plan": 10,      # collision-free IK and motion planning on a collision.Scene
     "kinchain.plot": 10,
     "kinchain.view": 10,
     "kinchain.cli": 11,
 }
 # Deliberate upward imports, each inside a method and named here: SerialRobot's thin
-# conveniences that API.md/issues ask for (robot.save / from_dh_table / to_urdf -> io,
+# conveniences that the public API and issues ask for (robot.save / from_dh_table / to_urdf -> io,
 # robot.plot -> plot, robot.follow -> traj; robot.ik/ik_all/ik_path -> kinchain.ik and
 # from_chain_dh -> robot.dh are downward anyway).
 ALLOWED_UPWARD = {

@@ -673,9 +673,15 @@ class FollowResult:
         solution left its branch.
     singular : ndarray of bool, shape (N,)
         ``ik_path`` found the arm at or across a singularity there.
+    collides : ndarray of bool, shape (N,)
+        With ``follow(..., scene=)``: the solution collides in the scene (exact geometry);
+        None without a scene.
     too_fast : ndarray of bool, shape (N,)
         Some joint speed ``|qd|`` exceeds ``robot.vlim`` there (all False when the robot has no
         speed limits); :meth:`retime` gives the path a timing within the limits.
+    at_limit : tuple of str, length N
+        For a sample IK did not reach: the names of the joints at a limit there
+        ("" where none, or where the sample was reached).
     """
 
     traj: Trajectory
@@ -684,14 +690,24 @@ class FollowResult:
     within_limits: np.ndarray
     jump: np.ndarray
     singular: np.ndarray
+    collides: np.ndarray | None = None
     too_fast: np.ndarray | None = None
+    at_limit: tuple = ()
+
+    @property
+    def first_collision(self) -> int | None:
+        """Index of the first sample whose solution collides in the scene, or None."""
+        idx = np.flatnonzero(self.collides) if self.collides is not None else np.zeros(0, int)
+        return int(idx[0]) if idx.size else None
 
     @property
     def ok(self) -> bool:
-        """True when every sample succeeded, within limits (position and speed) and without a jump."""
+        """True when every sample succeeded, within limits (position and speed), without a jump and
+        (with a scene) free."""
         fast = self.too_fast is not None and bool(np.any(self.too_fast))
         return bool(np.all(self.success) and np.all(self.within_limits)
-                    and not np.any(self.jump) and not np.any(self.singular) and not fast)
+                    and not np.any(self.jump) and not np.any(self.singular) and not fast
+                    and (self.collides is None or not np.any(self.collides)))
 
     def retime(self, *, vmax: ArrayLike | None = None, amax: ArrayLike | None = None,
                jmax: ArrayLike | None = None, tool_speed: float | None = None, t=None) -> Trajectory:
@@ -771,24 +787,35 @@ class FollowResult:
         >>> res = follow(arm, cartesian(arm.fk([0.3, 0.6]), T_far, 4), [0.3, 0.6])
         >>> res.ok
         False
-        >>> res.problems()[0].startswith("IK did not converge")
-        True
+        >>> res.problems()[0]
+        'unreachable (no IK solution) at 3 sample(s): 1 (t=0.333333), 2 (t=0.666667), 3 (t=1)'
         """
+        status = getattr(self.ik, "status", None)
+        failed = ~self.success
+        why = np.broadcast_to(np.asarray(status), failed.shape) if status is not None else np.full(failed.shape, "")
+        limit = np.array(self.at_limit if len(self.at_limit) == failed.size else [""] * failed.size, dtype=object)
+        groups = [(failed & (why == "unreachable"), "unreachable (no IK solution)"),
+                  (failed & (why == "limit"), "stopped by a joint limit on the followed branch"),
+                  (failed & (why == "singular"), "stopped next to a singularity on the followed branch"),
+                  (failed & ~np.isin(why, ("unreachable", "limit", "singular")), "IK did not converge"),
+                  (~self.within_limits, "joint limits violated"), (self.jump, "left the branch (joint jump)"),
+                  (self.singular & self.success, "at or across a singularity")]
         out = []
         fast = np.zeros_like(self.success) if self.too_fast is None else self.too_fast
-        for mask, what in ((~self.success, "IK did not converge"), (~self.within_limits, "joint limits violated"),
-                           (self.jump, "left the branch (joint jump)"),
-                           (self.singular, "at or across a singularity"),
-                           (fast, "joint speed above robot.vlim (see FollowResult.retime)")):
+        groups.append((fast, "joint speed above robot.vlim (see FollowResult.retime)"))
+        if self.collides is not None:
+            groups.append((self.collides, "in collision (exact geometry)"))
+        for mask, what in groups:
             idx = np.flatnonzero(mask)
             if idx.size:
-                shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" for i in idx[:5]) + (" ..." if idx.size > 5 else "")
+                shown = ", ".join(f"{i} (t={self.traj.t[i]:g})" + (f": {limit[i]}" if limit[i] else "")
+                                  for i in idx[:5]) + (" ..." if idx.size > 5 else "")
                 out.append(f"{what} at {idx.size} sample(s): {shown}")
         return out
 
 
 def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float | None = None,
-           velocity: str = "differences", **ik_options) -> FollowResult:
+           velocity: str = "differences", scene=None, **ik_options) -> FollowResult:
     """Turn a Cartesian path into a joint trajectory with ``robot.ik_path`` (the same as ``robot.follow``).
 
     Parameters
@@ -806,6 +833,9 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         ``t`` (``np.gradient``), or ``qd = pinv(J(q)) [v, w]`` with the
         base-frame Jacobian and the path's exact twist (exact away from
         singularities). ``qdd`` is always the finite difference of ``qd``.
+    scene : collision.Scene, optional
+        Check every solution in this scene (exact geometry): ``.collides``,
+        ``.first_collision`` and a line of ``.problems()`` report where the arm hits.
     **ik_options
         Passed to ``robot.ik_path`` (e.g. ``tol_pos``, ``max_iter``, ``singular_tol``).
 
@@ -833,6 +863,8 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
         raise ValueError(f"`path` must have at least 2 samples; got {len(path)}.")
     if max_step is not None:
         ik_options["max_step"] = check_positive(max_step, "max_step")
+    if scene is not None:
+        ik_options["scene"] = scene
     res = robot.ik_path(path.T, q0, **ik_options)
     N, t = len(path), path.t
     q = np.asarray(res.q, dtype=np.float64).reshape(N, robot.n)
@@ -846,16 +878,23 @@ def follow(robot, path: CartesianTrajectory, q0: ArrayLike, *, max_step: float |
     if code is not None:                 # ik_path's own verdict (ik/numerical.py STATUS codes)
         code = np.asarray(code).reshape(N)
         jump, singular = code == 4, code == 2
+        collides = code == 6 if scene is not None else None
     else:
         step = np.max(np.abs(np.diff(q, axis=0)), axis=1)
         jump = np.concatenate([[False], step > (0.5 if max_step is None else max_step)])
         singular = np.zeros(N, bool)
+        collides = None if scene is None else np.asarray(scene.in_collision(q, exact=True), dtype=bool).reshape(N)
     lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
     within = np.all((q >= lo) & (q <= hi), axis=1)
     success = np.broadcast_to(np.asarray(res.success, dtype=bool), (N,)).copy()
+    names = getattr(robot, "joint_names", None) or tuple(f"q{i + 1}" for i in range(robot.n))
+    near = (np.abs(q - lo) <= 1e-6) | (np.abs(hi - q) <= 1e-6)
+    at_limit = tuple("" if ok else ", ".join(f"{names[j]} at its limit" for j in np.flatnonzero(row))
+                     for ok, row in zip(success, near))
     vlim = getattr(robot, "vlim", np.full(robot.n, np.inf))
     too_fast = np.any(np.abs(qd) > vlim, axis=1)
-    out = FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular, too_fast)
+    out = FollowResult(Trajectory(t, q, qd, qdd), res, success, within, jump, singular, collides=collides,
+                       too_fast=too_fast, at_limit=at_limit)
     object.__setattr__(out, "_robot", robot)
     object.__setattr__(out, "_path", path)
     return out

@@ -16,7 +16,9 @@ __all__ = ["register"]
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("compile", help="compile the Numba kernels once (cached for later runs)",
-                              description=__doc__.splitlines()[0])
+                              description="Compile every Numba kernel now and store it in Numba's disk cache, "
+                              "so that no later process waits for the compile (run it once after installing "
+                              "the `fast` extra).")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=_compile)
 
@@ -37,19 +39,9 @@ def _steps():
                                       arm.ik_path(T[:3], q[0]))),
         ("closed-form IK (ik_all)", lambda: arm.ik_all(T[:2])),
         ("closed-form IK, 7 joints (ik_all, ik)", lambda: _seven()),
-        ("timing (time_optimal, jerk_limited)", lambda: _timing()),
         ("collision (sphere checks)", lambda: _collision()),
+        ("timing (time_optimal, jerk_limited)", lambda: _timing()),
     ]
-
-
-def _timing():
-    from kinchain import models, traj
-
-    arm = models.panda()
-    P = arm.random_q(3, rng=0)
-    traj.time_optimal(P, robot=arm, blend=0.05, jmax=arm.jlim)     # reachability + verification kernels
-    traj.jerk_limited(P[0], P[1], vmax=arm.vlim, amax=arm.alim, jmax=arm.jlim)
-    traj.jerk_limited_batch(P[:2], P[1:], vmax=arm.vlim, amax=arm.alim, jmax=arm.jlim)
 
 
 def _collision():
@@ -67,6 +59,16 @@ def _collision():
     q = arm.random_q(8, rng=0)
     scene.in_collision(q), scene.check_motion(q[:4], q[4:]), scene._sphere_hits(q)
     collision.allowed_collisions(arm, samples=64)
+
+
+def _timing():
+    from kinchain import models, traj
+
+    arm = models.panda()
+    P = arm.random_q(3, rng=0)
+    traj.time_optimal(P, robot=arm, blend=0.05, jmax=arm.jlim)     # reachability + verification kernels
+    traj.jerk_limited(P[0], P[1], vmax=arm.vlim, amax=arm.alim, jmax=arm.jlim)
+    traj.jerk_limited_batch(P[:2], P[1:], vmax=arm.vlim, amax=arm.alim, jmax=arm.jlim)
 
 
 def _seven():
@@ -95,7 +97,7 @@ def _compile(args) -> int:
         return 1
     from kinchain.robot import _jit
 
-    _jit._ANNOUNCED.update({"FK", "IK", "timing", "collision"})  # this command's own lines say it
+    _jit._ANNOUNCED.update({"FK", "IK", "collision", "timing"})  # this command's own lines say it
     t_all = time.perf_counter()
     for name, step in _steps():
         t0 = time.perf_counter()

@@ -46,7 +46,8 @@ def test_plan_writes_a_free_timed_trajectory(scene_file, tmp_path, capsys):
                  "--time-limit", "30"]) == 0
     text = capsys.readouterr().out
     assert "solved" in text and "waypoints" in text
-    data = np.loadtxt([ln for ln in pathlib.Path(out).read_text().splitlines() if not ln.startswith("#")][1:], delimiter=",")
+    rows = [ln for ln in pathlib.Path(out).read_text().splitlines() if not ln.startswith("#")]
+    data = np.loadtxt(rows[1:], delimiter=",")
     q = data[:, 1:7]
     np.testing.assert_allclose(q[0], np.array(A, float), atol=1e-9)
     np.testing.assert_allclose(q[-1], np.array(B, float), atol=1e-9)

@@ -199,7 +199,8 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
             return segment_ok(model, q0, q1, step)
 
     exact_segment: Callable[[np.ndarray, np.ndarray], bool] | None = None
-    if scene is not None:  # "in collision" is the exact geometry's verdict (docs/plan.md): ask it where the spheres object
+    if scene is not None:  # "in collision" is the exact geometry's verdict (docs/plan.md):
+        # ask it where the spheres object
         from ._motion import _exactly_free_segment
 
         sphere_free = state_free

@@ -125,5 +125,6 @@ def test_collision_fallback_is_mentioned_only_where_collisions_are_checked(kinch
     assert kinchain_cmd("fk", urdf, "0", "0", "0").stderr == ""
     res = kinchain_cmd("collide", urdf, "0", "0", "0")
     assert res.returncode in (0, 1), res.stderr
-    assert res.stderr.splitlines() == ["kinchain: warning: view_primitives.urdf: no <collision> elements: "
-                                       "robot.collisions are the <visual> geometry."]
+    lines = [ln for ln in res.stderr.splitlines() if not ln.startswith("kinchain: compiling the Numba")]
+    assert lines == ["kinchain: warning: view_primitives.urdf: no <collision> elements: "    # (a cold cache adds
+                     "robot.collisions are the <visual> geometry."]                           # the compile notice)

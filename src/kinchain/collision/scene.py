@@ -217,11 +217,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> Scene(arm).spheres["l"]["spheres"].round(3).tolist()
         [[0.0, 0.0, 0.0, 0.1]]
         """
@@ -247,11 +244,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> s = Scene(arm)
         >>> s.add_box("table", [0.5, 0, -0.05], (1.0, 1.0, 0.1)); s.names
         ('table',)
@@ -268,11 +262,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> s = Scene(arm)
         >>> s.add_sphere("ball", [0.5, 0, 0.5], 0.1); s.names
         ('ball',)
@@ -285,11 +276,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> s = Scene(arm)
         >>> s.add_cylinder("post", [0.5, 0, 0.5], 1.0, 0.05); s.names
         ('post',)
@@ -302,11 +290,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> s = Scene(arm)
         >>> s.add_capsule("bar", np.eye(4), 0.5, 0.05); s.names
         ('bar',)
@@ -327,11 +312,8 @@ class Scene:
         >>> import tempfile, os
         >>> path = os.path.join(tempfile.mkdtemp(), "tri.obj")
         >>> _ = open(path, "w").write("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nf 1 2 3\\n")
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> s = Scene(arm)
         >>> s.add_mesh("plate", np.eye(4), path); s.names
         ('plate',)
@@ -361,11 +343,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> s = Scene(arm)
         >>> s.add_points("cloud", [[0.5, 0, 0], [0.5, 0.1, 0]], 0.01); s.names
         ('cloud',)
@@ -382,11 +361,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> s = Scene(arm)
         >>> s.add_sphere("ball", [0, 0, 1], 0.1); s.remove("ball"); s.names
         ()
@@ -425,11 +401,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> scene = Scene(arm); scene.add_box("wall", [1.0, 0.3, 0.0], (0.1, 0.1, 0.1))
         >>> scene.in_collision([[0.0], [0.3]]).tolist()
         [False, True]
@@ -463,11 +436,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> scene = Scene(arm); scene.add_box("wall", [0.0, 1.0, 0.0], (0.1, 0.1, 0.1))
         >>> scene.check_motion([0.0], [[1.0], [3.0]]).tolist()    # the second sweeps through the wall
         [True, False]
@@ -505,11 +475,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> scene = Scene(arm); scene.add_sphere("ball", [1.5, 0.0, 0.0], 0.2)
         >>> round(float(scene.distance([0.0])), 6)
         0.2
@@ -522,11 +489,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> scene = Scene(arm); scene.add_sphere("ball", [1.1, 0.0, 0.0], 0.05)
         >>> scene.colliding_pairs([0.0])
         [('l', 'ball')]
@@ -581,11 +545,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> scene = Scene(arm); scene.add_sphere("ball", [1.5, 0.0, 0.0], 0.2)
         >>> d = scene.to_dict(); d["obstacles"][0]["type"], d["spheres"]["l"]["frame"]
         ('sphere', 1)
@@ -608,11 +569,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> world = {"world": {"collision_objects": [{"id": "box", "primitives": [{"type": "box",
         ...     "dimensions": [0.1, 0.1, 0.1]}], "primitive_poses": [{"position": {"x": 1, "y": 0, "z": 0}}]}]}}
         >>> Scene.from_moveit(arm, world).names
@@ -635,11 +593,8 @@ class Scene:
 
         Examples
         --------
-        >>> import kinchain
-        >>> from kinchain.robot.collision_geometry import Collision
-        >>> arm = kinchain.SerialRobot.from_chain(kinchain.models.planar(1).chain, collisions=[Collision(
-        ...     link="l", frame=1, T_frame_collision=np.eye(4), origin=np.eye(4), geometry="sphere", size=(0.1,),
-        ...     mesh=None, mesh_found=False)])
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
         >>> p = {"obstacles": [{"id": "b", "type": "sphere", "dimensions": [0.1], "position": [1, 0, 0],
         ...                     "orientation_xyzw": [0, 0, 0, 1]}]}
         >>> Scene.from_mbm(arm, p).names

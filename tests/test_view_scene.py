@@ -14,17 +14,10 @@ from kinchain import load_robot, se3, so3, traj
 
 collision = pytest.importorskip("kinchain.collision")
 pytest.importorskip("trimesh")
-from test_view_browser import ARGS, CHROMIUM, Opened, sync_api  # noqa: E402  (skips there skip here)
+import test_view_browser as _vb  # noqa: E402  (skips there skip here)
 
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        context = b.new_context(viewport={"width": 1000, "height": 640})
-        yield context
-        context.close()
-        b.close()
+Opened = _vb.Opened
+browser = _vb.browser    # the same module-scoped Chromium fixture
 
 
 @pytest.fixture(scope="module")

@@ -24,6 +24,9 @@ index  name        contents
 12     ``trec``    (T, 12) table records: j1, j2, then (lowest node, step, nodes, Lipschitz constant)
                    per joint, the distance a hit needs, the offset of the values
 13     ``tval``    flat table values (exact distances at the nodes)
+14     ``obox``    (K, 6) per obstacle row a world axis-aligned box (lo 3, hi 3) holding the solid,
+                   padded by ``_model.BOX_PAD`` (far above rounding): the broad phase, no type dispatch
+15     ``qidx``    (m,) int64: j where row i of ``cpl`` is the unit vector e_j (v = q[j] + qoff), else -1
 =====  ==========  ================================================================================
 
 Numba-callable from other kernels (the planner's): ``config_free(model, q) -> bool`` and
@@ -67,7 +70,8 @@ def load():
     if "k" not in _STATE:
         from ..robot._jit import announce_compile, jit_into
 
-        ok = jit_into(globals(), plain=_ENTRY, internal=_INTERNAL)
+        ok = jit_into(globals(), internal=_BARE, _nrt=False) and \
+            jit_into(globals(), plain=_ENTRY, internal=("_buffers",))
         _STATE["k"] = sys.modules[__name__] if ok else None
         if ok:
             announce_compile("collision", globals()["free_batch"], "a few seconds")
@@ -75,22 +79,28 @@ def load():
 
 
 # -- rigid transforms as 12-tuples (top 3x4 rows, row-major) -----------------------------------
-def _mul(A, o, B):
-    """A @ (the 3x4 stored in B[o:o + 12]) for A a 12-tuple."""
+# Arrays travel with a row index, never as row views: a view costs two calls into Numba's reference
+# counting, and in a loop over link-obstacle pairs those calls were most of the time.
+def _mul(A, M, r, o):
+    """A @ (the 3x4 stored in M[r, o:o + 12]) for A a 12-tuple."""
     a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23 = A
-    return (a00 * B[o] + a01 * B[o + 4] + a02 * B[o + 8], a00 * B[o + 1] + a01 * B[o + 5] + a02 * B[o + 9],
-            a00 * B[o + 2] + a01 * B[o + 6] + a02 * B[o + 10], a00 * B[o + 3] + a01 * B[o + 7] + a02 * B[o + 11] + a03,
-            a10 * B[o] + a11 * B[o + 4] + a12 * B[o + 8], a10 * B[o + 1] + a11 * B[o + 5] + a12 * B[o + 9],
-            a10 * B[o + 2] + a11 * B[o + 6] + a12 * B[o + 10], a10 * B[o + 3] + a11 * B[o + 7] + a12 * B[o + 11] + a13,
-            a20 * B[o] + a21 * B[o + 4] + a22 * B[o + 8], a20 * B[o + 1] + a21 * B[o + 5] + a22 * B[o + 9],
-            a20 * B[o + 2] + a21 * B[o + 6] + a22 * B[o + 10], a20 * B[o + 3] + a21 * B[o + 7] + a22 * B[o + 11] + a23)
+    b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23 = (M[r, o], M[r, o + 1], M[r, o + 2], M[r, o + 3],
+                                                                  M[r, o + 4], M[r, o + 5], M[r, o + 6],
+                                                                  M[r, o + 7], M[r, o + 8], M[r, o + 9],
+                                                                  M[r, o + 10], M[r, o + 11])
+    return (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+            a00 * b02 + a01 * b12 + a02 * b22, a00 * b03 + a01 * b13 + a02 * b23 + a03,
+            a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+            a10 * b02 + a11 * b12 + a12 * b22, a10 * b03 + a11 * b13 + a12 * b23 + a13,
+            a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+            a20 * b02 + a21 * b12 + a22 * b22, a20 * b03 + a21 * b13 + a22 * b23 + a23)
 
 
-def _motion(A, row, v):
-    """A @ M(v): a rotation about, or a translation along, the unit axis row[24:27]."""
-    ax, ay, az = row[24], row[25], row[26]
+def _motion(A, mot, r, v):
+    """A @ M(v): a rotation about, or a translation along, the unit axis mot[r, 24:27]."""
+    ax, ay, az = mot[r, 24], mot[r, 25], mot[r, 26]
     a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23 = A
-    if row[27] != 0.0:
+    if mot[r, 27] != 0.0:
         return (a00, a01, a02, a03 + v * (a00 * ax + a01 * ay + a02 * az),
                 a10, a11, a12, a13 + v * (a10 * ax + a11 * ay + a12 * az),
                 a20, a21, a22, a23 + v * (a20 * ax + a21 * ay + a22 * az))
@@ -108,26 +118,36 @@ def _motion(A, row, v):
             a20 * r01 + a21 * r11 + a22 * r21, a20 * r02 + a21 * r12 + a22 * r22, a23)
 
 
-def frames_into(model, q, F):
-    """Every ``fk_all`` frame of q into F (m + 1, 12)."""
-    base, mot, cpl, qoff = model[0], model[1], model[2], model[3]
-    m, n = mot.shape[0], cpl.shape[1]
-    T = (base[0], base[1], base[2], base[3], base[4], base[5], base[6], base[7], base[8], base[9], base[10],
-         base[11])
-    for k in range(12):
-        F[0, k] = T[k]
-    for i in range(m):
-        row = mot[i]
-        v = qoff[i]
-        for j in range(n):
-            v += cpl[i, j] * q[j]
-        if row[28] == 0.0:
-            T = _mul(T, 0, row)
-        T = _motion(T, row, v)
-        if row[29] == 0.0:
-            T = _mul(T, 12, row)
+def _frames_to(base, mot, cpl, qoff, qidx, q, F, st, f):
+    """Frames 0..f of q into F (m + 1, 12), lazily: st[0] counts the frames already there this configuration."""
+    i = st[0]
+    if i > f:
+        return
+    n = cpl.shape[1]
+    if i == 0:
         for k in range(12):
-            F[i + 1, k] = T[k]
+            F[0, k] = base[k]
+        i = 1
+    T = (F[i - 1, 0], F[i - 1, 1], F[i - 1, 2], F[i - 1, 3], F[i - 1, 4], F[i - 1, 5], F[i - 1, 6], F[i - 1, 7],
+         F[i - 1, 8], F[i - 1, 9], F[i - 1, 10], F[i - 1, 11])
+    while i <= f:
+        r = i - 1
+        j = qidx[r]
+        if j >= 0:                            # a plain joint: cpl row r is the unit vector e_j
+            v = qoff[r] + q[j]
+        else:
+            v = qoff[r]
+            for j in range(n):
+                v += cpl[r, j] * q[j]
+        if mot[r, 28] == 0.0:
+            T = _mul(T, mot, r, 0)
+        T = _motion(T, mot, r, v)
+        if mot[r, 29] == 0.0:
+            T = _mul(T, mot, r, 12)
+        for k in range(12):
+            F[i, k] = T[k]
+        i += 1
+    st[0] = i
 
 
 def _place(F, f, x, y, z, W, w):
@@ -137,117 +157,188 @@ def _place(F, f, x, y, z, W, w):
     W[w, 2] = F[f, 8] * x + F[f, 9] * y + F[f, 10] * z + F[f, 11]
 
 
-def obstacle_distance(ob, x, y, z):
-    """Distance from the point (x, y, z) to the solid obstacle row `ob` (0 inside it)."""
-    dx, dy, dz = x - ob[1], y - ob[2], z - ob[3]
-    lx = ob[4] * dx + ob[7] * dy + ob[10] * dz        # R^T (p - t)
-    ly = ob[5] * dx + ob[8] * dy + ob[11] * dz
-    lz = ob[6] * dx + ob[9] * dy + ob[12] * dz
-    kind = ob[0]
+def _odist(obs, k, x, y, z):
+    """Distance from the point (x, y, z) to the solid obstacle row obs[k] (0 inside it)."""
+    dx, dy, dz = x - obs[k, 1], y - obs[k, 2], z - obs[k, 3]
+    lx = obs[k, 4] * dx + obs[k, 7] * dy + obs[k, 10] * dz        # R^T (p - t)
+    ly = obs[k, 5] * dx + obs[k, 8] * dy + obs[k, 11] * dz
+    lz = obs[k, 6] * dx + obs[k, 9] * dy + obs[k, 12] * dz
+    kind = obs[k, 0]
     if kind == 0.0:
-        return max(math.sqrt(lx * lx + ly * ly + lz * lz) - ob[13], 0.0)
+        return max(math.sqrt(lx * lx + ly * ly + lz * lz) - obs[k, 13], 0.0)
     if kind == 1.0:
-        ex = max(abs(lx) - ob[13], 0.0)
-        ey = max(abs(ly) - ob[14], 0.0)
-        ez = max(abs(lz) - ob[15], 0.0)
+        ex = max(abs(lx) - obs[k, 13], 0.0)
+        ey = max(abs(ly) - obs[k, 14], 0.0)
+        ez = max(abs(lz) - obs[k, 15], 0.0)
         return math.sqrt(ex * ex + ey * ey + ez * ez)
     er = math.sqrt(lx * lx + ly * ly)
     if kind == 2.0:
-        er = max(er - ob[13], 0.0)
-        ez = max(abs(lz) - ob[14], 0.0)
+        er = max(er - obs[k, 13], 0.0)
+        ez = max(abs(lz) - obs[k, 14], 0.0)
         return math.sqrt(er * er + ez * ez)
-    ez = max(abs(lz) - ob[14], 0.0)                   # capsule: distance to the segment, minus the radius
-    return max(math.sqrt(er * er + ez * ez) - ob[13], 0.0)
+    ez = max(abs(lz) - obs[k, 14], 0.0)                   # capsule: distance to the segment, minus the radius
+    return max(math.sqrt(er * er + ez * ez) - obs[k, 13], 0.0)
 
 
-obstacle_distance_py = obstacle_distance   # stays plain Python after `load` (callable from Python)
+_odist_py = _odist   # stays plain Python after `load`
 
 
-def _link_spheres(model, l, F, W, done):
-    """World centres of link l's spheres into W (once per configuration: `done` marks them)."""
-    if done[l]:
-        return
-    sph, lstart, lframe = model[4], model[5], model[6]
-    f = lframe[l]
+def obstacle_distance_py(ob, x, y, z):
+    """Distance from the point (x, y, z) to the solid obstacle row `ob` (16,) (0 inside it); plain Python."""
+    return _odist_py(np.asarray(ob, dtype=float).reshape(1, -1), 0, x, y, z)
+
+
+def _near_box(box, k, x, y, z, r):
+    """False when the sphere (x, y, z; r) misses obstacle k's world box ``box[k]`` (lo 3, hi 3, padded)."""
+    ex = max(box[k, 0] - x, x - box[k, 3], 0.0)
+    ey = max(box[k, 1] - y, y - box[k, 4], 0.0)
+    ez = max(box[k, 2] - z, z - box[k, 5], 0.0)
+    return ex * ex + ey * ey + ez * ez <= r * r
+
+
+def _ready(model, q, F, WB, done, st, l):
+    """Link l's frame (and the ones before it) and the world centre of its bounding sphere, once per configuration."""
+    if done[l] == 0:
+        f = model[6][l]
+        _frames_to(model[0], model[1], model[2], model[3], model[15], q, F, st, f)
+        lbs = model[7]
+        _place(F, f, lbs[l, 0], lbs[l, 1], lbs[l, 2], WB, l)
+        done[l] = 1
+
+
+def _spheres(sph, lstart, lframe, F, W, done, l):
+    """World centres of link l's spheres into W (after `_ready`: its frame is there), once per configuration."""
+    if done[l] == 1:
+        f = lframe[l]
+        for s in range(lstart[l], lstart[l + 1]):
+            _place(F, f, sph[s, 0], sph[s, 1], sph[s, 2], W, s)
+        done[l] = 2
+
+
+def _obstacle_hit(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, l, k):
+    """True when a sphere of link l (bound placed) touches obstacle row k: world box, the link's bound, spheres."""
+    x, y, z, r = WB[l, 0], WB[l, 1], WB[l, 2], lbs[l, 3]
+    if not _near_box(box, k, x, y, z, r) or _odist(obs, k, x, y, z) > r:
+        return False
+    _spheres(sph, lstart, lframe, F, W, done, l)
     for s in range(lstart[l], lstart[l + 1]):
-        _place(F, f, sph[s, 0], sph[s, 1], sph[s, 2], W, s)
-    done[l] = 1
+        if _near_box(box, k, W[s, 0], W[s, 1], W[s, 2], sph[s, 3]) and \
+                _odist(obs, k, W[s, 0], W[s, 1], W[s, 2]) <= sph[s, 3]:
+            return True
+    return False
 
 
-def table_hit(rec, tval, q):
-    """True when the distance table `rec` cannot rule out contact at q (nearest node minus the bound)."""
-    j1, j2 = int(rec[0]), int(rec[1])
-    n1, n2 = int(rec[4]), int(rec[8])
+def _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b):
+    """True when a sphere of link a touches one of link b (both bounds placed): bounds first."""
+    dx, dy, dz = WB[a, 0] - WB[b, 0], WB[a, 1] - WB[b, 1], WB[a, 2] - WB[b, 2]
+    rr = lbs[a, 3] + lbs[b, 3]
+    if dx * dx + dy * dy + dz * dz > rr * rr:
+        return False
+    _spheres(sph, lstart, lframe, F, W, done, a)
+    _spheres(sph, lstart, lframe, F, W, done, b)
+    for i in range(lstart[a], lstart[a + 1]):
+        dx, dy, dz = W[i, 0] - WB[b, 0], W[i, 1] - WB[b, 1], W[i, 2] - WB[b, 2]
+        rr = sph[i, 3] + lbs[b, 3]
+        if dx * dx + dy * dy + dz * dz > rr * rr:   # sphere i misses b's bounding sphere
+            continue
+        for j in range(lstart[b], lstart[b + 1]):
+            dx, dy, dz = W[i, 0] - W[j, 0], W[i, 1] - W[j, 1], W[i, 2] - W[j, 2]
+            rr = sph[i, 3] + sph[j, 3]
+            if dx * dx + dy * dy + dz * dz <= rr * rr:
+                return True
+    return False
+
+
+def _memo_hit(model, q, F, W, WB, done, st):
+    """True when the pair recorded in st[1:3] (the last one that collided) collides at q."""
+    sph, lstart, lframe, lbs, pairs, ptab = model[4], model[5], model[6], model[7], model[9], model[11]
+    r = st[2]
+    if st[1] == 1:
+        if ptab[r] >= 0:
+            return table_hit(model[12], ptab[r], model[13], q)
+        a, b = pairs[r, 0], pairs[r, 1]
+        _ready(model, q, F, WB, done, st, a)
+        _ready(model, q, F, WB, done, st, b)
+        return _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b)
+    K = model[8].shape[0]
+    _ready(model, q, F, WB, done, st, r // K)
+    return _obstacle_hit(sph, lstart, lframe, lbs, model[8], model[14], F, W, WB, done, r // K, r % K)
+
+
+def table_hit(trec, t, tval, q):
+    """True when the distance table trec[t] cannot rule out contact at q (nearest node minus the bound)."""
+    j1, j2 = int(trec[t, 0]), int(trec[t, 1])
+    n1, n2 = int(trec[t, 4]), int(trec[t, 8])
     i1, d1 = 0, 0.0
     if n1 > 1:
-        x = (q[j1] - rec[2]) / rec[3]
+        x = (q[j1] - trec[t, 2]) / trec[t, 3]
         i1 = min(max(int(math.floor(x + 0.5)), 0), n1 - 1)
-        d1 = abs(q[j1] - (rec[2] + i1 * rec[3]))
-    x = (q[j2] - rec[6]) / rec[7]
+        d1 = abs(q[j1] - (trec[t, 2] + i1 * trec[t, 3]))
+    x = (q[j2] - trec[t, 6]) / trec[t, 7]
     i2 = min(max(int(math.floor(x + 0.5)), 0), n2 - 1) if n2 > 1 else 0
-    d2 = abs(q[j2] - (rec[6] + i2 * rec[7]))
-    return tval[int(rec[11]) + i1 * n2 + i2] - rec[5] * d1 - rec[9] * d2 <= rec[10]
+    d2 = abs(q[j2] - (trec[t, 6] + i2 * trec[t, 7]))
+    return tval[int(trec[t, 11]) + i1 * n2 + i2] - trec[t, 5] * d1 - trec[t, 9] * d2 <= trec[t, 10]
 
 
-def scan(model, q, F, W, WB, done, hits):
+def scan(model, q, F, W, WB, done, st, hits):
     """True when q is free under the sphere model.
 
     ``hits`` empty: stop at the first colliding pair (early exit). Otherwise ``hits`` (P + L * K,) gets
     1 for every colliding self pair (first P entries, in ``pairs`` order) and link-obstacle pair
-    (``P + l * K + k``), and the scan runs to the end.
+    (``P + l * K + k``), and the scan runs to the end. Order: the pair that collided last in this
+    buffer's previous configuration (``st[1]``: 0 none, 1 self pair ``st[2]``, 2 link-obstacle pair
+    ``st[2]``), the distance tables (q only, no frames), link-obstacle pairs link by link (frames
+    computed as far as the link needs), the other self pairs. The order changes the time, never the verdict.
     """
-    sph, lstart, lframe, lbs, obs, pairs, lomask = model[4], model[5], model[6], model[7], model[8], model[9], \
-        model[10]
+    base, mot, cpl, qoff, sph, lstart, lframe, lbs, obs, pairs, lomask, ptab, trec, tval, box, qidx = model
     early = hits.shape[0] == 0
     L, K, P = lbs.shape[0], obs.shape[0], pairs.shape[0]
-    frames_into(model, q, F)
-    free = True
+    st[0] = 0
     for l in range(L):
         done[l] = 0
-        _place(F, lframe[l], lbs[l, 0], lbs[l, 1], lbs[l, 2], WB, l)
-        for k in range(K):
-            if lomask[l, k] == 0 or obstacle_distance(obs[k], WB[l, 0], WB[l, 1], WB[l, 2]) > lbs[l, 3]:
-                continue
-            _link_spheres(model, l, F, W, done)
-            for s in range(lstart[l], lstart[l + 1]):
-                if obstacle_distance(obs[k], W[s, 0], W[s, 1], W[s, 2]) <= sph[s, 3]:
-                    if early:
-                        return False
-                    hits[P + l * K + k] = 1
-                    free = False
-                    break
-    ptab, trec, tval = model[11], model[12], model[13]
+    if early and st[1] != 0 and _memo_hit(model, q, F, W, WB, done, st):
+        return False
+    free = True
     for p in range(P):
-        if ptab[p] >= 0:
-            if table_hit(trec[ptab[p]], tval, q):
+        if ptab[p] >= 0 and table_hit(trec, ptab[p], tval, q):
+            if early:
+                st[1], st[2] = 1, p
+                return False
+            hits[p] = 1
+            free = False
+    for l in range(L):       # the broad phase inline: a call passes every array as ~8 words
+        if done[l] == 0:
+            f = lframe[l]
+            if st[0] <= f:
+                _frames_to(base, mot, cpl, qoff, qidx, q, F, st, f)
+            _place(F, f, lbs[l, 0], lbs[l, 1], lbs[l, 2], WB, l)
+            done[l] = 1
+        x, y, z, rr = WB[l, 0], WB[l, 1], WB[l, 2], lbs[l, 3] * lbs[l, 3]
+        for k in range(K):
+            if lomask[l, k] == 0:
+                continue
+            ex = max(box[k, 0] - x, x - box[k, 3], 0.0)
+            ey = max(box[k, 1] - y, y - box[k, 4], 0.0)
+            ez = max(box[k, 2] - z, z - box[k, 5], 0.0)
+            if ex * ex + ey * ey + ez * ez > rr:
+                continue
+            if _obstacle_hit(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, l, k):
                 if early:
+                    st[1], st[2] = 2, l * K + k
                     return False
-                hits[p] = 1
+                hits[P + l * K + k] = 1
                 free = False
+    for p in range(P):        # every bound is placed by now
+        if ptab[p] >= 0:
             continue
         a, b = pairs[p, 0], pairs[p, 1]
         dx, dy, dz = WB[a, 0] - WB[b, 0], WB[a, 1] - WB[b, 1], WB[a, 2] - WB[b, 2]
         rr = lbs[a, 3] + lbs[b, 3]
         if dx * dx + dy * dy + dz * dz > rr * rr:
             continue
-        _link_spheres(model, a, F, W, done)
-        _link_spheres(model, b, F, W, done)
-        hit = False
-        for i in range(lstart[a], lstart[a + 1]):
-            dx, dy, dz = W[i, 0] - WB[b, 0], W[i, 1] - WB[b, 1], W[i, 2] - WB[b, 2]
-            rr = sph[i, 3] + lbs[b, 3]
-            if dx * dx + dy * dy + dz * dz > rr * rr:   # sphere i misses b's bounding sphere
-                continue
-            for j in range(lstart[b], lstart[b + 1]):
-                dx, dy, dz = W[i, 0] - W[j, 0], W[i, 1] - W[j, 1], W[i, 2] - W[j, 2]
-                rr = sph[i, 3] + sph[j, 3]
-                if dx * dx + dy * dy + dz * dz <= rr * rr:
-                    hit = True
-                    break
-            if hit:
-                break
-        if hit:
+        if _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b):
             if early:
+                st[1], st[2] = 1, p
                 return False
             hits[p] = 1
             free = False
@@ -256,23 +347,24 @@ def scan(model, q, F, W, WB, done, hits):
 
 def _buffers(model):
     m, S, L = model[1].shape[0], model[4].shape[0], model[7].shape[0]
-    return np.empty((m + 1, 12)), np.empty((S, 3)), np.empty((L, 3)), np.zeros(L, dtype=np.uint8)
+    return (np.empty((m + 1, 12)), np.empty((S, 3)), np.empty((L, 3)), np.zeros(L, dtype=np.uint8),
+            np.zeros(3, dtype=np.int64))
 
 
 def config_free(model, q):
     """True when configuration q (n,) is free under the sphere model (early exit)."""
-    F, W, WB, done = _buffers(model)
-    return scan(model, q, F, W, WB, done, np.zeros(0, dtype=np.uint8))
+    F, W, WB, done, st = _buffers(model)
+    return scan(model, q, F, W, WB, done, st, np.zeros(0, dtype=np.uint8))
 
 
-def _segment_free(model, q0, q1, step, qs, F, W, WB, done, none):
+def _segment_free(model, q0, q1, step, qs, F, W, WB, done, st, none):
     n = q0.shape[0]
     d = 0.0
     for j in range(n):
         d += (q1[j] - q0[j]) ** 2
     d = math.sqrt(d)
     pieces = max(1, int(math.ceil(d / step))) if d > 0.0 else 1
-    if not scan(model, q0, F, W, WB, done, none) or not scan(model, q1, F, W, WB, done, none):
+    if not scan(model, q0, F, W, WB, done, st, none) or not scan(model, q1, F, W, WB, done, st, none):
         return False
     stride = 1
     while stride * 2 < pieces:
@@ -282,7 +374,7 @@ def _segment_free(model, q0, q1, step, qs, F, W, WB, done, none):
             t = i / pieces
             for j in range(n):
                 qs[j] = q0[j] + t * (q1[j] - q0[j])
-            if not scan(model, qs, F, W, WB, done, none):
+            if not scan(model, qs, F, W, WB, done, st, none):
                 return False
         stride //= 2
     return True
@@ -290,57 +382,57 @@ def _segment_free(model, q0, q1, step, qs, F, W, WB, done, none):
 
 def motion_free(model, q0, q1, step):
     """True when the straight joint-space segment q0 -> q1 is free at every checked state (see module doc)."""
-    F, W, WB, done = _buffers(model)
-    return _segment_free(model, q0, q1, step, np.empty(q0.shape[0]), F, W, WB, done, np.zeros(0, dtype=np.uint8))
+    F, W, WB, done, st = _buffers(model)
+    return _segment_free(model, q0, q1, step, np.empty(q0.shape[0]), F, W, WB, done, st,
+                         np.zeros(0, dtype=np.uint8))
 
 
 def free_batch(model, Q, out):
     """out[i] = config_free(model, Q[i]) for Q (N, n); buffers allocated once."""
-    F, W, WB, done = _buffers(model)
+    F, W, WB, done, st = _buffers(model)
     none = np.zeros(0, dtype=np.uint8)
     for i in range(Q.shape[0]):
-        out[i] = scan(model, Q[i], F, W, WB, done, none)
+        out[i] = scan(model, Q[i], F, W, WB, done, st, none)
 
 
 def motion_batch(model, Q0, Q1, step, out):
     """out[i] = motion_free(model, Q0[i], Q1[i], step)."""
-    F, W, WB, done = _buffers(model)
+    F, W, WB, done, st = _buffers(model)
     none = np.zeros(0, dtype=np.uint8)
     qs = np.empty(Q0.shape[1])
     for i in range(Q0.shape[0]):
-        out[i] = _segment_free(model, Q0[i], Q1[i], step, qs, F, W, WB, done, none)
+        out[i] = _segment_free(model, Q0[i], Q1[i], step, qs, F, W, WB, done, st, none)
 
 
 def hits_one(model, q, hits):
     """hits (P + L * K,) <- 1 for every pair the spheres flag at q (zeroed first); True when free."""
-    F, W, WB, done = _buffers(model)
+    F, W, WB, done, st = _buffers(model)
     for i in range(hits.shape[0]):
         hits[i] = 0
-    return scan(model, q, F, W, WB, done, hits)
+    return scan(model, q, F, W, WB, done, st, hits)
 
 
 def hits_rows(model, Q, H):
     """H (N, P + L * K) uint8 <- the pairs the spheres flag at each row of Q (zeroed first)."""
-    F, W, WB, done = _buffers(model)
+    F, W, WB, done, st = _buffers(model)
     for i in range(Q.shape[0]):
         for j in range(H.shape[1]):
             H[i, j] = 0
-        scan(model, Q[i], F, W, WB, done, H[i])
+        scan(model, Q[i], F, W, WB, done, st, H[i])
 
 
 def hits_batch(model, Q, counts):
     """counts (P + L * K,) int64 += per pair the number of rows of Q whose spheres collide on it."""
-    F, W, WB, done = _buffers(model)
+    F, W, WB, done, st = _buffers(model)
     hits = np.zeros(counts.shape[0], dtype=np.uint8)
     for i in range(Q.shape[0]):
         for j in range(hits.shape[0]):
             hits[j] = 0
-        scan(model, Q[i], F, W, WB, done, hits)
+        scan(model, Q[i], F, W, WB, done, st, hits)
         for j in range(hits.shape[0]):
             counts[j] += hits[j]
 
 
 _ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "config_free", "motion_free")
-_INTERNAL = ("_mul", "_motion", "frames_into", "_place", "obstacle_distance", "_link_spheres", "table_hit", "scan",
-             "_buffers",
-             "_segment_free")
+_BARE = ("_mul", "_motion", "_frames_to", "_odist", "_ready", "_place", "_near_box", "_spheres", "_obstacle_hit",
+             "_spheres_hit", "_memo_hit", "table_hit", "scan", "_segment_free")

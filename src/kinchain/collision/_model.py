@@ -13,6 +13,7 @@ from . import _fit
 __all__ = ["kernel_model"]
 
 _OBS_TYPES = {"sphere": 0.0, "box": 1.0, "cylinder": 2.0, "capsule": 3.0}
+BOX_PAD = 1e-9    # world boxes of the obstacles grow by BOX_PAD * (1 + their largest coordinate): rounding is ~1e-16 of it
 
 
 class _Obstacle:
@@ -109,7 +110,26 @@ def kernel_model(scene, tables: bool = True) -> tuple:
                    pairs, np.ascontiguousarray(np.concatenate(lomask_cols, axis=1)) if lomask_cols
                    else np.zeros((L, 0), dtype=np.uint8),
                    ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
-    return model
+    return model + (_world_boxes(model[8]), _plain_joints(cpl))
+
+
+def _world_boxes(obs: np.ndarray) -> np.ndarray:
+    """(K, 6) lo, hi of a world axis-aligned box around each obstacle row (see BOX_PAD)."""
+    t, R = obs[:, 1:4], obs[:, 4:13].reshape(-1, 3, 3)
+    kind = obs[:, 0]
+    ext = np.where((kind == 0.0)[:, None], obs[:, 13:14], 0.0)                       # sphere
+    ext = np.where((kind == 1.0)[:, None], np.einsum("kij,kj->ki", np.abs(R), obs[:, 13:16]), ext)  # box
+    axial = np.abs(R[:, :, 2]) * obs[:, 14:15] + obs[:, 13:14]                      # cylinder / capsule: the
+    ext = np.where((kind >= 2.0)[:, None], axial, ext)                              # capsule's box holds both
+    pad = BOX_PAD * (1.0 + np.abs(t).max(axis=1, initial=0.0) + ext.max(axis=1, initial=0.0))[:, None]
+    return np.ascontiguousarray(np.concatenate([t - ext - pad, t + ext + pad], axis=1).reshape(-1, 6))
+
+
+def _plain_joints(cpl: np.ndarray) -> np.ndarray:
+    """(m,) int64: j where row i of the coupling is exactly the unit vector e_j, else -1."""
+    eye = np.eye(cpl.shape[1])
+    return np.array([int(np.argmax(r)) if any(np.array_equal(r, e) for e in eye) else -1 for r in cpl],
+                    dtype=np.int64)
 
 
 def _spherized_urdf(path) -> dict:

@@ -5,9 +5,11 @@ average. Sections:
 
 - build: a scene of the Panda (meshes, sphere fit, distance tables) with an empty cache directory,
   then again (cached on disk in ``$KINCHAIN_CACHE_DIR``, default ``~/.cache/kinchain/spheres``).
-- speed: the sphere check (1 thread, 2 threads) and the exact check of kinchain, against a
-  per-configuration loop of Pinocchio + coal (``computeCollisions``, stopping at the first collision,
-  same meshes, obstacles and pairs) on the MBM "box" and "table_pick" scenes.
+- speed: the sphere check (1 thread, 2 threads: wall rate, and CPU time per configuration from
+  ``time.process_time`` so other processes' load does not hide the kernel's cost) and the exact check of
+  kinchain, against a per-configuration loop of Pinocchio + coal (``computeCollisions``, stopping at the
+  first collision, same meshes, obstacles and pairs) on the three MBM scenes; then ``check_motion`` (the
+  planner's ``motion_free``) on 0.59 rad segments at resolution 0.05, per segment and per checked state.
 - safety: per scene, N random configurations (default 10^6): the sphere model's verdicts against
   Pinocchio + coal (zero false "free" is the requirement; the reference is run on every configuration
   the spheres call free, and on a 20,000 sample of the others for the false-collision rate), for the
@@ -59,11 +61,29 @@ def build_rows(panda):
     return rows
 
 
-def rate(fn, count):
+def rate(fn, count, cpu=False):
+    """Calls per second (wall); with `cpu`, also the CPU microseconds per call (all threads)."""
     fn(min(count, 2000))                     # warm-up (JIT load)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     fn(count)
-    return count / (time.perf_counter() - t0)
+    wall = count / (time.perf_counter() - t0)
+    return (wall, (time.process_time() - c0) / count * 1e6) if cpu else wall
+
+
+def checked_states(scene, A, B, step):
+    """States `check_motion` checks per segment: both ends, then bisection order up to the first collision."""
+    total = 0
+    for a, b in zip(A, B):
+        pieces = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        order, stride = [0, pieces], 1
+        while stride * 2 < pieces:
+            stride *= 2
+        while stride >= 1:
+            order += list(range(stride, pieces, 2 * stride))
+            stride //= 2
+        hit = scene.in_collision(a + (np.array(order) / pieces)[:, None] * (b - a))
+        total += int(np.argmax(hit)) + 1 if hit.any() else len(order)
+    return total
 
 
 def speed_rows(panda, scenario, count):
@@ -72,18 +92,26 @@ def speed_rows(panda, scenario, count):
     Q = panda.random_q(count, rng=np.random.default_rng(0))
     rows = []
     os.environ["NUMBA_NUM_THREADS"] = "1"
-    one = rate(lambda k: scene.in_collision(Q[:k]), count)
+    one, one_cpu = rate(lambda k: scene.in_collision(Q[:k]), count, cpu=True)
+    M = max(count // 50, 200)
+    A = Q[:M]
+    D = Q[M:2 * M] - A
+    B = A + 0.59 * D / np.linalg.norm(D, axis=1, keepdims=True)      # 12 pieces of <= 0.05 rad each
+    mot, mot_cpu = rate(lambda k: scene.check_motion(A[:k], B[:k], resolution=0.05), M, cpu=True)
+    states = checked_states(scene, A[:1000], B[:1000], 0.05) / min(M, 1000)
     os.environ["NUMBA_NUM_THREADS"] = "2"
-    two = rate(lambda k: scene.in_collision(Q[:k]), count)
+    two, two_cpu = rate(lambda k: scene.in_collision(Q[:k]), count, cpu=True)
     del os.environ["NUMBA_NUM_THREADS"]
     m = min(count, 5000)
     pin = rate(lambda k: ref.many(Q[:k]), m)
     exact = rate(lambda k: scene.in_collision(Q[:k], exact=True), m)
     frac = float(scene.in_collision(Q).mean())
-    rows.append([scenario, "kinchain spheres, 1 thread", one, 1e6 / one, one / pin, load()])
-    rows.append([scenario, "kinchain spheres, 2 threads", two, 1e6 / two, two / pin, load()])
-    rows.append([scenario, "kinchain exact (spheres + coal)", exact, 1e6 / exact, exact / pin, load()])
-    rows.append([scenario, "Pinocchio + coal loop", pin, 1e6 / pin, 1.0, f"spheres flag {frac:.0%}"])
+    rows.append([scenario, "kinchain spheres, 1 thread", one, 1e6 / one, one_cpu, one / pin, load()])
+    rows.append([scenario, "kinchain spheres, 2 threads", two, 1e6 / two, two_cpu, two / pin, load()])
+    rows.append([scenario, "kinchain exact (spheres + coal)", exact, 1e6 / exact, "", exact / pin, load()])
+    rows.append([scenario, "Pinocchio + coal loop", pin, 1e6 / pin, "", 1.0, f"spheres flag {frac:.0%}"])
+    rows.append([scenario, f"check_motion 1 thread, per state ({states:.2f} states/segment)", mot * states,
+                 1e6 / (mot * states), mot_cpu / states, "", load()])
     return rows
 
 
@@ -115,16 +143,30 @@ def main(argv=None) -> int:
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--speed", type=int, default=200_000)
     ap.add_argument("--quick", action="store_true", help="one scene for safety, 10^5 allowed samples")
+    ap.add_argument("--sections", default="build,speed,safety,allowed",
+                    help="comma-separated subset of build, speed, safety, allowed")
     args = ap.parse_args(argv)
+    sections = set(args.sections.split(","))
     panda = mbm_robot()
     print(f"MBM Panda, {os.cpu_count()} cores, {load()}")
-    print_table("Building the Panda scene (meshes, sphere fit, distance tables)", ["run", "s", "load"],
-                build_rows(panda))
-    rows = []
-    for scenario in ("box", "table_pick"):
-        rows += speed_rows(panda, scenario, args.speed)
-    print_table("Collision checks per second (random configurations in the joint limits)",
-                ["scene", "method", "configs/s", "us/config", "x Pinocchio loop", "note"], rows)
+    if "build" in sections:
+        print_table("Building the Panda scene (meshes, sphere fit, distance tables)", ["run", "s", "load"],
+                    build_rows(panda))
+    if "speed" in sections:
+        rows = []
+        for scenario in SCENARIOS:
+            rows += speed_rows(panda, scenario, args.speed)
+        print_table("Collision checks per second (random configurations in the joint limits)",
+                    ["scene", "method", "configs/s", "us/config (wall)", "us/config (CPU)", "x Pinocchio loop",
+                     "note"], rows)
+    if "safety" in sections:
+        safety(panda, args)
+    if "allowed" in sections:
+        allowed(args, panda)
+    return 0
+
+
+def safety(panda, args):
     rows = []
     for scenario in SCENARIOS[:1] if args.quick else SCENARIOS:
         rows.append(safety_rows(panda, scenario, args.samples))
@@ -133,6 +175,9 @@ def main(argv=None) -> int:
     print_table("Sphere model vs Pinocchio + coal (false free must be 0)",
                 ["scene", "spheres", "configs", "sphere-free", "false free", "false coll. (sample)",
                  "false coll. % of exact-free", "s", "load"], rows)
+
+
+def allowed(args, panda):
     n = 100_000 if args.quick else 1_000_000
     t0 = time.perf_counter()
     ac = collision.allowed_collisions(panda, samples=n, default_q=[0, -0.785, 0, -2.356, 0, 1.571, 0.785])
@@ -142,7 +187,6 @@ def main(argv=None) -> int:
                                                     "Never bound", "load"],
                 [[n, dt, counts["Adjacent"], counts["Default"], counts["Always"], counts["Never"],
                   f"p < {ac.never_bound:.1g}", load()]])
-    return 0
 
 
 if __name__ == "__main__":

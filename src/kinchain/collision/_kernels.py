@@ -196,18 +196,8 @@ def _near_box(box, k, x, y, z, r):
     return ex * ex + ey * ey + ez * ez <= r * r
 
 
-def _ready(model, q, F, WB, done, st, l):
-    """Link l's frame (and the ones before it) and the world centre of its bounding sphere, once per configuration."""
-    if done[l] == 0:
-        f = model[6][l]
-        _frames_to(model[0], model[1], model[2], model[3], model[15], q, F, st, f)
-        lbs = model[7]
-        _place(F, f, lbs[l, 0], lbs[l, 1], lbs[l, 2], WB, l)
-        done[l] = 1
-
-
 def _spheres(sph, lstart, lframe, F, W, done, l):
-    """World centres of link l's spheres into W (after `_ready`: its frame is there), once per configuration."""
+    """World centres of link l's spheres into W (its frame is there), once per configuration."""
     if done[l] == 1:
         f = lframe[l]
         for s in range(lstart[l], lstart[l + 1]):
@@ -249,22 +239,6 @@ def _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b):
     return False
 
 
-def _memo_hit(model, q, F, W, WB, done, st):
-    """True when the pair recorded in st[1:3] (the last one that collided) collides at q."""
-    sph, lstart, lframe, lbs, pairs, ptab = model[4], model[5], model[6], model[7], model[9], model[11]
-    r = st[2]
-    if st[1] == 1:
-        if ptab[r] >= 0:
-            return table_hit(model[12], ptab[r], model[13], q)
-        a, b = pairs[r, 0], pairs[r, 1]
-        _ready(model, q, F, WB, done, st, a)
-        _ready(model, q, F, WB, done, st, b)
-        return _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b)
-    K = model[8].shape[0]
-    _ready(model, q, F, WB, done, st, r // K)
-    return _obstacle_hit(sph, lstart, lframe, lbs, model[8], model[14], F, W, WB, done, r // K, r % K)
-
-
 def table_hit(trec, t, tval, q):
     """True when the distance table trec[t] cannot rule out contact at q (nearest node minus the bound)."""
     j1, j2 = int(trec[t, 0]), int(trec[t, 1])
@@ -296,8 +270,21 @@ def scan(model, q, F, W, WB, done, st, hits):
     st[0] = 0
     for l in range(L):
         done[l] = 0
-    if early and st[1] != 0 and _memo_hit(model, q, F, W, WB, done, st):
-        return False
+    if early and st[1] != 0:  # the pair that collided last: inline too (a call with `model` copies ~130 words)
+        r = st[2]
+        if st[1] == 1 and ptab[r] >= 0:
+            if table_hit(trec, ptab[r], tval, q):
+                return False
+        else:
+            a, b = (pairs[r, 0], pairs[r, 1]) if st[1] == 1 else (r // K, r // K)
+            _frames_to(base, mot, cpl, qoff, qidx, q, F, st, max(lframe[a], lframe[b]))
+            for l in (a, b):
+                if done[l] == 0:
+                    _place(F, lframe[l], lbs[l, 0], lbs[l, 1], lbs[l, 2], WB, l)
+                    done[l] = 1
+            if _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b) if st[1] == 1 else \
+                    _obstacle_hit(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, a, r % K):
+                return False
     free = True
     for p in range(P):
         if ptab[p] >= 0 and table_hit(trec, ptab[p], tval, q):
@@ -434,5 +421,5 @@ def hits_batch(model, Q, counts):
 
 
 _ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "config_free", "motion_free")
-_BARE = ("_mul", "_motion", "_frames_to", "_odist", "_ready", "_place", "_near_box", "_spheres", "_obstacle_hit",
-             "_spheres_hit", "_memo_hit", "table_hit", "scan", "_segment_free")
+_BARE = ("_mul", "_motion", "_frames_to", "_odist", "_place", "_near_box", "_spheres", "_obstacle_hit",
+             "_spheres_hit", "table_hit", "scan", "_segment_free")

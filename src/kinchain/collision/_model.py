@@ -13,7 +13,7 @@ from . import _fit
 __all__ = ["kernel_model"]
 
 _OBS_TYPES = {"sphere": 0.0, "box": 1.0, "cylinder": 2.0, "capsule": 3.0}
-BOX_PAD = 1e-9    # world boxes of the obstacles grow by BOX_PAD * (1 + their largest coordinate): rounding is ~1e-16 of it
+BOX_PAD = 1e-9    # obstacles' world boxes grow by BOX_PAD * (1 + their largest coordinate); rounding: ~1e-16 of it
 
 
 class _Obstacle:

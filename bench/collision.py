@@ -143,10 +143,9 @@ def main(argv=None) -> int:
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--speed", type=int, default=200_000)
     ap.add_argument("--quick", action="store_true", help="one scene for safety, 10^5 allowed samples")
-    ap.add_argument("--sections", default="build,speed,safety,allowed",
-                    help="comma-separated subset of build, speed, safety, allowed")
+    ap.add_argument("--only", default="build,speed,safety,allowed", help="comma-separated sections to run")
     args = ap.parse_args(argv)
-    sections = set(args.sections.split(","))
+    sections = set(args.only.split(","))
     panda = mbm_robot()
     print(f"MBM Panda, {os.cpu_count()} cores, {load()}")
     if "build" in sections:

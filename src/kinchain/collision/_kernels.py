@@ -70,12 +70,22 @@ def load():
     if "k" not in _STATE:
         from ..robot._jit import announce_compile, jit_into
 
-        ok = jit_into(globals(), internal=_BARE, _nrt=False) and \
+        ok = jit_into(globals(), internal=_BARE, **_bare()) and \
             jit_into(globals(), plain=_ENTRY, internal=("_buffers",))
         _STATE["k"] = sys.modules[__name__] if ok else None
         if ok:
             announce_compile("collision", globals()["free_batch"], "a few seconds")
     return _STATE["k"]
+
+
+def _bare() -> dict:
+    """``{"_nrt": False}`` where this Numba knows the flag (private: no reference counting in the scan,
+    which allocates nothing), else ``{}`` (the same kernels, slower)."""
+    try:
+        from numba.core.options import DefaultOptions
+    except ImportError:  # pragma: no cover - another Numba layout
+        return {}
+    return {"_nrt": False} if hasattr(DefaultOptions, "_nrt") else {}
 
 
 # -- rigid transforms as 12-tuples (top 3x4 rows, row-major) -----------------------------------

@@ -13,6 +13,9 @@ from . import _fit
 
 __all__ = ["ExactModel"]
 
+CERTAIN = 1e-6   # a mesh vertex this deep (model unit) inside a solid obstacle is a contact, without coal
+VERTICES = 16    # per link, that many spread-out mesh vertices go into the certain-contact test
+
 
 def _coal():
     try:
@@ -77,6 +80,12 @@ class ExactModel:
         self.res = coal.CollisionResult()
         self.dreq = coal.DistanceRequest()
         self.dres = coal.DistanceResult()
+        self._fast_path = None
+
+    def _fast(self) -> "_Flagged":
+        if self._fast_path is None:
+            self._fast_path = _Flagged(self)
+        return self._fast_path
 
     def _placed(self, F, name):
         """[(geometry, coal.Transform3s)] of a link at frames F, or of an obstacle."""
@@ -135,17 +144,30 @@ class ExactModel:
                 best = min(best, coal.distance(ga, ta, gb, tb, self.dreq, self.dres))
         return max(best, 0.0)
 
+    def for_scene(self, scene) -> "ExactModel":
+        """This model (geometry, obstacle transforms, certain-contact data shared) for `scene`, the same
+        links and obstacles with the robot elsewhere (`Scene.at_base`)."""
+        out = object.__new__(ExactModel)
+        out.__dict__.update(self.__dict__)
+        out.scene = scene
+        return out
+
     def in_collision(self, Q) -> np.ndarray:
+        """Per row of Q: does some checked pair collide? Only the pairs the spheres flag go further."""
         out = np.zeros(len(Q), dtype=bool)
         scene = self.scene
         H = scene._sphere_hits(Q)
         rows = np.flatnonzero(H.any(1))       # the spheres cover the geometry: the other rows are free
         if len(rows) == 0:
             return out
-        F_all = _frames(scene, Q[rows])
-        for i, flagged in zip(range(len(rows)), scene._flagged(H[rows])):
-            cache: dict = {}
-            out[rows[i]] = any(self.pair_collides(F_all[i], a, b, cache) for a, b in flagged)
+        F = _frames(scene, Q[rows])
+        fast = self._fast()
+        S, O = fast.split(H[rows])             # (R, P) flagged self pairs, (R, L, O) flagged link-obstacle pairs
+        sure = fast.certain(F, O)              # rows with a mesh vertex inside a solid obstacle: collide
+        out[rows[sure]] = True
+        todo = np.flatnonzero(~sure)
+        if len(todo):
+            out[rows[todo]] = fast.check(F[todo], S[todo], O[todo])
         return out
 
     def colliding_pairs(self, q, flagged) -> list:
@@ -209,3 +231,179 @@ def _lower_bounds(scene, F, pairs):
         else:
             out[p] = min(obstacle_distance(r, *s[:3]) - s[3] for r in rows[b] for s in A)
     return out
+
+
+class _Flagged:
+    """The batched exact check of the flagged pairs (built once per scene, with its `ExactModel`).
+
+    1. A certain-contact test for every flagged (link, solid obstacle) pair at once (NumPy): a vertex of
+       the link's mesh deeper than `CERTAIN` (less the padding) inside a box, sphere, cylinder or
+       capsule lies on a triangle that meets the solid, so coal reports that pair colliding too.
+    2. The rows it does not decide: coal per flagged pair through pre-made collision functors and
+       transforms, link-obstacle pairs first (cheaper, and most of them collide), then the self pairs,
+       each group cheapest first (fewest triangles); the row stops at its first colliding pair.
+    """
+
+    def __init__(self, ex: ExactModel):
+        coal, scene = ex.coal, ex.scene
+        self.ex, self.coal = ex, coal
+        links, names = scene.links, scene.names
+        self.P, self.L = len(scene.self_pairs), len(links)
+        index = {k: i for i, k in enumerate(links)}
+        self.lframe = np.array([scene._frame[k] for k in links], dtype=np.int64)
+        # link items: every geometry of every link, its frame and its pose in that frame
+        self.items: list = []
+        self.link_items: list[list[int]] = []
+        poses, frames = [], []
+        for k in links:
+            ids = []
+            for g, T in ex.links[k]:
+                ids.append(len(self.items))
+                self.items.append(g)
+                poses.append(T)
+                frames.append(scene._frame[k])
+            self.link_items.append(ids)
+        self.item_T = np.array(poses).reshape(-1, 4, 4)
+        self.item_frame = np.array(frames, dtype=np.int64)
+        self.tf = [coal.Transform3s() for _ in self.items]
+        cost = [sum(_tris(g) for g in (self.items[i] for i in ids)) for ids in self.link_items]
+        # obstacle rows of the kernel model -> obstacle index (rows are contiguous per obstacle)
+        counts = [len(ob.rows) for ob in scene._obstacles.values()]
+        self.ostart = np.cumsum([0] + counts[:-1]).astype(np.int64)
+        self.K = int(sum(counts))
+        ob_items = [ex._placed(None, o) for o in names]
+        p = scene.padding
+        self.req_obs, self.req_self = coal.CollisionRequest(), coal.CollisionRequest()
+        self.req_obs.security_margin, self.req_self.security_margin = p, 2 * p
+        self.res = coal.CollisionResult()
+        # jobs: per pair [(functor, link item a, link item b or None, obstacle transform or None)]
+        self.self_jobs = []
+        for a, b in scene.self_pairs:
+            ia, ib = index[a], index[b]
+            self.self_jobs.append([(coal.ComputeCollision(self.items[i], self.items[j]), i, j, None)
+                                   for i in self.link_items[ia] for j in self.link_items[ib]])
+        self.obs_jobs = [[[(coal.ComputeCollision(self.items[i], g), i, None, t) for i in self.link_items[l]
+                           for g, t in ob_items[o]] for o in range(len(names))] for l in range(self.L)]
+        self.self_cost = np.array([cost[index[a]] * cost[index[b]] for a, b in scene.self_pairs], dtype=float)
+        self.obs_cost = np.array([[cost[l] * sum(_tris(g) for g, _t in ob_items[o]) for o in range(len(names))]
+                                  for l in range(self.L)], dtype=float).reshape(self.L, len(names))
+        # certain contact: per link its mesh vertices (frame coordinates); per obstacle its solid, if any
+        self.verts = []
+        for ids in self.link_items:
+            V = [_vertices(self.items[i], self.item_T[i]) for i in ids]
+            V = [v for v in V if v is not None]
+            self.verts.append(_spread(np.concatenate(V), VERTICES) if V else np.zeros((0, 3)))
+        self.solids = [_solid(ob) for ob in scene._obstacles.values()]
+        self.padding = p
+
+    def split(self, H):
+        """Hit rows (R, P + L * K) -> flagged self pairs (R, P) and flagged (link, obstacle) (R, L, O), bool."""
+        S = H[:, :self.P] != 0
+        if self.K == 0:
+            return S, np.zeros((len(H), self.L, 0), dtype=bool)
+        rows = H[:, self.P:].reshape(len(H), self.L, self.K)
+        return S, np.maximum.reduceat(rows, self.ostart, axis=2) != 0
+
+    def certain(self, F, O):
+        """(R,) True where some flagged (link, solid obstacle) pair has a mesh vertex surely inside the solid."""
+        sure = np.zeros(len(F), dtype=bool)
+        for o, solid in enumerate(self.solids):
+            if solid is None:
+                continue
+            for l in range(self.L):
+                V = self.verts[l]
+                r = np.flatnonzero(O[:, l, o] & ~sure)
+                if len(r) == 0 or len(V) == 0:
+                    continue
+                Fl = F[r, self.lframe[l]]
+                W = V @ Fl[:, :3, :3].transpose(0, 2, 1) + Fl[:, None, :3, 3]
+                sure[r[(_signed_distance(solid, W) < self.padding - CERTAIN).any(1)]] = True
+        return sure
+
+    def check(self, F, S, O) -> np.ndarray:
+        """(R,) coal on the flagged pairs of each row, link-obstacle pairs first, cheapest first; early exit."""
+        W = F[:, self.item_frame] @ self.item_T          # (R, items, 4, 4) world poses of every link item
+        out = np.zeros(len(F), dtype=bool)
+        res, tf, req_o, req_s = self.res, self.tf, self.req_obs, self.req_self
+        for r in range(len(F)):
+            done = set()
+            lo = np.argwhere(O[r])
+            if len(lo):
+                lo = lo[np.argsort(self.obs_cost[lo[:, 0], lo[:, 1]], kind="stable")]
+            sp = np.flatnonzero(S[r])
+            sp = sp[np.argsort(self.self_cost[sp], kind="stable")]
+            hit = False
+            for jobs, req in ((self.obs_jobs[l][o] for l, o in lo), req_o), ((self.self_jobs[p] for p in sp),
+                                                                                req_s):
+                for job in jobs:
+                    for fn, i, j, t in job:
+                        for k in (i, j):
+                            if k is not None and k not in done:
+                                tf[k].setRotation(W[r, k, :3, :3])
+                                tf[k].setTranslation(W[r, k, :3, 3])
+                                done.add(k)
+                        res.clear()
+                        if fn(tf[i], tf[j] if t is None else t, req, res):
+                            hit = True
+                            break
+                    if hit:
+                        break
+                if hit:
+                    break
+            out[r] = hit
+        return out
+
+
+def _spread(V, k):
+    """At most k of the points V (n, 3), spread out (farthest-point order from the one farthest from the mean)."""
+    V = np.unique(V, axis=0)
+    if len(V) <= k:
+        return V
+    pick = [int(np.argmax(((V - V.mean(0)) ** 2).sum(-1)))]
+    d = ((V - V[pick[0]]) ** 2).sum(-1)
+    for _ in range(k - 1):
+        pick.append(int(np.argmax(d)))
+        d = np.minimum(d, ((V - V[pick[-1]]) ** 2).sum(-1))
+    return V[pick]
+
+
+def _tris(g) -> int:
+    return int(getattr(g, "num_tris", 0) or 1)
+
+
+def _vertices(g, T):
+    """A BVH model's vertices in its link frame (T: the geometry's pose in that frame); None for a primitive."""
+    if not hasattr(g, "num_vertices"):
+        return None
+    V = np.array(g.vertices(), dtype=float).reshape(-1, 3)
+    return V @ T[:3, :3].T + T[:3, 3]
+
+
+def _solid(ob):
+    """(kind, T_world_obstacle inverse, sizes) of a solid obstacle, None for meshes and point clouds."""
+    if ob.kind not in ("box", "sphere", "cylinder", "capsule"):
+        return None
+    Ti = np.linalg.inv(ob.T)
+    if ob.kind == "box":
+        return "box", Ti, np.asarray(ob.size, dtype=float) / 2
+    if ob.kind == "sphere":
+        return "sphere", Ti, np.asarray(ob.size, dtype=float)
+    return ob.kind, Ti, np.array([ob.size[1], ob.size[0] / 2])      # (radius, half height)
+
+
+def _signed_distance(solid, W):
+    """Signed distance (< 0 inside) of world points W (..., 3) to a solid obstacle."""
+    kind, Ti, s = solid
+    P = W @ Ti[:3, :3].T + Ti[:3, 3]
+    if kind == "box":
+        d = np.abs(P) - s
+        outside = np.sqrt((np.maximum(d, 0.0) ** 2).sum(-1))
+        return outside + np.minimum(d.max(-1), 0.0)
+    if kind == "sphere":
+        return np.sqrt((P ** 2).sum(-1)) - s[0]
+    rho = np.sqrt(P[..., 0] ** 2 + P[..., 1] ** 2)
+    if kind == "capsule":
+        z = np.maximum(np.abs(P[..., 2]) - s[1], 0.0)
+        return np.sqrt(rho ** 2 + z ** 2) - s[0]
+    dr, dz = rho - s[0], np.abs(P[..., 2]) - s[1]                     # cylinder
+    return np.sqrt(np.maximum(dr, 0.0) ** 2 + np.maximum(dz, 0.0) ** 2) + np.minimum(np.maximum(dr, dz), 0.0)

@@ -373,6 +373,50 @@ class Scene:
         self._model = None
         self._exact_model = None
 
+    def at_base(self, T) -> "Scene":
+        """The same scene with the robot's base moved to world pose `T` (the obstacles stay where they are).
+
+        The copy's robot has ``chain.base`` premultiplied by `T`. Everything the scene knows in link
+        or joint frames is shared, not rebuilt: the fitted spheres, the distance tables, the coal
+        geometry of the links; only the base pose in the compiled model changes. Adding or removing
+        obstacles on the copy does not change the original (and the other way round).
+
+        Parameters
+        ----------
+        T : array_like, shape (4, 4) or (3,)
+            The new base pose in the world (a rigid transform), or a position (no rotation).
+
+        Returns
+        -------
+        Scene
+
+        Examples
+        --------
+        >>> from kinchain.collision._demo import ball_arm
+        >>> arm = ball_arm()         # a planar 1R arm whose link is a sphere of radius 0.1 (as in Scene's example)
+        >>> scene = Scene(arm); scene.add_sphere("ball", [1.5, 0.0, 0.0], 0.2)
+        >>> moved = scene.at_base([0.4, 0.0, 0.0])       # the arm's ball now at x = 1.4: inside the obstacle
+        >>> scene.in_collision([0.0]).item(), moved.in_collision([0.0]).item()
+        (False, True)
+        >>> moved.names, bool(np.allclose(moved.robot.fk([0.0])[:3, 3], [1.4, 0.0, 0.0]))
+        (('ball',), True)
+        """
+        import dataclasses
+
+        T = _pose(T, "T")
+        r = self._robot
+        robot = type(r).from_chain(dataclasses.replace(r.chain, base=T @ r.chain.base), qlim=r.qlim,
+                                   joint_names=r.joint_names, name=r.name, unit=r.unit, configs=r.configs,
+                                   visuals=r.visuals, collisions=r.collisions, vlim=r.vlim, alim=r.alim,
+                                   jlim=r.jlim)
+        model = self._kernel_model()          # fits the spheres and builds the tables once, on the original
+        out = object.__new__(type(self))
+        out.__dict__.update(self.__dict__)
+        out._robot, out._obstacles = robot, dict(self._obstacles)
+        out._model = (np.ascontiguousarray(robot.chain.base[:3].reshape(12)),) + model[1:]
+        out._exact_model = None if self._exact_model is None else self._exact_model.for_scene(out)
+        return out
+
     # -- kernel model ---------------------------------------------------------------------------------
     def _kernel_model(self, tables: bool = True) -> tuple:
         """The one tuple of contiguous arrays the sphere kernels take (layout: collision/_kernels.py)."""

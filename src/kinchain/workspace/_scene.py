@@ -8,8 +8,6 @@ exact geometry). Nothing here imports `kinchain.collision`.
 
 from __future__ import annotations
 
-import copy
-import dataclasses
 import hashlib
 import json
 
@@ -43,22 +41,9 @@ def keep_free(ok: np.ndarray, q: np.ndarray, scene) -> np.ndarray:
 
 
 def at_base(scene, T_world_base: np.ndarray):
-    """The scene with its robot standing at `T_world_base` (the obstacles stay where they are).
-
-    Uses ``scene.at_base(T)`` when the scene class offers it. Otherwise a shallow copy whose robot
-    has ``chain.base`` premultiplied by `T_world_base`: everything a Scene caches about its robot
-    (fitted spheres per link, pair tables) is in link or joint frames and stays valid; only the
-    compiled model and the exact tier, which hold the base, are rebuilt on the copy's first check.
-    """
+    """The scene with its robot standing at `T_world_base` (the obstacles stay): ``scene.at_base(T)``."""
     hook = getattr(scene, "at_base", None)
-    if callable(hook):
-        return hook(T_world_base)
-    robot = scene.robot
-    ch = robot.chain
-    moved_chain = dataclasses.replace(ch, base=np.asarray(T_world_base) @ ch.base)
-    moved = type(robot).from_chain(moved_chain, qlim=robot.qlim, joint_names=robot.joint_names, name=robot.name,
-                                   unit=robot.unit, configs=robot.configs, visuals=robot.visuals,
-                                   collisions=robot.collisions)
-    out = copy.copy(scene)
-    out._robot, out._model, out._exact_model = moved, None, None
-    return out
+    if not callable(hook):
+        raise TypeError(f"`scene` must offer at_base(T) (a kinchain.collision.Scene) for base placement; "
+                        f"got {type(scene).__name__}.")
+    return hook(T_world_base)

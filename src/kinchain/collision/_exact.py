@@ -25,8 +25,8 @@ def _coal():
     return coal
 
 
-def _mesh(coal, V, F):
-    m = coal.BVHModelOBBRSS()
+def _mesh(coal, V, F, kind="BVHModelOBBRSS"):
+    m = getattr(coal, kind)()
     m.beginModel(len(F), len(V))
     m.addVertices(np.ascontiguousarray(V, dtype=float))
     m.addTriangles(np.ascontiguousarray(F, dtype=np.int64))
@@ -52,13 +52,14 @@ class ExactModel:
     def __init__(self, scene):
         coal = self.coal = _coal()
         self.scene = scene
+        self.raw: dict = {}          # id(BVH model) -> (vertices, faces), for the collision-only copies
         self.links = {}
         for link in scene.links:
             items = []
             for c in scene._cols[link]:
                 if c.geometry == "mesh":
                     V, F = _fit.load_mesh(c.mesh or "", f"link {link!r}")
-                    g = _mesh(coal, V * np.asarray(c.size), F)
+                    g = self._bvh(V * np.asarray(c.size), F)
                 else:
                     g = _geometry(coal, c.geometry, c.size)
                 items.append((g, c.T_frame_collision))
@@ -68,7 +69,7 @@ class ExactModel:
             if ob.kind == "points":
                 self.obstacles[ob.name] = [(coal.Sphere(ob.size[0]), _transl(p)) for p in ob.points]
             elif ob.kind == "mesh":
-                self.obstacles[ob.name] = [(_mesh(coal, *ob.mesh), ob.T)]
+                self.obstacles[ob.name] = [(self._bvh(*ob.mesh), ob.T)]
             elif ob.kind == "cylinder":
                 self.obstacles[ob.name] = [(coal.Cylinder(ob.size[1], ob.size[0]), ob.T)]
             elif ob.kind == "capsule":
@@ -81,6 +82,11 @@ class ExactModel:
         self.dreq = coal.DistanceRequest()
         self.dres = coal.DistanceResult()
         self._fast_path = None
+
+    def _bvh(self, V, F):
+        g = _mesh(self.coal, V, F)
+        self.raw[id(g)] = (V, F)
+        return g
 
     def _fast(self) -> "_Flagged":
         if self._fast_path is None:
@@ -240,8 +246,8 @@ class _Flagged:
        the link's mesh deeper than `CERTAIN` (less the padding) inside a box, sphere, cylinder or
        capsule lies on a triangle that meets the solid, so coal reports that pair colliding too.
     2. The rows it does not decide: coal per flagged pair through pre-made collision functors and
-       transforms, link-obstacle pairs first (cheaper, and most of them collide), then the self pairs,
-       each group cheapest first (fewest triangles); the row stops at its first colliding pair.
+       transforms, link-obstacle pairs first (cheaper, and most of them collide; fewest triangles first),
+       then the self pairs, deepest sphere overlap first; the row stops at its first colliding pair.
     """
 
     def __init__(self, ex: ExactModel):
@@ -259,7 +265,7 @@ class _Flagged:
             ids = []
             for g, T in ex.links[k]:
                 ids.append(len(self.items))
-                self.items.append(g)
+                self.items.append(self._obb(g))
                 poses.append(T)
                 frames.append(scene._frame[k])
             self.link_items.append(ids)
@@ -271,20 +277,22 @@ class _Flagged:
         counts = [len(ob.rows) for ob in scene._obstacles.values()]
         self.ostart = np.cumsum([0] + counts[:-1]).astype(np.int64)
         self.K = int(sum(counts))
-        ob_items = [ex._placed(None, o) for o in names]
+        # coal's functors keep raw pointers to their geometries: this object holds every one of them
+        self.ob_items = ob_items = [[(self._obb(g), t) for g, t in ex._placed(None, o)] for o in names]
         p = scene.padding
         self.req_obs, self.req_self = coal.CollisionRequest(), coal.CollisionRequest()
         self.req_obs.security_margin, self.req_self.security_margin = p, 2 * p
+        for req in (self.req_obs, self.req_self):    # verdicts only: no refining of BVs closer than 1 mm
+            req.break_distance = 0.0                 # (coal's default, for contact information), ~20 % faster
         self.res = coal.CollisionResult()
         # jobs: per pair [(functor, link item a, link item b or None, obstacle transform or None)]
         self.self_jobs = []
         for a, b in scene.self_pairs:
             ia, ib = index[a], index[b]
-            self.self_jobs.append([(coal.ComputeCollision(self.items[i], self.items[j]), i, j, None)
+            self.self_jobs.append([(coal.ComputeCollision(self.items[i], self.items[j]), i, j, None, self.req_self)
                                    for i in self.link_items[ia] for j in self.link_items[ib]])
-        self.obs_jobs = [[[(coal.ComputeCollision(self.items[i], g), i, None, t) for i in self.link_items[l]
+        self.obs_jobs = [[[(coal.ComputeCollision(self.items[i], g), i, -1, t, self.req_obs) for i in self.link_items[l]
                            for g, t in ob_items[o]] for o in range(len(names))] for l in range(self.L)]
-        self.self_cost = np.array([cost[index[a]] * cost[index[b]] for a, b in scene.self_pairs], dtype=float)
         self.obs_cost = np.array([[cost[l] * sum(_tris(g) for g, _t in ob_items[o]) for o in range(len(names))]
                                   for l in range(self.L)], dtype=float).reshape(self.L, len(names))
         # certain contact: per link its mesh vertices (frame coordinates); per obstacle its solid, if any
@@ -295,6 +303,14 @@ class _Flagged:
             self.verts.append(_spread(np.concatenate(V), VERTICES) if V else np.zeros((0, 3)))
         self.solids = [_solid(ob) for ob in scene._obstacles.values()]
         self.padding = p
+        model = scene._kernel_model()
+        self.sph, self.lstart = model[4], model[5]
+        self.pairs = [(index[a], index[b]) for a, b in scene.self_pairs]
+
+    def _obb(self, g):
+        """coal's OBB tree of a mesh (collision only: faster than OBBRSS, the same triangles), else g."""
+        raw = self.ex.raw.get(id(g))
+        return g if raw is None else _mesh(self.coal, *raw, kind="BVHModelOBB")
 
     def split(self, H):
         """Hit rows (R, P + L * K) -> flagged self pairs (R, P) and flagged (link, obstacle) (R, L, O), bool."""
@@ -320,37 +336,57 @@ class _Flagged:
                 sure[r[(_signed_distance(solid, W) < self.padding - CERTAIN).any(1)]] = True
         return sure
 
+    def overlap(self, F, S):
+        """(R, P): how deep the two links' spheres overlap where a self pair is flagged (-inf elsewhere).
+
+        Deeper overlaps collide more often (the order coal is asked in; the verdict does not depend on it)."""
+        D = np.full(S.shape, -np.inf)
+        W: dict = {}
+        for p, (a, b) in enumerate(self.pairs):
+            r = np.flatnonzero(S[:, p])
+            if len(r) == 0:
+                continue
+            for k in (a, b):
+                if k not in W:
+                    c = self.sph[self.lstart[k]:self.lstart[k + 1], :3]
+                    Fk = F[:, self.lframe[k]]
+                    W[k] = c @ Fk[:, :3, :3].transpose(0, 2, 1) + Fk[:, None, :3, 3]
+            ra = self.sph[self.lstart[a]:self.lstart[a + 1], 3]
+            rb = self.sph[self.lstart[b]:self.lstart[b + 1], 3]
+            d = np.sqrt(((W[a][r][:, :, None] - W[b][r][:, None]) ** 2).sum(-1))
+            D[r, p] = (ra[:, None] + rb[None] - d).reshape(len(r), -1).max(1)
+        return D
+
     def check(self, F, S, O) -> np.ndarray:
         """(R,) coal on the flagged pairs of each row, link-obstacle pairs first, cheapest first; early exit."""
         W = F[:, self.item_frame] @ self.item_T          # (R, items, 4, 4) world poses of every link item
-        out = np.zeros(len(F), dtype=bool)
-        res, tf, req_o, req_s = self.res, self.tf, self.req_obs, self.req_self
-        for r in range(len(F)):
+        R = len(F)
+        todo: list[list] = [[] for _ in range(R)]        # per row its jobs in the order coal is asked
+        r, l, o = np.nonzero(O)
+        order = np.lexsort((self.obs_cost[l, o], r))
+        for ri, li, oi in zip(r[order].tolist(), l[order].tolist(), o[order].tolist()):
+            todo[ri].append(self.obs_jobs[li][oi])
+        r, p = np.nonzero(S)
+        order = np.lexsort((-self.overlap(F, S)[r, p], r))
+        for ri, pi in zip(r[order].tolist(), p[order].tolist()):
+            todo[ri].append(self.self_jobs[pi])
+        out = np.zeros(R, dtype=bool)
+        res, tf = self.res, self.tf
+        for r, jobs in enumerate(todo):
             done = set()
-            lo = np.argwhere(O[r])
-            if len(lo):
-                lo = lo[np.argsort(self.obs_cost[lo[:, 0], lo[:, 1]], kind="stable")]
-            sp = np.flatnonzero(S[r])
-            sp = sp[np.argsort(self.self_cost[sp], kind="stable")]
-            hit = False
-            for jobs, req in ((self.obs_jobs[l][o] for l, o in lo), req_o), ((self.self_jobs[p] for p in sp),
-                                                                                req_s):
-                for job in jobs:
-                    for fn, i, j, t in job:
-                        for k in (i, j):
-                            if k is not None and k not in done:
-                                tf[k].setRotation(W[r, k, :3, :3])
-                                tf[k].setTranslation(W[r, k, :3, 3])
-                                done.add(k)
-                        res.clear()
-                        if fn(tf[i], tf[j] if t is None else t, req, res):
-                            hit = True
-                            break
-                    if hit:
+            for job in jobs:
+                for fn, i, j, t, req in job:
+                    for k in (i, j):
+                        if k >= 0 and k not in done:
+                            tf[k].setRotation(W[r, k, :3, :3])
+                            tf[k].setTranslation(W[r, k, :3, 3])
+                            done.add(k)
+                    res.clear()
+                    if fn(tf[i], tf[j] if t is None else t, req, res):
+                        out[r] = True
                         break
-                if hit:
+                if out[r]:
                     break
-            out[r] = hit
         return out
 
 

@@ -134,3 +134,22 @@ def test_at_base_equals_a_scene_built_on_the_moved_robot(scene, panda):
     assert "extra" not in scene.names and "extra" in moved.names
     with pytest.raises(ValueError, match="`T`"):
         scene.at_base(np.ones((4, 4)))
+
+
+def test_convex_hulls_apart_means_meshes_apart(scene, panda):
+    """The hull pre-test rules a self pair out only where coal on the meshes finds it free too."""
+    fast = scene._exact()._fast()
+    Q = panda.random_q(300, rng=np.random.default_rng(4))
+    F = ex_frames(scene, Q)
+    W = F[:, fast.item_frame] @ fast.item_T
+    apart = touching = 0
+    for r in range(len(Q)):
+        for job in fast.hull_jobs:
+            for fn, req, hull, i, j, _t in job:
+                ta, tb = (coal.Transform3s(W[r, k, :3, :3], W[r, k, :3, 3]) for k in (i, j))
+                if not hull(ta, tb, fast.req_hull, coal.CollisionResult()):
+                    apart += 1
+                    assert not fn(ta, tb, req, coal.CollisionResult())
+                elif fn(ta, tb, req, coal.CollisionResult()):
+                    touching += 1
+    assert apart > 0 and touching > 0

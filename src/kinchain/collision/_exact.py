@@ -15,6 +15,8 @@ __all__ = ["ExactModel"]
 
 CERTAIN = 1e-6   # a mesh vertex this deep (model unit) inside a solid obstacle is a contact, without coal
 VERTICES = 16    # per link, that many spread-out mesh vertices go into the certain-contact test
+HULL_MARGIN = 1e-5   # convex hulls this far apart (model unit, beyond the padding) rule a pair out without its mesh
+HULL_DEPTH = 0.3     # hulls first for self pairs whose spheres overlap less than this x the smaller link's bound
 
 
 def _coal():
@@ -248,6 +250,10 @@ class _Flagged:
     2. The rows it does not decide: coal per flagged pair through pre-made collision functors and
        transforms, link-obstacle pairs first (cheaper, and most of them collide; fewest triangles first),
        then the self pairs, deepest sphere overlap first; the row stops at its first colliding pair.
+       A self pair whose spheres overlap little (most of those miss) is first tested on the meshes'
+       convex hulls (coal ``Convex``, GJK: ~5 us where a near miss of two meshes costs ~20 us): a mesh
+       lies in its hull, so hulls apart by more than `HULL_MARGIN` beyond the padding rule the pair out;
+       otherwise the meshes decide.
     """
 
     def __init__(self, ex: ExactModel):
@@ -285,14 +291,25 @@ class _Flagged:
         for req in (self.req_obs, self.req_self):    # verdicts only: no refining of BVs closer than 1 mm
             req.break_distance = 0.0                 # (coal's default, for contact information), ~20 % faster
         self.res = coal.CollisionResult()
-        # jobs: per pair [(functor, link item a, link item b or None, obstacle transform or None)]
-        self.self_jobs = []
+        self.req_hull = coal.CollisionRequest()
+        self.req_hull.security_margin, self.req_hull.break_distance = 2 * p + HULL_MARGIN, 0.0
+        hulls = [self._hull(g) for g in self.items]
+        # jobs: per pair [(functor, its request, hull functor or None, item a, item b or -1, obstacle
+        # transform or None)]; self pairs twice: with the hull test first, and without
+        self.self_jobs, self.hull_jobs = [], []
         for a, b in scene.self_pairs:
-            ia, ib = index[a], index[b]
-            self.self_jobs.append([(coal.ComputeCollision(self.items[i], self.items[j]), i, j, None, self.req_self)
-                                   for i in self.link_items[ia] for j in self.link_items[ib]])
-        self.obs_jobs = [[[(coal.ComputeCollision(self.items[i], g), i, -1, t, self.req_obs) for i in self.link_items[l]
-                           for g, t in ob_items[o]] for o in range(len(names))] for l in range(self.L)]
+            ij = [(i, j) for i in self.link_items[index[a]] for j in self.link_items[index[b]]]
+            self.self_jobs.append([(coal.ComputeCollision(self.items[i], self.items[j]), self.req_self, None, i, j,
+                                    None) for i, j in ij])
+            self.hull_jobs.append([(fn, req, None if hulls[i] is None or hulls[j] is None else
+                                    coal.ComputeCollision(hulls[i][0], hulls[j][0]), i, j, None)
+                                   for (fn, req, _h, i, j, _t), (i, j) in zip(self.self_jobs[-1], ij)])
+        self.hulls = hulls
+        lbs = scene._kernel_model()[7][:, 3]
+        self.hull_depth = np.array([HULL_DEPTH * min(lbs[index[a]], lbs[index[b]]) for a, b in scene.self_pairs])
+        self.obs_jobs = [[[(coal.ComputeCollision(self.items[i], g), self.req_obs, None, i, -1, t)
+                           for i in self.link_items[l] for g, t in ob_items[o]]
+                          for o in range(len(names))] for l in range(self.L)]
         self.obs_cost = np.array([[cost[l] * sum(_tris(g) for g, _t in ob_items[o]) for o in range(len(names))]
                                   for l in range(self.L)], dtype=float).reshape(self.L, len(names))
         # certain contact: per link its mesh vertices (frame coordinates); per obstacle its solid, if any
@@ -306,6 +323,23 @@ class _Flagged:
         model = scene._kernel_model()
         self.sph, self.lstart = model[4], model[5]
         self.pairs = [(index[a], index[b]) for a, b in scene.self_pairs]
+
+    def _hull(self, g):
+        """(convex hull of a mesh as a coal Convex, the BVH it was built from) or None for a primitive or a
+        flat mesh (no hull)."""
+        if not hasattr(g, "num_vertices"):
+            return None
+        import trimesh
+
+        try:
+            h = trimesh.convex.convex_hull(np.array(g.vertices(), dtype=float))
+        except Exception:            # qhull refuses flat or degenerate point sets: no hull test for this mesh
+            return None
+        if len(h.faces) < 4:
+            return None
+        m = _mesh(self.coal, np.asarray(h.vertices), np.asarray(h.faces))
+        m.buildConvexRepresentation(False)
+        return m.convex, m
 
     def _obb(self, g):
         """coal's OBB tree of a mesh (collision only: faster than OBBRSS, the same triangles), else g."""
@@ -367,22 +401,29 @@ class _Flagged:
         for ri, li, oi in zip(r[order].tolist(), l[order].tolist(), o[order].tolist()):
             todo[ri].append(self.obs_jobs[li][oi])
         r, p = np.nonzero(S)
-        order = np.lexsort((-self.overlap(F, S)[r, p], r))
-        for ri, pi in zip(r[order].tolist(), p[order].tolist()):
-            todo[ri].append(self.self_jobs[pi])
+        depth = self.overlap(F, S)[r, p]
+        order = np.lexsort((-depth, r))
+        shallow = (depth < self.hull_depth[p])[order].tolist()
+        for ri, pi, sh in zip(r[order].tolist(), p[order].tolist(), shallow):
+            todo[ri].append(self.hull_jobs[pi] if sh else self.self_jobs[pi])
         out = np.zeros(R, dtype=bool)
-        res, tf = self.res, self.tf
+        res, tf, hreq = self.res, self.tf, self.req_hull
         for r, jobs in enumerate(todo):
             done = set()
             for job in jobs:
-                for fn, i, j, t, req in job:
+                for fn, req, hull, i, j, t in job:
                     for k in (i, j):
                         if k >= 0 and k not in done:
                             tf[k].setRotation(W[r, k, :3, :3])
                             tf[k].setTranslation(W[r, k, :3, 3])
                             done.add(k)
+                    tb = tf[j] if t is None else t
+                    if hull is not None:
+                        res.clear()
+                        if not hull(tf[i], tb, hreq, res):     # the hulls hold the meshes: apart, so are they
+                            continue
                     res.clear()
-                    if fn(tf[i], tf[j] if t is None else t, req, res):
+                    if fn(tf[i], tb, req, res):
                         out[r] = True
                         break
                 if out[r]:

@@ -3,7 +3,8 @@
 A scene is duck-typed (``kinchain.collision.Scene`` or anything with the same
 methods): ``scene.robot`` and the batched ``scene.in_collision(q)`` (the
 conservative sphere tier: a solution it calls free touches nothing under the
-exact geometry). Nothing here imports `kinchain.collision`.
+exact geometry), and for base placement ``scene.at_base(T)``. Nothing here
+imports `kinchain.collision`.
 """
 
 from __future__ import annotations

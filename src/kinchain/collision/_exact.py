@@ -322,7 +322,7 @@ class _Flagged:
         self.padding = p
         model = scene._kernel_model()
         self.sph, self.lstart = model[4], model[5]
-        self.pairs = [(index[a], index[b]) for a, b in scene.self_pairs]
+        self.pair_ab = np.array([(index[a], index[b]) for a, b in scene.self_pairs], dtype=np.int64).reshape(-1, 2)
 
     def _hull(self, g):
         """(convex hull of a mesh as a coal Convex, the BVH it was built from) or None for a primitive or a
@@ -376,15 +376,15 @@ class _Flagged:
         Deeper overlaps collide more often (the order coal is asked in; the verdict does not depend on it)."""
         D = np.full(S.shape, -np.inf)
         W: dict = {}
-        for p, (a, b) in enumerate(self.pairs):
+        for p, (a, b) in enumerate(self.pair_ab.tolist()):
             r = np.flatnonzero(S[:, p])
             if len(r) == 0:
                 continue
             for k in (a, b):
                 if k not in W:
-                    c = self.sph[self.lstart[k]:self.lstart[k + 1], :3]
                     Fk = F[:, self.lframe[k]]
-                    W[k] = c @ Fk[:, :3, :3].transpose(0, 2, 1) + Fk[:, None, :3, 3]
+                    W[k] = self.sph[self.lstart[k]:self.lstart[k + 1], :3] @ Fk[:, :3, :3].transpose(0, 2, 1) \
+                        + Fk[:, None, :3, 3]
             ra = self.sph[self.lstart[a]:self.lstart[a + 1], 3]
             rb = self.sph[self.lstart[b]:self.lstart[b + 1], 3]
             d = np.sqrt(((W[a][r][:, :, None] - W[b][r][:, None]) ** 2).sum(-1))

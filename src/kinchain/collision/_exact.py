@@ -248,8 +248,9 @@ class _Flagged:
        the link's mesh deeper than `CERTAIN` (less the padding) inside a box, sphere, cylinder or
        capsule lies on a triangle that meets the solid, so coal reports that pair colliding too.
     2. The rows it does not decide: coal per flagged pair through pre-made collision functors and
-       transforms, link-obstacle pairs first (cheaper, and most of them collide; fewest triangles first),
-       then the self pairs, deepest sphere overlap first; the row stops at its first colliding pair.
+       transforms, the likeliest contacts first: self pairs whose spheres overlap deeply (deepest first),
+       then link-obstacle pairs (fewest triangles first), then the other self pairs; the row stops at
+       its first colliding pair.
        A self pair whose spheres overlap little (most of those miss) is first tested on the meshes'
        convex hulls (coal ``Convex``, GJK: ~5 us where a near miss of two meshes costs ~20 us): a mesh
        lies in its hull, so hulls apart by more than `HULL_MARGIN` beyond the padding rule the pair out;
@@ -392,20 +393,24 @@ class _Flagged:
         return D
 
     def check(self, F, S, O) -> np.ndarray:
-        """(R,) coal on the flagged pairs of each row, link-obstacle pairs first, cheapest first; early exit."""
+        """(R,) coal on the flagged pairs of each row, likeliest contacts first; early exit."""
         W = F[:, self.item_frame] @ self.item_T          # (R, items, 4, 4) world poses of every link item
         R = len(F)
-        todo: list[list] = [[] for _ in range(R)]        # per row its jobs in the order coal is asked
-        r, l, o = np.nonzero(O)
-        order = np.lexsort((self.obs_cost[l, o], r))
-        for ri, li, oi in zip(r[order].tolist(), l[order].tolist(), o[order].tolist()):
-            todo[ri].append(self.obs_jobs[li][oi])
-        r, p = np.nonzero(S)
-        depth = self.overlap(F, S)[r, p]
-        order = np.lexsort((-depth, r))
-        shallow = (depth < self.hull_depth[p])[order].tolist()
-        for ri, pi, sh in zip(r[order].tolist(), p[order].tolist(), shallow):
-            todo[ri].append(self.hull_jobs[pi] if sh else self.self_jobs[pi])
+        # per row its jobs in the order coal is asked: self pairs whose spheres overlap deeply (deepest first:
+        # they mostly collide), then link-obstacle pairs (fewest triangles first; the vertex test took the
+        # clear contacts), then the shallow self pairs (mostly misses, hull test first)
+        rs, p = np.nonzero(S)
+        depth = self.overlap(F, S)[rs, p]
+        shallow = depth < self.hull_depth[p]
+        ro, l, o = np.nonzero(O)
+        jobs = [self.hull_jobs[pi] if sh else self.self_jobs[pi] for pi, sh in zip(p.tolist(), shallow.tolist())]
+        jobs += [self.obs_jobs[li][oi] for li, oi in zip(l.tolist(), o.tolist())]
+        rows = np.concatenate([rs, ro])
+        group = np.concatenate([np.where(shallow, 2, 0), np.ones(len(ro), dtype=np.int64)])
+        order = np.lexsort((np.concatenate([-depth, self.obs_cost[l, o]]), group, rows))
+        todo: list[list] = [[] for _ in range(R)]
+        for ri, k in zip(rows[order].tolist(), order.tolist()):
+            todo[ri].append(jobs[k])
         out = np.zeros(R, dtype=bool)
         res, tf, hreq = self.res, self.tf, self.req_hull
         for r, jobs in enumerate(todo):

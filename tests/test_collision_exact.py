@@ -59,7 +59,10 @@ def test_flagged_pairs_path_equals_every_pair_with_coal(scene, panda):
     assert 0 < sure.sum() < ref.sum()               # both halves of the path (certain vertices, coal) are used
     assert np.all(ref[flagged][sure])               # a certain contact is a coal contact
     near = _contact_configs(scene, Q, ref)
-    np.testing.assert_array_equal(scene.in_collision(near, exact=True), brute_force(scene, near))
+    at_contact = brute_force(scene, near)
+    np.testing.assert_array_equal(scene.in_collision(near, exact=True), at_contact)
+    one_by_one = [bool(scene.in_collision(q, exact=True)) for q in near[::3]]      # the few-rows path
+    assert one_by_one == at_contact[::3].tolist()
 
 
 def ex_frames(scene, Q):

@@ -16,6 +16,7 @@ __all__ = ["ExactModel"]
 CERTAIN = 1e-6   # a mesh vertex this deep (model unit) inside a solid obstacle is a contact, without coal
 VERTICES = 16    # per link, that many spread-out mesh vertices go into the certain-contact test
 HULL_MARGIN = 1e-5   # convex hulls this far apart (model unit, beyond the padding) rule a pair out without its mesh
+SMALL = 8            # up to this many rows the exact check skips the ordering machinery (fixed order)
 HULL_DEPTH = 0.3     # hulls first for self pairs whose spheres overlap less than this x the smaller link's bound
 
 
@@ -163,20 +164,21 @@ class ExactModel:
     def in_collision(self, Q) -> np.ndarray:
         """Per row of Q: does some checked pair collide? Only the pairs the spheres flag go further."""
         out = np.zeros(len(Q), dtype=bool)
-        scene = self.scene
-        H = scene._sphere_hits(Q)
+        self._decide(self._fast(), Q, self.scene._sphere_hits(Q), out)
+        return out
+
+    def _decide(self, fast, Q, H, out) -> None:
+        """out (a view) <- True where rows of Q collide, given their sphere hits H."""
         rows = np.flatnonzero(H.any(1))       # the spheres cover the geometry: the other rows are free
         if len(rows) == 0:
-            return out
-        F = _frames(scene, Q[rows])
-        fast = self._fast()
+            return
+        F = _frames(self.scene, Q[rows])
         S, O = fast.split(H[rows])             # (R, P) flagged self pairs, (R, L, O) flagged link-obstacle pairs
         sure = fast.certain(F, O)              # rows with a mesh vertex inside a solid obstacle: collide
         out[rows[sure]] = True
         todo = np.flatnonzero(~sure)
         if len(todo):
             out[rows[todo]] = fast.check(F[todo], S[todo], O[todo])
-        return out
 
     def colliding_pairs(self, q, flagged) -> list:
         F = _frames(self.scene, q[None])[0]
@@ -358,13 +360,11 @@ class _Flagged:
     def certain(self, F, O):
         """(R,) True where some flagged (link, solid obstacle) pair has a mesh vertex surely inside the solid."""
         sure = np.zeros(len(F), dtype=bool)
-        for o, solid in enumerate(self.solids):
-            if solid is None:
-                continue
-            for l in range(self.L):
-                V = self.verts[l]
+        for l, o in np.argwhere(O.any(0)).tolist():      # only the (link, obstacle) pairs flagged somewhere
+            solid, V = self.solids[o], self.verts[l]
+            if solid is not None and len(V):
                 r = np.flatnonzero(O[:, l, o] & ~sure)
-                if len(r) == 0 or len(V) == 0:
+                if len(r) == 0:
                     continue
                 Fl = F[r, self.lframe[l]]
                 W = V @ Fl[:, :3, :3].transpose(0, 2, 1) + Fl[:, None, :3, 3]
@@ -377,10 +377,9 @@ class _Flagged:
         Deeper overlaps collide more often (the order coal is asked in; the verdict does not depend on it)."""
         D = np.full(S.shape, -np.inf)
         W: dict = {}
-        for p, (a, b) in enumerate(self.pair_ab.tolist()):
+        for p in np.flatnonzero(S.any(0)).tolist():        # only the pairs flagged somewhere
+            a, b = self.pair_ab[p].tolist()
             r = np.flatnonzero(S[:, p])
-            if len(r) == 0:
-                continue
             for k in (a, b):
                 if k not in W:
                     Fk = F[:, self.lframe[k]]
@@ -392,13 +391,10 @@ class _Flagged:
             D[r, p] = (ra[:, None] + rb[None] - d).reshape(len(r), -1).max(1)
         return D
 
-    def check(self, F, S, O) -> np.ndarray:
-        """(R,) coal on the flagged pairs of each row, likeliest contacts first; early exit."""
-        W = F[:, self.item_frame] @ self.item_T          # (R, items, 4, 4) world poses of every link item
-        R = len(F)
-        # per row its jobs in the order coal is asked: self pairs whose spheres overlap deeply (deepest first:
-        # they mostly collide), then link-obstacle pairs (fewest triangles first; the vertex test took the
-        # clear contacts), then the shallow self pairs (mostly misses, hull test first)
+    def _order(self, F, S, O) -> list[list]:
+        """Per row its jobs in the order coal is asked: self pairs whose spheres overlap deeply (deepest
+        first: they mostly collide), then link-obstacle pairs (fewest triangles first; the vertex test
+        took the clear contacts), then the shallow self pairs (mostly misses: hull test first)."""
         rs, p = np.nonzero(S)
         depth = self.overlap(F, S)[rs, p]
         shallow = depth < self.hull_depth[p]
@@ -408,9 +404,20 @@ class _Flagged:
         rows = np.concatenate([rs, ro])
         group = np.concatenate([np.where(shallow, 2, 0), np.ones(len(ro), dtype=np.int64)])
         order = np.lexsort((np.concatenate([-depth, self.obs_cost[l, o]]), group, rows))
-        todo: list[list] = [[] for _ in range(R)]
+        todo: list[list] = [[] for _ in range(len(F))]
         for ri, k in zip(rows[order].tolist(), order.tolist()):
             todo[ri].append(jobs[k])
+        return todo
+
+    def check(self, F, S, O) -> np.ndarray:
+        """(R,) coal on the flagged pairs of each row, likeliest contacts first; early exit."""
+        W = F[:, self.item_frame] @ self.item_T          # (R, items, 4, 4) world poses of every link item
+        R = len(F)
+        if R <= SMALL:                                   # a few rows: no sorting machinery, a fixed order
+            todo = [[self.obs_jobs[li][oi] for li, oi in np.argwhere(O[r]).tolist()] +
+                    [self.self_jobs[pi] for pi in np.flatnonzero(S[r]).tolist()] for r in range(R)]
+        else:
+            todo = self._order(F, S, O)
         out = np.zeros(R, dtype=bool)
         res, tf, hreq = self.res, self.tf, self.req_hull
         for r, jobs in enumerate(todo):

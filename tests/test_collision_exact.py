@@ -156,3 +156,26 @@ def test_convex_hulls_apart_means_meshes_apart(scene, panda):
                 elif fn(ta, tb, req, coal.CollisionResult()):
                     touching += 1
     assert apart > 0 and touching > 0
+
+
+def test_padded_exact_tier_equals_coal_with_security_margins(panda, data_dir):
+    """padding p: coal's security margin p for a link and an obstacle, 2p for two links, on every pair."""
+    from _collision_ref import scene_pairs
+
+    p = 0.004
+    padded = collision.Scene.from_mbm(panda, mbm_problem("table_pick"), srdf=data_dir / "mbm/panda/panda.srdf",
+                                      padding=p)
+    Q = panda.random_q(250, rng=np.random.default_rng(21))
+    ex = padded._exact()
+    F = ex_frames(padded, Q)
+    ref = np.zeros(len(Q), dtype=bool)
+    for r in range(len(Q)):
+        for a, b in scene_pairs(padded):
+            req = coal.CollisionRequest()
+            req.security_margin = 2 * p if b in padded.links else p
+            if any(coal.collide(ga, ta, gb, tb, req, coal.CollisionResult())
+                   for ga, ta in ex._placed(F[r], a) for gb, tb in ex._placed(F[r], b)):
+                ref[r] = True
+                break
+    np.testing.assert_array_equal(padded.in_collision(Q, exact=True), ref)
+    assert ref.any() and (~ref).any()

@@ -5,9 +5,7 @@ average. Sections:
 
 - build: a scene of the Panda (meshes, sphere fit, distance tables) with an empty cache directory,
   then again (cached on disk in ``$KINCHAIN_CACHE_DIR``, default ``~/.cache/kinchain/spheres``).
-- exact: the exact tier (spheres, then coal on what they flag) on one batch, wall and CPU time,
-  against the per-configuration Pinocchio + coal loop (``--exact-only``: just this table).
-- speed: the sphere check (1 thread, 2 threads) of kinchain, against a
+- speed: the sphere check (1 thread, 2 threads) and the exact check of kinchain, against a
   per-configuration loop of Pinocchio + coal (``computeCollisions``, stopping at the first collision,
   same meshes, obstacles and pairs) on the MBM "box" and "table_pick" scenes.
 - safety: per scene, N random configurations (default 10^6): the sphere model's verdicts against
@@ -80,35 +78,13 @@ def speed_rows(panda, scenario, count):
     del os.environ["NUMBA_NUM_THREADS"]
     m = min(count, 5000)
     pin = rate(lambda k: ref.many(Q[:k]), m)
+    exact = rate(lambda k: scene.in_collision(Q[:k], exact=True), m)
     frac = float(scene.in_collision(Q).mean())
     rows.append([scenario, "kinchain spheres, 1 thread", one, 1e6 / one, one / pin, load()])
     rows.append([scenario, "kinchain spheres, 2 threads", two, 1e6 / two, two / pin, load()])
+    rows.append([scenario, "kinchain exact (spheres + coal)", exact, 1e6 / exact, exact / pin, load()])
     rows.append([scenario, "Pinocchio + coal loop", pin, 1e6 / pin, 1.0, f"spheres flag {frac:.0%}"])
     return rows
-
-
-def exact_rows(panda, scenario, count, repeats=3):
-    """The exact tier (``in_collision(q, exact=True)``) against a per-configuration Pinocchio + coal loop:
-    one batch of `count` random configurations, best of `repeats` for wall and CPU time each."""
-    scene = collision.Scene.from_mbm(panda, mbm_problem(scenario), srdf=SRDF)
-    ref = PinocchioScene(mbm_problem(scenario), scene_pairs(scene))
-    Q = panda.random_q(count, rng=np.random.default_rng(0))
-
-    def timed(fn):
-        fn(Q[:200])                                          # warm-up: JIT load, coal objects
-        wall = cpu = np.inf
-        for _ in range(repeats):
-            t0, c0 = time.perf_counter(), time.process_time()
-            out = fn(Q)
-            wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
-        return np.asarray(out, dtype=bool), wall / count * 1e6, cpu / count * 1e6
-
-    mine, kw, kc = timed(lambda X: scene.in_collision(X, exact=True))
-    theirs, pw, pc = timed(ref.many)
-    note = (f"spheres flag {scene.in_collision(Q).mean():.0%}, collide {theirs.mean():.0%}, "
-            f"verdicts differ {int((mine != theirs).sum())}/{count}")
-    return [[scenario, "kinchain exact (spheres + coal)", kw, kc, pw / kw, note, load()],
-            [scenario, "Pinocchio + coal loop", pw, pc, 1.0, "", load()]]
 
 
 def safety_rows(panda, scenario, count, spheres=None, label="fitted"):
@@ -139,17 +115,9 @@ def main(argv=None) -> int:
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--speed", type=int, default=200_000)
     ap.add_argument("--quick", action="store_true", help="one scene for safety, 10^5 allowed samples")
-    ap.add_argument("--exact", type=int, default=5000, help="configurations in the exact-tier batch")
-    ap.add_argument("--exact-only", action="store_true", help="only the exact-tier table")
     args = ap.parse_args(argv)
     panda = mbm_robot()
     print(f"MBM Panda, {os.cpu_count()} cores, {load()}")
-    rows = [r for scenario in ("box", "table_pick") for r in exact_rows(panda, scenario, args.exact)]
-    print_table("Exact tier: one batch of random configurations (best of 3)",
-                ["scene", "method", "us/config (wall)", "us/config (CPU)", "x Pinocchio (wall)", "note", "load"],
-                rows)
-    if args.exact_only:
-        return 0
     print_table("Building the Panda scene (meshes, sphere fit, distance tables)", ["run", "s", "load"],
                 build_rows(panda))
     rows = []

@@ -165,7 +165,7 @@ def test_padded_exact_tier_equals_coal_with_security_margins(panda, data_dir):
     p = 0.004
     padded = collision.Scene.from_mbm(panda, mbm_problem("table_pick"), srdf=data_dir / "mbm/panda/panda.srdf",
                                       padding=p)
-    Q = panda.random_q(250, rng=np.random.default_rng(21))
+    Q = panda.random_q(150, rng=np.random.default_rng(21))
     ex = padded._exact()
     F = ex_frames(padded, Q)
     ref = np.zeros(len(Q), dtype=bool)

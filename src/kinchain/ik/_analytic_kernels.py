@@ -141,10 +141,13 @@ def _pk4(w, u, a, h, default):
 
 
 def _rotcs(w, c, s, u):
-    """_rot with the cosine and sine of the angle given."""
-    k = _dot(w, u) * (1.0 - c)
-    x = _cross(w, u)
-    return (u[0] * c + x[0] * s + w[0] * k, u[1] * c + x[1] * s + w[1] * k, u[2] * c + x[2] * s + w[2] * k)
+    """_rot with the cosine and sine of the angle given (written out: no helper calls, which the
+    uncompiled copy run by ``_scalar.py`` pays for)."""
+    wx, wy, wz = w
+    ux, uy, uz = u
+    k = (wx * ux + wy * uy + wz * uz) * (1.0 - c)
+    return (ux * c + (wy * uz - wz * uy) * s + wx * k, uy * c + (wz * ux - wx * uz) * s + wy * k,
+            uz * c + (wx * uy - wy * ux) * s + wz * k)
 
 
 def _motion_cs(w, r, c, s):
@@ -160,27 +163,38 @@ def _motion_cs(w, r, c, s):
 
 
 def _pk1cs(w, u, v, default):
-    """_pk1 plus the cosine and sine of the angle (from the same two numbers as its atan2)."""
-    up, vp = _perp(w, u), _perp(w, v)
-    if _dot(up, up) * _dot(vp, vp) <= _TINY * max(_dot(u, u) * _dot(v, v), 1e-300):
+    """_pk1 plus the cosine and sine of the angle (from the same two numbers as its atan2); written out."""
+    wx, wy, wz = w
+    ux, uy, uz = u
+    vx, vy, vz = v
+    a, b = wx * ux + wy * uy + wz * uz, wx * vx + wy * vy + wz * vz
+    px, py, pz = ux - wx * a, uy - wy * a, uz - wz * a          # u and v without their w components
+    ox, oy, oz = vx - wx * b, vy - wy * b, vz - wz * b
+    if ((px * px + py * py + pz * pz) * (ox * ox + oy * oy + oz * oz)
+            <= _TINY * max((ux * ux + uy * uy + uz * uz) * (vx * vx + vy * vy + vz * vz), 1e-300)):
         return default, math.cos(default), math.sin(default), True
-    x, y = _dot(up, vp), _dot(_cross(up, vp), w)
+    x = px * ox + py * oy + pz * oz
+    y = (py * oz - pz * oy) * wx + (pz * ox - px * oz) * wy + (px * oy - py * ox) * wz
     h = math.sqrt(x * x + y * y)
     return math.atan2(y, x), x / h, y / h, False
 
 
 def _pk2cs(w1, w2, u, v, d1, d2, sign):
     """_pk2 with the cosines and sines: (th1, c1, s1, th2, c2, s2, flag)."""
-    c12 = _dot(w1, w2)
-    n12 = _cross(w1, w2)
-    s2 = _dot(n12, n12)
-    alpha = (_dot(w1, v) - c12 * _dot(w2, u)) / s2
-    beta = (_dot(w2, u) - c12 * _dot(w1, v)) / s2
-    uu = _dot(u, u)
+    ax, ay, az = w1
+    bx, by, bz = w2
+    c12 = ax * bx + ay * by + az * bz
+    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    s2 = nx * nx + ny * ny + nz * nz
+    w1v, w2u = ax * v[0] + ay * v[1] + az * v[2], bx * u[0] + by * u[1] + bz * u[2]
+    alpha = (w1v - c12 * w2u) / s2
+    beta = (w2u - c12 * w1v) / s2
+    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
     g2 = (uu - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / s2
     scale = max(uu, 1e-300)
     gamma = math.sqrt(max(g2, 0.0)) if g2 >= -1e-9 * scale else math.nan
-    z = _add(_add(_mul(w1, alpha), _mul(w2, beta)), _mul(n12, sign * gamma))
+    sg = sign * gamma
+    z = (ax * alpha + bx * beta + nx * sg, ay * alpha + by * beta + ny * sg, az * alpha + bz * beta + nz * sg)
     th2, ca, sa, f2 = _pk1cs(w2, u, z, d2)
     th1, cb, sb, f1 = _pk1cs(w1, z, v, d1)
     return th1, cb, sb, th2, ca, sa, f1 or f2 or abs(g2) <= 1e-12 * scale
@@ -341,10 +355,18 @@ def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots
                 Z8[k] = f3 or f12 or f45 or f6
 
 
-def _ur(G, T, tol, Q, F, B, t, P, V, C, Sn):
+def _ur(G, T, tol, Q, F, B, t, P, V8, C8, S8, Z8):
     P, status = _target_m(G[40:52], T, P)
     if status:
         return status
+    _ur_core(G, P, V8, C8, S8, Z8)
+    for k in range(8):
+        status |= _finish(G, T, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, None)
+    return status
+
+
+def _ur_core(G, P, V8, C8, S8, Z8):
+    """The 8 candidates of a UR-family arm for P = e_1 ... e_6 (12 numbers), as `_pieper_core` fills them."""
     w1, wp, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
         (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
     r1, r2, r3, r4, r5, r6 = (G[22], G[23], G[24]), (G[25], G[26], G[27]), (G[28], G[29], G[30]), \
@@ -377,15 +399,14 @@ def _ur(G, T, tol, Q, F, B, t, P, V, C, Sn):
                 Y = _add(r3, _rot(w3, v3, _sub(r4, r3)))
                 v2, f2 = _pk1(wp, _sub(Y, r2), _sub(q4, r2), d[1])
                 v4, f4 = _pk1(w4, x4, _rot(w3, -v3, _rot(wp, -v2, yq)), d[3])
-                V[0], V[1], V[2], V[3], V[4], V[5] = v1, v2, v3, v4, v5, v6
+                k = sh * 4 + wr * 2 + el
+                V8[k, 0], V8[k, 1], V8[k, 2], V8[k, 3], V8[k, 4], V8[k, 5] = v1, v2, v3, v4, v5, v6
                 # written as the rotations above spell them (cos(-v), -sin(-v) for those turned by -v),
                 # so the compiler reuses those values instead of calling cos and sin again
-                C[0], Sn[0], C[2], Sn[2] = math.cos(v1), math.sin(v1), math.cos(v3), math.sin(v3)
-                C[1], Sn[1], C[3], Sn[3] = math.cos(-v2), -math.sin(-v2), math.cos(v4), math.sin(v4)
-                C[4], Sn[4], C[5], Sn[5] = math.cos(-v5), -math.sin(-v5), math.cos(-v6), -math.sin(-v6)
-                sing = f1 or f5 or f6 or f3 or f2 or f4
-                status |= _finish(G, T, V, C, Sn, sing, tol, Q, F, B, t, sh * 4 + wr * 2 + el, None)
-    return status
+                C8[k, 0], S8[k, 0], C8[k, 2], S8[k, 2] = math.cos(v1), math.sin(v1), math.cos(v3), math.sin(v3)
+                C8[k, 1], S8[k, 1], C8[k, 3], S8[k, 3] = math.cos(-v2), -math.sin(-v2), math.cos(v4), math.sin(v4)
+                C8[k, 4], S8[k, 4], C8[k, 5], S8[k, 5] = math.cos(-v5), -math.sin(-v5), math.cos(-v6), -math.sin(-v6)
+                Z8[k] = f1 or f5 or f6 or f3 or f2 or f4
 
 
 def _inv12(A):
@@ -418,6 +439,28 @@ def _free(G, T, fval, tol, Q, F, B, t, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn
     shoulder), 6:10 label slots, 10:31 axes w, 31:52 points r (n x 3), 52:64 inv(M), 64:76 M,
     76:83 joint values meaning q = 0, 83:97 qlim rows, 97:104 revolute. fval: joint value of j.
     prune: candidates outside the limits skip the FK re-check (see `_finish_n`)."""
+    status = _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8)
+    if status:
+        return status
+    for k in range(8):
+        _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn)
+        status |= _finish_n(G, int(G[1]), T, V, C, Sn, Z8[k], tol, Q, F, B, t, k, prune)
+    return status
+
+
+def _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn):
+    """Candidate k of `_free_core` as the arm's n joint values V, cosines C and sines Sn (the fixed joint's too)."""
+    j, rev = int(G[3]), G[5] == 1.0
+    if j >= 0:
+        V[j], C[j], Sn[j] = fval, math.cos(fval), math.sin(fval)
+    for i in range(6):
+        V[idx[i]] = -V8[k, i] if rev else V8[k, i]
+        C[idx[i]] = C8[k, i]
+        Sn[idx[i]] = -S8[k, i] if rev else S8[k, i]
+
+
+def _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8):
+    """The 8 candidates of kernel 3 (six-joint ordering, see `_free_slot`); status bit 1: T not rigid."""
     P, status = _target_m(G[52:64], T, P)
     if status:
         return status
@@ -452,15 +495,7 @@ def _free(G, T, fval, tol, Q, F, B, t, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn
     c = _closest(w3, (R[3, 0], R[3, 1], R[3, 2]), w4, (R[4, 0], R[4, 1], R[4, 2]))
     _pieper_core(w0, w1, w2, w3, w4, w5, (R[2, 0], R[2, 1], R[2, 2]), c, s, _unit_perp(w5), D, False, G[2], Pt,
                  G[6:10], V8, C8, S8, Z8)
-    if j >= 0:
-        V[j], C[j], Sn[j] = fval, math.cos(fval), math.sin(fval)
-    for k in range(8):
-        for i in range(6):
-            V[idx[i]] = -V8[k, i] if rev else V8[k, i]
-            C[idx[i]] = C8[k, i]
-            Sn[idx[i]] = -S8[k, i] if rev else S8[k, i]
-        status |= _finish_n(G, n, T, V, C, Sn, Z8[k], tol, Q, F, B, t, k, prune)
-    return status
+    return 0
 
 
 def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k, prune):
@@ -728,9 +763,10 @@ def _solve_pieper(G, T, tol, Q, F, B):
 
 def _solve_ur(G, T, tol, Q, F, B):
     status = 0
-    P, V, C, Sn = np.empty(12), np.empty(6), np.empty(6), np.empty(6)
+    P = np.empty(12)
+    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     for t in range(T.shape[0]):
-        status |= _ur(G, T[t], tol, Q, F, B, t, P, V, C, Sn)
+        status |= _ur(G, T[t], tol, Q, F, B, t, P, V8, C8, S8, Z8)
     return status
 
 
@@ -740,8 +776,8 @@ _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
-           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_inv12", "_closest", "_unit_perp",
-           "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_near_slot", "_toward")
+           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_ur_core", "_inv12", "_closest", "_unit_perp",
+           "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_free_core", "_free_slot", "_near_slot", "_toward")
 
 
 def load():

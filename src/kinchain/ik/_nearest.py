@@ -116,7 +116,7 @@ def one_pose(robot, T, q0, tol_pos, tol_rot):
     latency path): ``out`` (1, n + 5) when the closed form solved it, else None (then the general
     path, which also says why a target is bad)."""
     plan = robot.chain._cache.get("ik_all")
-    if type(plan) is not _Plan or _an._KERNELS[0] is None or not T.flags.c_contiguous:
+    if type(plan) is not _Plan or not T.flags.c_contiguous:
         return None
     if q0 is None:
         start = plan.data.get("middle")
@@ -126,6 +126,12 @@ def one_pose(robot, T, q0, tol_pos, tol_rot):
         start = q0                     # finiteness: the pick kernel checks it (-1: the general path raises)
     else:
         return None
+    if _an._KERNELS[0] is None:        # the NumPy tier: the kernels' source on plain floats (ik/_scalar.py)
+        if not math.isfinite(float(start @ start)):
+            return None
+        from . import _scalar
+
+        return _scalar.one_pose(plan, robot, T, start, tol_pos, tol_rot)
     if plan.family == "seven":
         if q0 is not None and not math.isfinite(float(q0.sum())):
             return None

@@ -58,7 +58,8 @@ def main():
         r = json.loads(out.stdout.strip().splitlines()[-1])
         rows.append([arm, f"{r['first_cpu'] * 1e3:.2f}", f"{r['cpu'] * 1e3:.3f}", f"{r['cpu_mean'] * 1e3:.3f}",
                      f"{r['wall'] * 1e3:.3f}", f"{r['ok']}/{r['n']}", "yes" if r["numba"] else "no"])
-    print_table("robot.ik, one target per call, fresh process, no Numba (NumPy tier)", ["arm", "first call CPU ms", "median CPU ms", "mean CPU ms", "median wall ms", "success",
+    print_table("robot.ik, one target per call, fresh process, no Numba (NumPy tier)",
+                ["arm", "first call CPU ms", "median CPU ms", "mean CPU ms", "median wall ms", "success",
                  "numba imported"], rows)
     print(machine_note())
 

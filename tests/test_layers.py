@@ -38,6 +38,7 @@ LAYERS = {
     "kinchain.ik._pick": 6,         # the nearest-solution pick, the 7-joint sweep and robot.ik's closed-form
     "kinchain.ik._sweep": 6,        # half (all three call ik_all)
     "kinchain.ik._nearest": 6,
+    "kinchain.ik._scalar": 6,       # _nearest's NumPy tier: the analytic kernels' source on plain floats
     "kinchain.ik._lm_kernels": 5,
     "kinchain.ik.numerical": 6,     # robot.ik: closed form first (_nearest), then the LM solver
     "kinchain.ik": 6,               # the package (__init__ re-exports its own modules)

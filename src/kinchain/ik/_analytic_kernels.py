@@ -776,8 +776,9 @@ _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
-           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_ur_core", "_inv12", "_closest", "_unit_perp",
-           "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_free_core", "_free_slot", "_near_slot", "_toward")
+           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_ur_core", "_inv12", "_closest",
+           "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_free_core",
+           "_free_slot", "_near_slot", "_toward")
 
 
 def load():

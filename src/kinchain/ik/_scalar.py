@@ -38,8 +38,8 @@ def _src():
         from . import _analytic_kernels
 
         spec = importlib.util.spec_from_file_location("kinchain.ik._analytic_scalar", _analytic_kernels.__file__)
-        mod = importlib.util.module_from_spec(spec)      # type: ignore[arg-type]
-        spec.loader.exec_module(mod)                     # type: ignore[union-attr]
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
         _STATE["mod"] = mod
     return mod
 
@@ -120,7 +120,8 @@ def _sub_plan(plan):
 def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     """``out`` (1, n + 5) in `IKResult`'s layout for one target T (4, 4) from the nearest valid in-limit
     closed-form solution to `start` (n,), with success against tol_pos/tol_rot; None if the general path
-    must answer (see the module docstring).
+    must answer (see the module docstring). A 7-joint arm tries its fixed joint at the start's value,
+    then the sweep values in the kernel's order (``_sweep.py``), the first with a usable solution.
 
     Examples
     --------
@@ -140,11 +141,36 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     if not code:
         return None
     m = _src()
-    n = robot.n
     G = _params(sub, robot.qlim)
     Td = dict(zip(_KEYS, T.ravel().tolist()))
     s = start.tolist()
-    fval = 0.0 if j is None else s[j] + offset
+    if j is None:
+        row = _nearest(m, code, G, Td, 0.0, s, robot.n)
+    else:
+        row = _nearest(m, code, G, Td, s[j] + offset, s, robot.n)
+        if row is False:             # the sweep of the fixed joint, as the kernel orders it
+            from ._sweep import _sweep_grid, _sweep_order
+
+            grid = _sweep_grid(plan, robot.qlim, j)
+            for f in grid[_sweep_order(grid, s[j])].tolist():
+                row = _nearest(m, code, G, Td, f + offset, s, robot.n)
+                if row is not False:
+                    break
+    _an._SPENT[0] += time.perf_counter() - t0
+    if not row:
+        return None
+    pos, rot = row[-2], row[-1]
+    row[-3] = 1.0 if (pos <= tol_pos and rot <= tol_rot) else 0.0
+    import numpy as np
+
+    return np.array([row])
+
+
+def _nearest(m, code, G, Td, fval, s, n):
+    """The row (q toward s, 0, 0, success placeholder, position and rotation error) of the valid in-limit
+    candidate nearest to s for the fixed joint value fval; False if there is none; None if the general
+    path must answer (a near miss to polish, T not rigid, fval not finite; kernel 3, the sweep's, skips
+    near misses as the compiled sweep does)."""
     if not math.isfinite(fval):
         return None
     cand = _candidates(m, code, G, Td, fval)
@@ -172,17 +198,12 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     F: dict = {}
     B: dict = {}
     for _, k, slot in order:
-        if _check(m, code, G, Td, slot, cand[3][k], n, k, Q, F, B, True):
-            return None              # a near miss: the general path polishes it
+        if _check(m, code, G, Td, slot, cand[3][k], n, k, Q, F, B, True) and code != 3:
+            return None              # a near miss: the general path polishes it (the 7R sweep kernel does not)
         if B[0, k, 0]:
             row = [_toward(Q[0, k, i], s[i], G[l0 + 2 * i], G[l0 + 1 + 2 * i], G[r0 + i] == 1.0) for i in range(n)]
-            pos, rot = F[0, k, 0], F[0, k, 1]
-            row += [0.0, 0.0, 1.0 if (pos <= tol_pos and rot <= tol_rot) else 0.0, pos, rot]
-            import numpy as np
-
-            _an._SPENT[0] += time.perf_counter() - t0
-            return np.array([row])
-    return None
+            return row + [0.0, 0.0, 0.0, F[0, k, 0], F[0, k, 1]]
+    return False
 
 
 def _toward(x, s, lo, hi, rev):

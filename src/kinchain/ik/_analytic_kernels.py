@@ -35,6 +35,11 @@ import numpy as np
 __all__ = ["load"]
 
 _TINY = 1e-18
+# UR family's q6: both vectors of its subproblem 1 lie within |sin q5| of axis 6, so the product of their
+# squared projections is sin^4 q5: at _TINY (|sin q5| < 3e-5) q6 was declared free while still determined to
+# ~1e-16 / |sin q5| (the generating q of 1 pose in 2,000 was lost). Free only at rounding level (an exactly
+# singular pose leaves |sin q5| ~ 1e-8 from the acos and ~1e-16 in the target: product ~ 1e-48).
+TINY_Q6 = 1e-40
 POLISH_MAX = 1e-3   # candidates missing by less (residual, and more than 1e-3 tol) get Gauss-Newton steps in Python
 _state = {"kernels": None}
 
@@ -107,9 +112,9 @@ def _motion(w, r, v, prismatic):
     return _motion_cs(w, r, math.cos(v), math.sin(v))
 
 
-def _pk1(w, u, v, default):
+def _pk1(w, u, v, default, tiny):
     up, vp = _perp(w, u), _perp(w, v)
-    if _dot(up, up) * _dot(vp, vp) <= _TINY * max(_dot(u, u) * _dot(v, v), 1e-300):
+    if _dot(up, up) * _dot(vp, vp) <= tiny * max(_dot(u, u) * _dot(v, v), 1e-300):
         return default, True
     return math.atan2(_dot(_cross(up, vp), w), _dot(up, vp)), False
 
@@ -383,7 +388,7 @@ def _ur_core(G, P, V8, C8, S8, Z8):
         X = _mtv(P, R1wp)
         for wr in range(2):
             v5 = v5a if wr == 0 else v5b
-            v6, f6 = _pk1(w6, X, _rot(w5, -v5, wp), d[5])
+            v6, f6 = _pk1(w6, X, _rot(w5, -v5, wp), d[5], TINY_Q6)
             x = _add(r5, _rot(w5, -v5, _sub(r4, r5)))
             if f6:
                 e1r2 = _add(r1, _rot(w1, v1, _sub(r2, r1)))
@@ -397,8 +402,8 @@ def _ur_core(G, P, V8, C8, S8, Z8):
             for el in range(2):
                 v3 = v3a if el == 0 else v3b
                 Y = _add(r3, _rot(w3, v3, _sub(r4, r3)))
-                v2, f2 = _pk1(wp, _sub(Y, r2), _sub(q4, r2), d[1])
-                v4, f4 = _pk1(w4, x4, _rot(w3, -v3, _rot(wp, -v2, yq)), d[3])
+                v2, f2 = _pk1(wp, _sub(Y, r2), _sub(q4, r2), d[1], _TINY)
+                v4, f4 = _pk1(w4, x4, _rot(w3, -v3, _rot(wp, -v2, yq)), d[3], _TINY)
                 k = sh * 4 + wr * 2 + el
                 V8[k, 0], V8[k, 1], V8[k, 2], V8[k, 3], V8[k, 4], V8[k, 5] = v1, v2, v3, v4, v5, v6
                 # written as the rotations above spell them (cos(-v), -sin(-v) for those turned by -v),

@@ -166,42 +166,79 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     return np.array([row])
 
 
+def _joints(code, G, n):
+    """Per joint (value meaning q = 0, lower, upper limit, revolute) from the kernel layout, cached per G."""
+    last = _STATE.get("joints")
+    if last is None or last[0] is not G:
+        d0, l0, r0 = _offsets(code)
+        last = _STATE["joints"] = (G, [(G[d0 + i], G[l0 + 2 * i], G[l0 + 1 + 2 * i], G[r0 + i] == 1.0)
+                                       for i in range(n)])
+    return last[1]
+
+
+def _values(code, G, cand, k, n, fval):
+    """The n joint values of slot k (no cosines and sines: those only for the slots re-checked)."""
+    V8 = cand[0]
+    if code != 3:
+        return [V8[k, 0], V8[k, 1], V8[k, 2], V8[k, 3], V8[k, 4], V8[k, 5]]
+    idx, sign = cand[4], -1.0 if G[5] == 1.0 else 1.0
+    V = [fval] * n                   # (the fixed joint keeps fval; a 6-joint chain has no fixed joint)
+    for i in range(6):
+        V[idx[i]] = sign * V8[k, i]
+    return V
+
+
+_PI, _TWO_PI = math.pi, 2.0 * math.pi
+
+
 def _nearest(m, code, G, Td, fval, s, n):
     """The row (q toward s, 0, 0, success placeholder, position and rotation error) of the valid in-limit
     candidate nearest to s for the fixed joint value fval; False if there is none; None if the general
     path must answer (a near miss to polish, T not rigid, fval not finite; kernel 3, the sweep's, skips
-    near misses as the compiled sweep does)."""
+    near misses as the compiled sweep does). The wrap and the turn toward s are the kernel's `_wrap1` and
+    `_toward` written out (the same operations in the same order)."""
     if not math.isfinite(fval):
         return None
     cand = _candidates(m, code, G, Td, fval)
     if cand is None:
         return None
-    d0, l0, r0 = _offsets(code)
+    joints = _joints(code, G, n)
     order = []
     for k in range(8):
-        slot = _slot(m, code, G, cand, k, n, fval)
-        if slot is None:
-            continue
-        V = slot[0]
-        dist, inside = 0.0, True
-        for i in range(n):
-            lo, hi, rev = G[l0 + 2 * i], G[l0 + 1 + 2 * i], G[r0 + i] == 1.0
-            q = m._wrap1(V[i] - G[d0 + i], lo, hi, rev)
-            if not lo <= q <= hi:
-                inside = False
+        V = _values(code, G, cand, k, n, fval)
+        dist = 0.0
+        row = []
+        for (d, lo, hi, rev), v, si in zip(joints, V, s):
+            q = v - d
+            if rev:
+                if not -_PI < q <= _PI:
+                    q = m._wrap_pi(q)
+                if not lo <= q <= hi:
+                    if lo <= q + _TWO_PI <= hi:
+                        q += _TWO_PI
+                    elif lo <= q - _TWO_PI <= hi:
+                        q -= _TWO_PI
+            if not lo <= q <= hi:    # (False for NaN too: an unreachable root)
                 break
-            dist = max(dist, abs(_toward(q, s[i], lo, hi, rev) - s[i]))
-        if inside:
-            order.append((dist, k, slot))
+            if rev:
+                alt = q + _TWO_PI * math.floor((si - q) / _TWO_PI + 0.5)
+                if lo <= alt <= hi:
+                    q = alt
+            row.append(q)
+            e = abs(q - si)
+            if e > dist:
+                dist = e
+        else:
+            order.append((dist, k, row))
     order.sort(key=lambda e: (e[0], e[1]))
     Q: dict = {}
     F: dict = {}
     B: dict = {}
-    for _, k, slot in order:
+    for _, k, row in order:
+        slot = _slot(m, code, G, cand, k, n, fval)
         if _check(m, code, G, Td, slot, cand[3][k], n, k, Q, F, B, True) and code != 3:
             return None              # a near miss: the general path polishes it (the 7R sweep kernel does not)
         if B[0, k, 0]:
-            row = [_toward(Q[0, k, i], s[i], G[l0 + 2 * i], G[l0 + 1 + 2 * i], G[r0 + i] == 1.0) for i in range(n)]
             return row + [0.0, 0.0, 0.0, F[0, k, 0], F[0, k, 1]]
     return False
 

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._analytic_kernels import TINY_Q6
+
 _TINY = 1e-18          # relative squared projection below which an angle is undetermined
 
 
@@ -40,10 +42,10 @@ def _perp(w, u):
     return u - w * _dot(u, w)[..., None]
 
 
-def _pk1(w, u, v, default):
+def _pk1(w, u, v, default, tiny=_TINY):
     """theta with rot(w, theta) u parallel to v in the plane normal to w; (theta, undetermined)."""
     up, vp = _perp(w, u), _perp(w, v)
-    free = _dot(up, up) * _dot(vp, vp) <= _TINY * np.maximum(_dot(u, u) * _dot(v, v), 1e-300)
+    free = _dot(up, up) * _dot(vp, vp) <= tiny * np.maximum(_dot(u, u) * _dot(v, v), 1e-300)
     theta = np.arctan2(_dot(_cross(up, vp), w), _dot(up, vp))
     return np.where(free, default, theta), free
 
@@ -283,7 +285,7 @@ def _solve_parallel3(plan, R_P, p_P):
     R1wp = _rot(w[0], v1, wp)                                                      # R1 wp, (N, 2, 3)
     v5, f5 = _pk4(w[4], w[5], wp, _dot(R1wp, _mv(R_P, w[5])[:, None, :]), d[4])   # (N, shoulder, wrist)
     X = _mtv(R_P[:, None], R1wp)[:, :, None, :]
-    v6, f6 = _pk1(w[5], X, _rot(w[4], -v5, wp), d[5])
+    v6, f6 = _pk1(w[5], X, _rot(w[4], -v5, wp), d[5], TINY_Q6)   # (why this threshold: _analytic_kernels)
     x = r[4] + _rot(w[4], -v5, r[3] - r[4])
     if np.any(f6):
         # axis 6 parallel to axes 2-4: joint 6 is free; put the wrist point (r4) at the middle of the

@@ -73,10 +73,7 @@ def _perp(w, u):
 
 
 def _rot(w, th, u):
-    c, s = math.cos(th), math.sin(th)
-    k = _dot(w, u) * (1.0 - c)
-    x = _cross(w, u)
-    return (u[0] * c + x[0] * s + w[0] * k, u[1] * c + x[1] * s + w[1] * k, u[2] * c + x[2] * s + w[2] * k)
+    return _rotcs(w, math.cos(th), math.sin(th), u)
 
 
 def _mv(P, x):
@@ -113,10 +110,19 @@ def _motion(w, r, v, prismatic):
 
 
 def _pk1(w, u, v, default, tiny):
-    up, vp = _perp(w, u), _perp(w, v)
-    if _dot(up, up) * _dot(vp, vp) <= tiny * max(_dot(u, u) * _dot(v, v), 1e-300):
+    """theta with rot(w, theta) u parallel to v in the plane normal to w, and whether it is undetermined
+    (the product of the squared projections at most `tiny` times that of the squared lengths); written out."""
+    wx, wy, wz = w
+    ux, uy, uz = u
+    vx, vy, vz = v
+    a, b = wx * ux + wy * uy + wz * uz, wx * vx + wy * vy + wz * vz
+    px, py, pz = ux - wx * a, uy - wy * a, uz - wz * a
+    ox, oy, oz = vx - wx * b, vy - wy * b, vz - wz * b
+    if ((px * px + py * py + pz * pz) * (ox * ox + oy * oy + oz * oz)
+            <= tiny * max((ux * ux + uy * uy + uz * uz) * (vx * vx + vy * vy + vz * vz), 1e-300)):
         return default, True
-    return math.atan2(_dot(_cross(up, vp), w), _dot(up, vp)), False
+    return math.atan2((py * oz - pz * oy) * wx + (pz * ox - px * oz) * wy + (px * oy - py * ox) * wz,
+                      px * ox + py * oy + pz * oz), False
 
 
 def _pk3(w, u, v, delta2, clip):

@@ -86,6 +86,27 @@ def run_kinchain(robot, T, mid, method):
     return times, Q, time.process_time() - c0
 
 
+def tail_rows(name, robot, T, mid, t):
+    """7-joint arms: which stage of robot.ik answered each target (the fixed joint at q0's value, the sweep
+    of its other values, the numerical solver) and what each stage's targets cost in the timed loop."""
+    from kinchain import ik
+
+    j = ik.default_free_joint(robot.chain)
+    if j is None:
+        return []
+    first = robot.ik_all(T, free=mid[j]).within_limits.any(axis=-1)
+    closed = np.asarray(robot.ik(T, q0=mid, method="analytic").success)
+    stage = np.where(first, 0, np.where(closed, 1, 2))
+    t = np.asarray(t) * 1e3
+    rows = []
+    for k, label in enumerate((f"q{j + 1} at q0's value", f"q{j + 1} swept", "numerical")):
+        sel = stage == k
+        if sel.any():
+            rows.append([f"{name}: {label}", int(sel.sum()), f"{sel.mean():.4f}", float(t[sel].mean()),
+                         float(np.percentile(t[sel], 99)), float(t[sel].max()), f"{t[sel].sum() / t.sum():.3f}"])
+    return rows
+
+
 def tracik_solver(path, base, tip, robot):
     import pytracik
 
@@ -131,7 +152,7 @@ def main(argv=None):
     print("success: |dp_i| < 1e-5 m on each axis, rotation angle < 1e-5 rad, within limits; "
           "start at mid-limits; times per solve (ms) include failures")
     header = ["solver", "targets", "success", "failures", "mean ms", "mean CPU ms", "median ms", "p99 ms", "worst ms"]
-    rows = []
+    rows, tails = [], []
     for name in args.arms.split(","):
         fname, base, tip, published = ARMS[name]
         path = os.path.join(DATA, fname)
@@ -141,6 +162,8 @@ def main(argv=None):
         for method in args.methods.split(","):
             t, Q, cpu = run_kinchain(robot, T, mid, method)
             rows.append(summary(f"{name} kinchain ik method={method}", t, success(robot, Q, T), cpu))
+            if method == "auto":
+                tails += tail_rows(name, robot, T, mid, t)
         if not args.no_tracik:
             try:
                 pytracik, solver = tracik_solver(path, base, tip, robot)
@@ -156,6 +179,9 @@ def main(argv=None):
                          published[1], "", "", "", ""])
         print(f"  {name} done", file=sys.stderr)
     print_table("TRAC-IK protocol", header, rows)
+    if tails:
+        print_table("method=auto on 7-joint arms, by the stage that answered (times from the loop above)",
+                    ["arm: stage", "targets", "share", "mean ms", "p99 ms", "worst ms", "share of total time"], tails)
     print("\nTRAC-IK published, Jaco2 (not measured here): 99.92% at 0.35 ms")
 
 

@@ -112,9 +112,10 @@ def _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
 
 
 def one_pose(robot, T, q0, tol_pos, tol_rot):
-    """`nearest` for one C-contiguous float64 (4, 4) target once the kernels are loaded (robot.ik's
-    latency path): ``out`` (1, n + 5) when the closed form solved it, else None (then the general
-    path, which also says why a target is bad)."""
+    """`nearest` for one C-contiguous float64 (4, 4) target (robot.ik's latency path): through the
+    loaded kernels, or before Numba is loaded through their source on plain floats (``_scalar.py``);
+    ``out`` (1, n + 5) when the closed form solved it, else None (then the general path, which also
+    says why a target is bad)."""
     plan = robot.chain._cache.get("ik_all")
     if type(plan) is not _Plan or not T.flags.c_contiguous:
         return None

@@ -3,10 +3,11 @@
 Each row runs a fresh interpreter (``python -c``) that imports kinchain, builds the robot, makes
 `--calls` seeded random reachable targets (FK of in-limit q) and times ``robot.ik(T, q0)``
 per call (q0 = the generating q + 0.01 rad, so the nearest branch is the generating one), CPU
-time (``time.process_time``) and wall time, then checks that Numba was never imported and
-that every answer is a success within 1e-9 of its target. The first call (plan detection,
-the scalar module's load) is reported apart; the median and mean are over the calls made
-before Numba was imported (kinchain loads its kernels once the NumPy tier has spent 0.25 s). Run: ``.venv/bin/python bench/ik_cold.py``.
+time (``time.process_time``) and wall time, says whether Numba got imported, and checks that
+every answer is a success within 1e-9 of its target. The first call (plan detection, the
+scalar module's load) is reported apart; the median and mean are over the calls made before
+Numba was imported (kinchain loads its kernels once the NumPy tier has spent 0.25 s of wall
+time, sooner on a loaded machine). Run: ``.venv/bin/python bench/ik_cold.py [--calls 300]``.
 """
 
 from __future__ import annotations

@@ -39,3 +39,18 @@ def test_an_asymptotically_optimal_planner_on_the_toy():
 def test_bad_motion_name():
     with pytest.raises(ValueError, match="`motion` must be"):
         _ompl.ompl_space(object(), motion="fast")
+
+
+def test_zone_intervals_match_a_dense_scan():
+    """The endpoint zones' parameter intervals on a segment agree with point tests along it."""
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 2001)
+    for _ in range(50):
+        a, b = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        E = rng.uniform(-1, 1, (2, 3))
+        pts = a + t[:, None] * (b - a)
+        inside = (np.linalg.norm(pts[:, None] - E, axis=2) <= _ompl.ENDPOINT_ZONE).any(axis=1)
+        got = np.zeros_like(inside)
+        for t0, t1 in _ompl._zone_intervals(a, b, E):
+            got |= (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+        assert (got == inside).all()

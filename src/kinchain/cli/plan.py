@@ -15,6 +15,7 @@ import numpy as np
 
 from ._common import add_robot_argument, add_scene_options, parse_joint_values, print_json, robot_from_args, \
     scene_from_args
+from .traj import _limit  # one parser of the per-joint limit options for `traj` and `plan`
 
 __all__ = ["register"]
 
@@ -94,16 +95,6 @@ def _run(args) -> int:
         print(f"kinchain: plan failed: {res.message}", file=sys.stderr)
         return 1
     return 0
-
-
-def _limit(values, mask, degrees: bool, name: str):
-    if values is None:
-        return None
-    v = np.array(values, dtype=float)
-    if v.shape[0] not in (1, mask.shape[0]):
-        raise ValueError(f"`{name}` takes 1 or {mask.shape[0]} values; got {v.shape[0]}.")
-    v = np.broadcast_to(v, mask.shape)
-    return np.where(mask, np.deg2rad(v), v) if degrees else v
 
 
 def _write(path: str, tr, mask, degrees: bool) -> None:

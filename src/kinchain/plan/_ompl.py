@@ -1,8 +1,9 @@
 """OMPL on kinchain scenes: the joint space, a state validity checker and a batched motion validator.
 
 OMPL 2.0's Python bindings (PyPI ``ompl``, extra ``plan``) are imported here only. The
-validity checker calls the compiled sphere check of one state (and, where the spheres flag
-it, the exact geometry: "in collision" is the exact verdict, as in `plan.motion`); the motion validator
+validity checker calls the compiled sphere check of one state (and, near the start and the
+goal, where the spheres flag it, the exact geometry: as `plan.motion`, whose trees live in the
+sphere-free space and reach a start or goal only the spheres flag by exactly checked states); the motion validator
 (``motion="batched"``, the default) checks a whole edge in one compiled call
 (``motion_free``: its states spread first, early exit), where OMPL's own
 ``DiscreteMotionValidator`` (``motion="per_state"``) calls the Python checker once per
@@ -67,6 +68,22 @@ class OMPLSpace:
             s[i] = float(v)
         return s
 
+    def endpoints(self, qs) -> None:
+        """Register the start and goal states (rows of `qs`) whose neighbourhood gets the exact check.
+
+        Within ``ENDPOINT_ZONE`` (rad) of them a state the conservative sphere model flags is
+        valid when the exact geometry finds it free (`solve` registers its start and goal;
+        call this before running an OMPL planner on ``si`` yourself).
+
+        Examples
+        --------
+        >>> from kinchain import plan
+        >>> from kinchain.plan import _demo
+        >>> sp = plan.ompl_space(_demo.scene())
+        >>> sp.endpoints([_demo.START, _demo.GOAL])
+        """
+        self._keep[-1][:] = [np.array(qs, dtype=np.float64).reshape(-1, self.n)]
+
     def path(self, geometric_path) -> np.ndarray:
         """The waypoints of an OMPL ``PathGeometric`` as an array (m, n).
 
@@ -106,6 +123,7 @@ class OMPLSpace:
         from ompl import geometric as og
 
         t0 = time.perf_counter()
+        self.endpoints([start, goal])
         ss = og.SimpleSetup(self.si)
         ss.setStartAndGoalStates(self.state(start), self.state(goal))
         pl = getattr(og, planner)(self.si)
@@ -173,9 +191,23 @@ def ompl_space(scene, *, resolution: float | None = None, motion: str = "batched
     return build(robot.n, *sample_box(robot), _search.Checker(scene._kernel_model()), step, motion, scene)
 
 
+ENDPOINT_ZONE = 0.4  # rad (joint-space Euclidean): around the start and goal states of `solve` (or of
+# `OMPLSpace.endpoints`), a state the conservative spheres flag is asked of the exact geometry; elsewhere the
+# sphere verdict stands. Asking the exact geometry everywhere made ~30 % of OMPL's random states cost a Python
+# coal check (~0.3 ms) and both validators slower than the states they saved (0.6x batched vs per state)
+
+
 def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: float, motion: str,
           scene=None) -> OMPLSpace:
-    """`OMPLSpace` over the box [lo, hi] with the checks of `chk` (any `Checker`, also a test's)."""
+    """`OMPLSpace` over the box [lo, hi] with the checks of `chk` (any `Checker`, also a test's).
+
+    Validity: the sphere model's verdict, except within `ENDPOINT_ZONE` of a registered endpoint
+    (``sp.endpoints``, set by `solve`), where a state the spheres flag is free when the exact
+    geometry says so (MotionBenchMaker's starts and goals often touch the conservative spheres
+    only). The batched motion validator applies the same rule to every state of an edge: one
+    compiled sphere call for the edge, and only when it fails with an end in a zone the flagged
+    states go to the exact geometry (one batched call).
+    """
     from ompl import base as ob
 
     space = ob.RealVectorStateSpace(n)
@@ -198,23 +230,27 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
         def segment_free(q0, q1, step):
             return segment_ok(model, q0, q1, step)
 
+    ends: list = []  # the registered endpoints (rows), filled by OMPLSpace.solve / .endpoints
+
+    def near_end(q) -> bool:
+        return bool(ends) and bool((((ends[0] - q) ** 2).sum(axis=1) <= ENDPOINT_ZONE ** 2).any())
+
+    sphere_free = state_free
     exact_segment: Callable[[np.ndarray, np.ndarray], bool] | None = None
-    if scene is not None:  # "in collision" is the exact geometry's verdict (docs/plan.md):
-        # ask it where the spheres object
-        from ._motion import _exactly_free_segment
-
-        sphere_free = state_free
-
+    if scene is not None:
         def state_free(q):
-            return sphere_free(q) or not bool(scene.in_collision(q, exact=True))
+            return sphere_free(q) or (near_end(q) and not bool(scene.in_collision(q, exact=True)))
 
-        def exact_check(q0, q1) -> bool:  # at the adapter's resolution, like every other OMPL check
-            return _exactly_free_segment(scene, q0, q1, step)
+        def exact_check(q0, q1) -> bool:
+            return _zone_segment(scene, q0, q1, step, ends[0], segment_free)
 
         exact_segment = exact_check
 
+    def vec(s):
+        return np.array([s[i] for i in range(n)])
+
     def valid(s) -> bool:
-        return state_free(np.array([s[i] for i in range(n)]))
+        return state_free(vec(s))
 
     si.setStateValidityChecker(valid)
     si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
@@ -222,14 +258,69 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
     if motion == "batched":
         class BatchedMotionValidator(ob.MotionValidator):
             def checkMotion(self, s1, s2, *last) -> bool:
-                a, b = np.array([s1[i] for i in range(n)]), np.array([s2[i] for i in range(n)])
+                a, b = vec(s1), vec(s2)
                 if segment_free(a, b, step):
                     return True
-                # an end only the spheres flag (a start or goal touching nothing): that segment exactly
-                return exact_segment is not None and not (sphere_free(a) and sphere_free(b)) and exact_segment(a, b)
+                return exact_segment is not None and bool(ends) and exact_segment(a, b)
 
         mv = BatchedMotionValidator(si)
         si.setMotionValidator(mv)
         keep = keep + (mv, BatchedMotionValidator)
     si.setup()
-    return OMPLSpace(si, space, n, step, motion, scene, keep)
+    return OMPLSpace(si, space, n, step, motion, scene, keep + (ends,))
+
+
+
+def _zone_intervals(a: np.ndarray, b: np.ndarray, E: np.ndarray) -> list[tuple[float, float]]:
+    """The parameter intervals (sorted, merged) where a + t (b - a), t in [0, 1], is within the zone of a row of E."""
+    d = b - a
+    A = float(d @ d)
+    out = []
+    for e in E:
+        w = a - e
+        B, C = 2.0 * float(w @ d), float(w @ w) - ENDPOINT_ZONE ** 2
+        if A == 0.0:
+            if C <= 0.0:
+                out.append((0.0, 1.0))
+            continue
+        disc = B * B - 4.0 * A * C
+        if disc < 0.0:
+            continue
+        r = np.sqrt(disc)
+        t0, t1 = max(0.0, (-B - r) / (2 * A)), min(1.0, (-B + r) / (2 * A))
+        if t0 <= t1:
+            out.append((t0, t1))
+    out.sort()
+    merged: list[tuple[float, float]] = []
+    for t0, t1 in out:
+        if merged and t0 <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], t1))
+        else:
+            merged.append((t0, t1))
+    return merged
+
+
+def _zone_segment(scene, a: np.ndarray, b: np.ndarray, step: float, E: np.ndarray, segment_free) -> bool:
+    """a -> b valid under `build`'s rule, states at most `step` apart: the pieces outside every endpoint
+    zone by the compiled sphere edge check (early exit), then the states inside a zone: spheres first
+    (one batch), the flagged ones by the exact geometry (one batch)."""
+    zones = _zone_intervals(a, b, E)
+    if not zones:
+        return False  # the sphere check of the whole edge has failed already
+    d = b - a
+    outside, t = [], 0.0
+    for t0, t1 in zones:
+        if t0 > t:
+            outside.append((t, t0))
+        t = t1
+    if t < 1.0:
+        outside.append((t, 1.0))
+    for t0, t1 in outside:
+        if not segment_free(a + t0 * d, a + t1 * d, step):
+            return False
+    length = float(np.linalg.norm(d))
+    inside = [a + u * d for t0, t1 in zones
+              for u in np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) * length / step)) + 1))]
+    states = np.array(inside)
+    flagged = states[np.asarray(scene.in_collision(states), dtype=np.bool_).reshape(-1)]
+    return not bool(np.asarray(scene.in_collision(flagged, exact=True)).any()) if len(flagged) else True

@@ -110,3 +110,18 @@ def test_tree_buffers_grow():
                                     time_limit=60.0, seed=1, t0=time.perf_counter())
     assert path is not None and dense_free(WALL, path, STEP / 4)
     assert np.linalg.norm(np.diff(path, axis=0), axis=1).max() <= 0.02 + 1e-12
+
+
+def test_nearest_node_scan_matches_numpy():
+    """The kernel's transposed nearest-node scan picks NumPy's argmin of the squared distances."""
+    numba = pytest.importorskip("numba")
+    from kinchain.plan import _kernels
+
+    scan = numba.njit(getattr(_kernels.nearest_soa, "py_func", _kernels.nearest_soa))  # the loader's copy
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-3, 3, (7, 300))
+    D = np.empty(300)
+    for count in (1, 2, 17, 300):
+        for q in rng.uniform(-3, 3, (20, 7)):
+            want = int(np.argmin(((X[:, :count].T - q) ** 2).sum(axis=1)))
+            assert scan(X, count, q, D) == want

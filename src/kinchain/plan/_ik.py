@@ -11,9 +11,10 @@ restarts, answers that collide are rejected and retried from a new random start.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from .. import se3
 from ..ik import analytic as _analytic
 from ..ik._families import default_free_joint, supported
 from ..ik.analytic import IKSolutions
@@ -97,14 +98,17 @@ def ik_all(scene, T, free=None, free_joint=None) -> SceneIKSolutions:
     return out
 
 
-def _rank(cand: np.ndarray, ok: np.ndarray, q0: np.ndarray) -> np.ndarray:
-    """Candidate order per target: usable ones by max-joint distance to q0, unusable last (N, k)."""
+def _rank(cand: np.ndarray, ok: np.ndarray, q0: np.ndarray, level: np.ndarray | None = None) -> np.ndarray:
+    """Candidate order per target (N, k): by `level` (k,) when given (a 7-joint arm's sweep: q0's free
+    value, then coarse to fine), then by max-joint distance to q0; unusable ones last in their level."""
     d = np.abs(cand - q0[:, None, :]).max(axis=-1)
     d[~ok] = np.inf
-    return np.argsort(d, axis=1, kind="stable")
+    if level is None:
+        return np.argsort(d, axis=1, kind="stable")
+    return np.lexsort((d, np.broadcast_to(level, d.shape)), axis=-1)
 
 
-def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray, exact: bool):
+def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray, exact: bool, level: np.ndarray | None = None):
     """Nearest collision-free candidate per target: (q (N, n), found (N,)).
 
     The sphere model is conservative (what it passes is free under the exact geometry, the
@@ -112,7 +116,7 @@ def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray, exact: bool):
     then checked exactly, nearest first (`EXACT_TRIES` per target).
     """
     N, k, n = cand.shape
-    order = _rank(cand, ok, q0)
+    order = _rank(cand, ok, q0, level)
     cand = np.take_along_axis(cand, order[..., None], axis=1)
     ok = np.take_along_axis(ok, order, axis=1)
     sphere_free = np.zeros((N, k), dtype=bool)
@@ -121,13 +125,28 @@ def _pick(scene, cand: np.ndarray, ok: np.ndarray, q0: np.ndarray, exact: bool):
     found = np.asarray(sphere_free.any(axis=1), dtype=np.bool_)
     rows = np.flatnonzero(found)
     q[rows] = cand[rows, sphere_free[rows].argmax(axis=1)]
-    if exact:
-        for i in np.flatnonzero(~found):
-            idx = np.flatnonzero(ok[i] & ~sphere_free[i])[:EXACT_TRIES]
-            if idx.size:
-                good = _exact_free(scene, cand[i, idx])
-                if good.any():
-                    q[i], found[i] = cand[i, idx[good.argmax()]], True
+    if not exact:
+        return q, found
+    # the nearest EXACT_TRIES sphere-rejected candidates of the open targets (all of theirs are), in rounds
+    # of 1, 1, 2, 4 per target, one exact call per round over every target still open: the nearest is
+    # usually free, and a coal check costs ~0.1-1 ms in Python
+    rank = np.cumsum(ok, axis=1)
+    lo = 0
+    for size in (1, 1, 2, 4, EXACT_TRIES):
+        hi = min(lo + size, EXACT_TRIES)
+        rows = np.flatnonzero(~found)
+        if hi <= lo or rows.size == 0:
+            break
+        tried = ok[rows] & (rank[rows] > lo) & (rank[rows] <= hi)
+        r, c = np.nonzero(tried)
+        if r.size == 0:
+            break
+        good = np.zeros(tried.shape, dtype=bool)
+        good[r, c] = _exact_free(scene, cand[rows[r], c])
+        hit = good.any(axis=1)
+        q[rows[hit]] = cand[rows[hit], good[hit].argmax(axis=1)]
+        found[rows[hit]] = True
+        lo = hi
     return q, found
 
 
@@ -138,55 +157,96 @@ def _free_grid(robot, fj: int, sweep: int) -> np.ndarray:
     """
     lo, hi = np.asarray(robot.qlim, dtype=float)[fj]
     lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
+    return lo + (_bit_reversed(int(sweep)) + 0.5) * ((hi - lo) / sweep)
+
+
+@functools.lru_cache(maxsize=8)
+def _bit_reversed(sweep: int) -> np.ndarray:
+    """0..sweep-1 in bit-reversed order (computed once per size: ~0.2 ms of string work)."""
     bits = max(1, int(np.ceil(np.log2(sweep))))
     rev = np.array([int(format(i, f"0{bits}b")[::-1], 2) for i in range(2 ** bits)])
     rev = rev[rev < sweep]
-    return lo + (rev + 0.5) * ((hi - lo) / sweep)
+    rev.setflags(write=False)
+    return rev
 
 
-def _solve_all(robot, T, free=None, free_joint=None) -> IKSolutions:
+SCREEN_TOL = 1e-7  # candidates of the sweep are solved to this residual: the closed form's own answers are
+# within ~1e-10 and skip the NumPy Gauss-Newton polish, which ran on nearly every candidate at the 1e-9
+# default (its threshold is 1e-3 tol) and cost 3.8 of 4 ms per swept Panda target; the answer picked is then
+# FK-checked at the caller's tolerances (1e-9 by default) and dropped to the numerical stage when it misses
+
+
+def _solve_all(robot, T, free=None, free_joint=None, tol: float = SCREEN_TOL) -> IKSolutions:
     """``robot.ik_all`` on the compiled kernels whenever Numba is there (small batches included:
     the planner calls it per target, where NumPy's per-call overhead was ~4 ms on the Panda)."""
     import importlib.util
 
     backend = "numba" if importlib.util.find_spec("numba") is not None else "auto"
     return _analytic.ik_all(robot.chain, T, qlim=robot.qlim, revolute=robot.revolute, backend=backend, free=free,
-                            free_joint=free_joint)
+                            free_joint=free_joint, tol=tol)
+
+
+def _errors(robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(position error, rotation error) (N, 2) of q (N, n) against T (N, 4, 4): a fresh FK, as robot.ik checks."""
+    if q.shape[0] == 0:
+        return np.zeros((0, 2))
+    F = np.asarray(robot.fk(q)).reshape(-1, 4, 4)
+    E = np.swapaxes(F[:, :3, :3], 1, 2) @ T[:, :3, :3]  # rotation error angle from its axis and trace
+    vee = np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], axis=-1)
+    rot = np.arctan2(0.5 * np.linalg.norm(vee, axis=-1), 0.5 * (np.trace(E, axis1=1, axis2=2) - 1.0))
+    return np.column_stack([np.linalg.norm(F[:, :3, 3] - T[:, :3, 3], axis=-1), rot])
+
+
+def _on_target(robot, q: np.ndarray, T: np.ndarray, tol_pos: float, tol_rot: float) -> np.ndarray:
+    """Rows of q (N, n) whose FK reaches T (N, 4, 4) within the tolerances."""
+    e = _errors(robot, q, T)
+    return (e[:, 0] <= tol_pos) & (e[:, 1] <= tol_rot)
 
 
 def _closed_form(scene, robot, Tf: np.ndarray, q0: np.ndarray, sweep: int):
     """Closed-form stage: (q (N, n), found (N,)) or None for a chain without a closed form.
 
-    7-joint arms: the free joint at q0's value, then the sweep in levels (4, 4, 8, ... values,
-    coarse to fine) for the targets still open; the exact check of sphere-rejected candidates
-    comes last, over every candidate, for the targets nothing else solved.
+    ``robot.ik``'s own pick first; for the targets where it collides (or fails) every closed-form
+    candidate (7-joint arms: the free joint at q0's value and the whole sweep, in levels) ranked,
+    screened by the spheres, and the nearest sphere-rejected ones checked exactly.
     """
     N, n = q0.shape
     if not supported(robot.chain):
         return None
-    fj = default_free_joint(robot.chain)
-    if fj is None:
-        sols = _solve_all(robot, Tf)
-        return _pick(scene, sols.q, sols.within_limits, q0, exact=True)
+    # robot.ik's own closed-form pick first (the in-limit branch nearest to q0; 7-joint arms: the free
+    # joint at q0's value, then swept): one batched call, one batched sphere check, and what the
+    # conservative spheres pass is free. On MBM's Panda scenes ~88 % of targets end here (~0.03 ms each)
     q = np.zeros((N, n))
     found = np.zeros(N, dtype=bool)
+    try:
+        first = robot.ik(Tf, q0, method="analytic")
+    except (NotImplementedError, ValueError):
+        first = None
+    if first is not None:
+        ok = np.asarray(first.success, dtype=bool).reshape(-1)
+        rq = np.asarray(first.q, dtype=np.float64).reshape(-1, n)
+        ok[ok] = ~np.asarray(scene.in_collision(rq[ok]), dtype=bool)
+        q[ok], found[ok] = rq[ok], True
+    rest = np.flatnonzero(~found)
+    if rest.size == 0:
+        return q, found
+    fj = default_free_joint(robot.chain)
+    if fj is None:
+        sols = _solve_all(robot, Tf[rest])
+        qr, fr = _pick(scene, sols.q, sols.within_limits, q0[rest], exact=True)
+        q[rest[fr]], found[rest[fr]] = qr[fr], True
+        return q, found
+    # every other candidate in ONE closed-form call: q0's free value and the whole sweep, ranked by level
+    # (q0's value, then 4, 4, 8, 16, ... sweep values, coarse to fine) and distance; one sphere call over
+    # them, one exact call over the nearest sphere-rejected ones of targets the spheres leave open
     grid = _free_grid(robot, fj, sweep)
-    levels, a = [q0[:, fj:fj + 1]], 0
-    for size in (4, 4, 8, 16, 32, 64):
-        if a < grid.size:
-            levels.append(np.broadcast_to(grid[a:a + size], (N, min(size, grid.size - a))))
-            a += size
-    levels.append(np.hstack([q0[:, fj:fj + 1], np.broadcast_to(grid, (N, grid.size))]))  # exact rescue
-    rest = np.arange(N)
-    for li, free in enumerate(levels):
-        if rest.size == 0:
-            break
-        f = free[rest]
-        s = _solve_all(robot, np.broadcast_to(Tf[rest, None], (rest.size, f.shape[1], 4, 4)), free=f, free_joint=fj)
-        qi, fi = _pick(scene, s.q.reshape(rest.size, -1, n), s.within_limits.reshape(rest.size, -1), q0[rest],
-                       exact=li == len(levels) - 1)
-        q[rest[fi]], found[rest[fi]] = qi[fi], True
-        rest = rest[~fi]
+    free = np.hstack([q0[rest, fj:fj + 1], np.broadcast_to(grid, (rest.size, grid.size))])
+    level = np.concatenate([[0], np.searchsorted(4 * 2 ** np.arange(32), np.arange(grid.size), side="right") + 1])
+    s = _solve_all(robot, np.broadcast_to(Tf[rest, None], free.shape + (4, 4)), free=free, free_joint=fj)
+    k = s.q.shape[-2]
+    qi, fi = _pick(scene, s.q.reshape(rest.size, -1, n), s.within_limits.reshape(rest.size, -1), q0[rest],
+                   exact=True, level=np.repeat(level, k))
+    q[rest[fi]], found[rest[fi]] = qi[fi], True
     return q, found
 
 
@@ -251,27 +311,36 @@ def ik(scene, T, q0=None, *, rng=None, attempts: int = 6, sweep: int = SWEEP, **
     found = np.zeros(N, dtype=bool)
     if closed is not None:
         q, found = closed
+        rows = np.flatnonzero(found)  # the swept candidates were solved to SCREEN_TOL: confirm the tolerances
+        e = _errors(robot, q[rows], Tf[rows])
+        found[rows] = (e[:, 0] <= float(ik_options.get("tol_pos", 1e-9))) & \
+            (e[:, 1] <= float(ik_options.get("tol_rot", 1e-9)))
+        out[rows, n + 3:] = e
         out[found, :n] = q[found]
-    gen = np.random.default_rng(rng)
+    known = found.copy()  # rows whose errors are in `out` already
     rest = np.flatnonzero(~found)
+    gen = np.random.default_rng(rng) if rest.size else None
     start = Q0[rest]
     for _ in range(max(int(attempts), 0)):
         if rest.size == 0:
             break
+        assert gen is not None
         res = robot.ik(Tf[rest], start, rng=int(gen.integers(2**31)), **ik_options)
         ok = np.asarray(res.success, dtype=bool).reshape(-1)
         rq = np.asarray(res.q).reshape(-1, n)
         ok[ok] = _exact_free(scene, rq[ok])
         out[rest[ok], :n] = rq[ok]
+        out[rest[ok], n + 3] = np.asarray(res.position_error).reshape(-1)[ok]
+        out[rest[ok], n + 4] = np.asarray(res.rotation_error).reshape(-1)[ok]
+        known[rest[ok]] = True
         out[rest, n] += np.asarray(res.iterations).reshape(-1)
         found[rest[ok]] = True
         rest = rest[~ok]
         start = robot.random_q(rest.size, rng=gen).reshape(-1, n)
         out[rest, n + 1] += 1
-    p_err, r_err = se3.distance(robot.fk(out[:, :n]), Tf)
+    rows = np.flatnonzero(~known)
+    out[rows, n + 3:] = _errors(robot, out[rows, :n], Tf[rows])
     out[:, n + 2] = found
-    out[:, n + 3] = p_err
-    out[:, n + 4] = r_err
     return kinchain.IKResult(out, n, batch)
 
 
@@ -297,8 +366,9 @@ def goal_set(scene, T, q0, *, sweep: int = SWEEP, limit: int = 64) -> np.ndarray
         if s.free_joint is not None:
             fj = s.free_joint
             free = np.concatenate([[q0[fj]], _free_grid(robot, fj, sweep)])
-            s = robot.ik_all(np.broadcast_to(T, (free.size, 4, 4)), free=free, free_joint=fj)
+            s = _solve_all(robot, np.broadcast_to(T, (free.size, 4, 4)), free=free, free_joint=fj)
         q = s.q.reshape(-1, n)[s.within_limits.reshape(-1)]
+        q = q[_on_target(robot, q, np.broadcast_to(T, (len(q), 4, 4)), 1e-9, 1e-9)]
         if q.shape[0]:
             ok = ~np.asarray(scene.in_collision(q), dtype=bool)
             if not ok.any():

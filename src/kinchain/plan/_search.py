@@ -115,11 +115,14 @@ def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndar
     count = np.array([1, len(goals)], dtype=np.int64)
     nodes[0, 0] = start
     nodes[1, :len(goals)] = goals
+    cols = np.empty((2, n, cap))  # the same nodes transposed, for the kernel's vectorised nearest-node scan
+    cols[0, :, 0] = start
+    cols[1, :, :len(goals)] = goals.T
     info = np.zeros(4, dtype=np.int64)
     rng = seed_state(seed, 0)
     budget = 64
     while True:
-        status = chk.rrt(nodes, parent, count, lo, hi, rng, reach, step, budget, info)
+        status = chk.rrt(nodes, cols, parent, count, lo, hi, rng, reach, step, budget, info)
         if status == 1:
             break
         if status == 2:  # full: double the buffers, keep going
@@ -128,7 +131,9 @@ def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndar
             grown[:, :nodes.shape[1]] = nodes
             gp = np.full((2, cap), -1, dtype=np.int64)
             gp[:, :parent.shape[1]] = parent
-            nodes, parent = grown, gp
+            gc = np.empty((2, n, cap))
+            gc[:, :, :cols.shape[2]] = cols
+            nodes, parent, cols = grown, gp, gc
         elapsed = time.perf_counter() - t0
         if elapsed >= time_limit:
             return None, int(info[1]), int(count.sum())

@@ -172,12 +172,15 @@ def _exactly_free_segment(scene, a: np.ndarray, b: np.ndarray, fine: float, chun
                    for i in range(0, len(flagged), chunk))
 
 
-def _bridge(scene, q: np.ndarray, toward: np.ndarray, lo, hi, step: float, rng) -> np.ndarray | None:
-    """A sphere-free state joined to `q` (free only under the exact geometry) by an exactly free segment.
+def _bridge(scene, q: np.ndarray, toward: np.ndarray, lo, hi, step: float, rng,
+            deadline: float | None = None) -> np.ndarray | None:
+    """Exactly free states from `q` (free only under the exact geometry) to a sphere-free one, (k, n), q first.
 
-    Candidates at growing distances: on the line towards `toward` (the other end of the problem)
-    first, then at random around `q`, nearest first; the first whose segment from `q` is free under
-    the exact geometry (states `step` / EXACT_FACTOR apart) wins.
+    Straight first: candidates at growing distances, on the line towards `toward` (the other end of
+    the problem) and at random around `q`, nearest first; the first whose segment from `q` is free
+    under the exact geometry (states `step` / EXACT_FACTOR apart) is the whole bridge. When none is
+    (a goal deep in a shelf), a small RRT grows from `q` under the exact geometry (`_exact_tree`)
+    until `deadline` (``time.perf_counter()``; None: no tree).
     """
     n = q.shape[0]
     fine = step / EXACT_FACTOR
@@ -190,7 +193,51 @@ def _bridge(scene, q: np.ndarray, toward: np.ndarray, lo, hi, step: float, rng) 
         free = ~np.asarray(scene.in_collision(cand), dtype=bool)
         for c in cand[free][:8]:
             if _exactly_free_segment(scene, q, c, fine):
-                return c
+                return np.stack([q, c])
+    return None if deadline is None else _exact_tree(scene, q, toward, lo, hi, fine, rng, deadline)
+
+
+EXACT_TREE_NODES = 200  # extensions of the exact-geometry bridge tree (each a segment of <= EXACT_REACH)
+EXACT_REACH = 0.2  # rad
+EXACT_TREE_GOALS = 3  # goals of a set that get a tree when no goal has a straight bridge
+
+
+def _exact_tree(scene, q: np.ndarray, toward: np.ndarray, lo, hi, fine: float, rng,
+                deadline: float) -> np.ndarray | None:
+    """An RRT from `q` whose states and edges are free under the exact geometry, grown until a node is
+    sphere-free (the path to it, q first) or EXACT_TREE_NODES extensions or the time to `deadline`
+    are spent (None).
+
+    Samples: every fourth `toward`, the others uniform in a box around `q` that widens with the
+    tree (its half-width the tree's reach plus 0.5 rad). The sphere model screens every state first:
+    only what it flags goes to the exact geometry.
+    """
+    n = q.shape[0]
+    nodes, parent = [q], [-1]
+    reach = 0.0
+    for it in range(EXACT_TREE_NODES):
+        if time.perf_counter() >= deadline:
+            return None
+        half = reach + 0.5
+        x = toward if it % 4 == 3 else np.clip(q + rng.uniform(-half, half, n), lo, hi)
+        arr = np.asarray(nodes)
+        i = int(np.argmin(((arr - x) ** 2).sum(axis=1)))
+        v = x - arr[i]
+        dist = float(np.linalg.norm(v))
+        if dist < 1e-9:
+            continue
+        c = arr[i] + v * min(1.0, EXACT_REACH / dist)
+        if not _exactly_free_segment(scene, arr[i], c, fine):
+            continue
+        nodes.append(c)
+        parent.append(i)
+        reach = max(reach, float(np.abs(c - q).max()))
+        if not bool(scene.in_collision(c)):
+            path, j = [], len(nodes) - 1
+            while j >= 0:
+                path.append(nodes[j])
+                j = parent[j]
+            return np.array(path[::-1])
     return None
 
 
@@ -289,22 +336,26 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
         index, ghit = index[keep], ghit[keep]
     chk = _search.Checker(model)
     rng = np.random.default_rng(seed)
-    head = None
+    head = None  # the bridge from a start only the spheres flag, start first, without its last state
     s = start
-    if hit[0]:  # only the spheres object: a short exactly-checked first segment
-        s = _bridge(scene, start, goals[index[0]], lo, hi, step, rng)
-        if s is None:
+    if hit[0]:  # only the spheres object: exactly checked states to the sphere-free space
+        bridge = _bridge(scene, start, goals[index[0]], lo, hi, step, rng, deadline=t0 + time_limit)
+        if bridge is None:
             return _fail(t0, "start: the sphere model collides near it and no exactly free way out was found",
                          n, scene=scene)
-        head = start
+        head, s = bridge[:-1], bridge[-1]
     roots, ends, rows = [], [], []
-    for gi, flagged in zip(index, ghit):
-        g = goals[gi]
-        b = _bridge(scene, g, start, lo, hi, step, rng) if flagged else g
-        if b is not None:
-            roots.append(b)
-            ends.append(g if flagged else None)
-            rows.append(int(gi))
+    for grow in (False, True):  # straight bridges for every goal; exact trees only when none has one
+        for gi, flagged in list(zip(index, ghit))[:(None if not grow else EXACT_TREE_GOALS)]:
+            g = goals[gi]
+            bridge = _bridge(scene, g, s, lo, hi, step, rng, deadline=t0 + time_limit if grow else None) \
+                if flagged else None
+            if bridge is not None or not flagged and not grow:
+                roots.append(bridge[-1] if bridge is not None else g)
+                ends.append(bridge[:-1][::-1] if bridge is not None else None)  # root side first, the goal last
+                rows.append(int(gi))
+        if roots:
+            break
     if not roots:
         return _fail(t0, "goal: the sphere model collides near every goal and no exactly free way in was found",
                      n, scene=scene)
@@ -321,8 +372,8 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     path = _search.simplify(chk, raw, step=step, seed=seed) if simplify else raw
     t2 = time.perf_counter()
     end = ends[hit_root]
-    pieces = ([head[None]] if head is not None else []) + [path] + ([end[None]] if end is not None else [])
-    raw_pieces = ([head[None]] if head is not None else []) + [raw] + ([end[None]] if end is not None else [])
+    pieces = ([head] if head is not None else []) + [path] + ([end] if end is not None else [])
+    raw_pieces = ([head] if head is not None else []) + [raw] + ([end] if end is not None else [])
     path, raw = np.concatenate(pieces), np.concatenate(raw_pieces)
     return MotionPlan(True, path, t1 - t0, iterations, "solved", simplify_time=t2 - t1,
                       initial_length=_search.length(raw), length=_search.length(path), raw_path=raw,

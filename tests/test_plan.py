@@ -67,6 +67,26 @@ def test_mbm_paths_are_exactly_free(panda, scenario, i):
     assert exact_colliding_states(scene, res.raw_path, res.resolution / 4) == 0
 
 
+def test_exact_bridge_tree_leaves_a_goal_the_spheres_flag(panda):
+    """The exact-geometry bridge tree (used where no straight bridge leaves a start/goal) ends sphere-free
+    and every state along it is exactly free at the audit's resolution; table_pick #32's goal is one
+    that no straight bridge leaves (found by scanning the 300 MBM problems)."""
+    from kinchain.plan import _motion
+
+    prob = next(p for p in json.loads((DATA / "table_pick.json").read_text())["problems"] if p["index"] == 32)
+    scene = mbm_scene(panda, prob)
+    goal, start = np.array(prob["goal"]), np.array(prob["start"])
+    assert bool(scene.in_collision(goal)) and not bool(scene.in_collision(goal, exact=True))
+    lo, hi = _motion.sample_box(panda)
+    step = _motion.DEFAULT_RESOLUTION
+    bridge = _motion._exact_tree(scene, goal, start, lo, hi, step / _motion.EXACT_FACTOR, np.random.default_rng(0),
+                                 deadline=float("inf"))
+    assert bridge is not None
+    np.testing.assert_array_equal(bridge[0], goal)
+    assert not bool(scene.in_collision(bridge[-1]))
+    assert exact_colliding_states(scene, bridge, step / 4) == 0
+
+
 def test_same_seed_same_path(panda):
     prob = mbm_problem("bookshelf_small", 2)
     scene = mbm_scene(panda, prob)

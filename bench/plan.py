@@ -7,7 +7,8 @@ Planners, all on the same problems (tests/data/mbm/panda, 3 scenarios x 100), on
 
 - kinchain ``plan.motion`` (RRT-Connect in compiled kernels on the sphere model), time limit 1 s;
 - OMPL RRT-Connect on kinchain's space: batched motion validator vs. OMPL's per-state
-  discrete validator calling kinchain's compiled state check (``--ompl`` problems per scenario);
+  discrete validator calling kinchain's compiled state check (``--ompl`` problems per scenario;
+  OMPL seeded alike for both, so they run the same search and the ratio is the validators' cost);
 - OMPL RRT-Connect with a per-state Python checker over Pinocchio + coal (the meshes) as a
   user would write it (``--baseline`` problems per scenario: it is slow).
 
@@ -220,7 +221,7 @@ def main(argv=None) -> int:
         if i % max(args.ompl, args.baseline) < args.ompl:
             for key, mode, acc in (("b", "batched", b_sub), ("s", "per_state", s_sub)):
                 o = plan.ompl_space(scene, motion=mode).solve(prob["start"], prob["goal"], time_limit=1.0,
-                                                              simplify=False)
+                                                              simplify=False, seed=args.seed)  # same search
                 ns["n" + key] += 1
                 if o.success:
                     ns[key] += 1
@@ -232,7 +233,7 @@ def main(argv=None) -> int:
         if i % max(args.ompl, args.baseline) < args.baseline:
             pc = PinocchioChecker(prob)
             sp = plan._ompl.build(7, *plan._motion.sample_box(robot), _PinChecker(pc), r[1].resolution, "per_state")
-            o = sp.solve(prob["start"], prob["goal"], time_limit=10.0, simplify=False)
+            o = sp.solve(prob["start"], prob["goal"], time_limit=10.0, simplify=False, seed=args.seed)
             ns["np"] += 1
             if o.success:
                 ns["p"] += 1

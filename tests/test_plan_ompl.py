@@ -54,3 +54,12 @@ def test_zone_intervals_match_a_dense_scan():
         for t0, t1 in _ompl._zone_intervals(a, b, E):
             got |= (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
         assert (got == inside).all()
+
+
+def test_same_seed_same_search_with_either_validator():
+    """With a seed OMPL's search repeats, and the batched validator grows the same tree as the per-state one."""
+    chk = warm(checker())
+    paths = [_ompl.build(3, LO, HI, chk, STEP, m).solve(A, B, time_limit=10.0, simplify=False, seed=3).raw_path
+             for m in ("batched", "per_state", "batched")]
+    np.testing.assert_array_equal(paths[0], paths[2])
+    np.testing.assert_allclose(paths[0], paths[1], rtol=0, atol=1e-12)

@@ -102,12 +102,15 @@ class OMPLSpace:
                          for i in range(geometric_path.getStateCount())]).reshape(-1, self.n)
 
     def solve(self, start, goal, *, planner: str = "RRTConnect", time_limit: float = 1.0, simplify: bool = True,
-              reach: float | None = None) -> MotionPlan:
+              reach: float | None = None, seed: int | None = None) -> MotionPlan:
         """Plan from `start` to the configuration `goal` with an OMPL planner, as a `MotionPlan`.
 
         `planner` names a class of ``ompl.geometric`` ("RRTConnect", "RRTstar", "BITstar",
         "PRM", ...); asymptotically optimal ones get OMPL's path-length objective and use the
-        whole `time_limit`. ``simplify`` runs OMPL's ``simplifySolution``.
+        whole `time_limit`. ``simplify`` runs OMPL's ``simplifySolution``. ``seed`` (int >= 0)
+        reseeds OMPL's process-wide generator (to ``seed + 1``: OMPL reserves 0) before the
+        planner is built, so the same seed gives the same search, whichever motion validator
+        (both check the same states, so they then grow the same trees).
 
         Examples
         --------
@@ -122,6 +125,15 @@ class OMPLSpace:
         from ompl import base as ob
         from ompl import geometric as og
 
+        if seed is not None:
+            from ompl import util as ou
+
+            if not int(seed) >= 0:
+                raise ValueError(f"`seed` must be an int >= 0; got {seed!r}.")
+            level = ou.getLogLevel()
+            ou.setLogLevel(ou.LOG_NONE)  # OMPL logs that reseeding after the first sample is not deterministic;
+            ou.RNG.setSeed(int(seed) + 1)  # for the generators created after it (the planner's) it is
+            ou.setLogLevel(level)
         t0 = time.perf_counter()
         self.endpoints([start, goal])
         ss = og.SimpleSetup(self.si)

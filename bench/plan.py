@@ -279,7 +279,7 @@ def ik_bench(robot, args, spheres) -> None:
 
     print(f"\nCollision-free IK (plan.ik), targets = FK of exact-free random configurations in each scenario's first "
           f"scene; load {load():.2f}")
-    print(f"{'scenario':<18} {'one at a time':>26} {'batched (all cores)':>34}")
+    print(f"{'scenario':<18} {'one at a time (wall, CPU of the thread)':>42} {'batched (all cores)':>32}")
     for sc in args.scenarios:
         scene = kinchain_scene(robot, problems(sc)[0], spheres)
         rng = np.random.default_rng(args.seed)
@@ -288,15 +288,18 @@ def ik_bench(robot, args, spheres) -> None:
         T = robot.fk(q)
         plan.ik(scene, T[:2])  # warm-up
         n1 = min(200, len(T))
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         one = [bool(plan.ik(scene, T[i]).success) for i in range(n1)]
         t1 = time.perf_counter()
+        cpu1 = time.thread_time() - c0
         os.environ.pop("NUMBA_NUM_THREADS", None)
         res = plan.ik(scene, T)
         t2 = time.perf_counter()
         ok = np.asarray(res.success)
         ok_exact = ok & ~np.asarray(scene.in_collision(res.q, exact=True)) & np.asarray(robot.within_limits(res.q))
         print(f"{sc:<18} {np.mean(one) * 100:6.2f} % {1e3 * (t1 - t0) / n1:7.3f} ms/target "
+              f"(CPU {1e3 * cpu1 / n1:6.3f}) "
               f"{ok_exact.mean() * 100:8.2f} % of {len(T)} {len(T) / (t2 - t1):9.0f} targets/s  load {load():.2f}")
 
 

@@ -25,10 +25,11 @@ import numpy as np
 config_free = None  # bound by the loader to collision/_kernels.py's config_free
 motion_free = None  # ... and motion_free
 # the checks the search calls, by global name: the loader binds them to config_free, interior_free (below)
-# and motion_free; `_loader.generic` compiles copies of the search with other functions in their place
+# and coarse_first (motion_free twice); `_loader.generic` compiles copies of the search with other functions in their place
 state_free = edge_free = segment_free = None
 
 RUNNING, CONNECTED, FULL = 0, 1, 2
+COARSE = 8.0  # `coarse_first`: the spacing of its first pass, in steps
 
 
 def rand01(rng):
@@ -241,10 +242,19 @@ def interior_free(model, q0, q1, step):
     return True
 
 
+def coarse_first(model, q0, q1, step):
+    """The collision kernels' `motion_free` at ``COARSE`` times `step` first, then at `step`.
+
+    The shortcutting's candidate segments: most of those rejected are rejected at the coarse
+    spacing already, for an eighth of the states; an accepted one is checked fully.
+    """
+    return motion_free(model, q0, q1, step * COARSE) and motion_free(model, q0, q1, step)
+
+
 def edges_free(model, path, m, step):
-    """True when every segment of ``path[:m]`` passes the collision kernels' motion check."""
+    """True when every segment of ``path[:m]`` passes the collision kernels' motion check (`coarse_first`)."""
     for i in range(m - 1):
-        if not motion_free(model, path[i], path[i + 1], step):
+        if not coarse_first(model, path[i], path[i + 1], step):
             return False
     return True
 
@@ -269,4 +279,5 @@ def segment_ok(model, q0, q1, step):
 
 HELPERS = ("rand01", "nearest_soa", "steer")
 SEARCH = ("reduce", "rrt", "shortcut")  # call the checks through state_free / edge_free / segment_free
-BOUND = ("interior_free", "edges_free", "interiors_free", "state_ok", "segment_ok")  # the collision kernels
+BOUND = ("interior_free", "coarse_first", "edges_free", "interiors_free", "state_ok", "segment_ok")  # the
+# collision kernels

@@ -2,7 +2,7 @@
 
 ``kernels()`` binds ``config_free`` / ``motion_free`` of ``collision/_kernels.py`` into the
 planner module's globals (``state_free`` = config_free, ``edge_free`` = interior_free,
-``segment_free`` = motion_free), then compiles everything with Numba's disk cache.
+``segment_free`` = coarse_first), then compiles everything with Numba's disk cache.
 Numba keys a cached function on its own file only, so kernels compiled against an older
 ``collision/_kernels.py`` would otherwise be loaded after that file changed: the loader
 folds a hash of that file (and ``robot/_kernels.py``) into the cache stamp of every
@@ -57,7 +57,7 @@ def kernels():
     g = vars(k)
     g["config_free"], g["motion_free"] = ck.config_free, ck.motion_free
     stamp = _callee_hash()
-    for name in k.BOUND[:1] + k.SEARCH + k.BOUND[1:]:  # interior_free first: rrt calls it
+    for name in k.BOUND[:2] + k.SEARCH + k.BOUND[2:]:  # interior_free, coarse_first first: the search calls them
         d = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
         try:
             f = d._cache._cache_file
@@ -66,7 +66,9 @@ def kernels():
             d = numba.njit(nogil=True, error_model="numpy")(d.py_func)
         g[name] = d
         if name == "interior_free":
-            g["state_free"], g["edge_free"], g["segment_free"] = ck.config_free, d, ck.motion_free
+            g["state_free"], g["edge_free"] = ck.config_free, d
+        if name == "coarse_first":
+            g["segment_free"] = d
     _STATE["bound"] = k
     return k
 

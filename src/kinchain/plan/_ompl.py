@@ -71,9 +71,10 @@ class OMPLSpace:
     def endpoints(self, qs) -> None:
         """Register the start and goal states (rows of `qs`) whose neighbourhood gets the exact check.
 
-        Within ``ENDPOINT_ZONE`` (rad) of them a state the conservative sphere model flags is
-        valid when the exact geometry finds it free (`solve` registers its start and goal;
-        call this before running an OMPL planner on ``si`` yourself).
+        Within ``ENDPOINT_ZONE`` (rad) of those the conservative sphere model flags, a state
+        it flags is valid when the exact geometry finds it free (`solve` registers its start
+        and goal; call this before running an OMPL planner on ``si`` yourself). Replaces the
+        previous registration.
 
         Examples
         --------
@@ -82,7 +83,10 @@ class OMPLSpace:
         >>> sp = plan.ompl_space(_demo.scene())
         >>> sp.endpoints([_demo.START, _demo.GOAL])
         """
-        self._keep[-1][:] = [np.array(qs, dtype=np.float64).reshape(-1, self.n)]
+        Q = np.array(qs, dtype=np.float64).reshape(-1, self.n)
+        if self.scene is not None:  # only those the spheres flag need the exception
+            Q = Q[np.asarray(self.scene.in_collision(Q), dtype=bool).reshape(-1)]
+        self._keep[-1][:] = [Q] if len(Q) else []
 
     def path(self, geometric_path) -> np.ndarray:
         """The waypoints of an OMPL ``PathGeometric`` as an array (m, n).
@@ -258,8 +262,10 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
 
         exact_segment = exact_check
 
-    def vec(s):
-        return np.array([s[i] for i in range(n)])
+    idx = range(n)
+
+    def vec(s):  # 2.3 us for 7 joints, where np.array of a list comprehension took 5
+        return np.fromiter(map(s.__getitem__, idx), np.float64, n)
 
     def valid(s) -> bool:
         return state_free(vec(s))
@@ -315,7 +321,7 @@ def _zone_intervals(a: np.ndarray, b: np.ndarray, E: np.ndarray) -> list[tuple[f
 def _zone_segment(scene, a: np.ndarray, b: np.ndarray, step: float, E: np.ndarray, segment_free) -> bool:
     """a -> b valid under `build`'s rule, states at most `step` apart: the pieces outside every endpoint
     zone by the compiled sphere edge check (early exit), then the states inside a zone: spheres first
-    (one batch), the flagged ones by the exact geometry (one batch)."""
+    (one batch), the flagged ones by the exact geometry (batches of 4, early exit)."""
     zones = _zone_intervals(a, b, E)
     if not zones:
         return False  # the sphere check of the whole edge has failed already
@@ -335,4 +341,5 @@ def _zone_segment(scene, a: np.ndarray, b: np.ndarray, step: float, E: np.ndarra
               for u in np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) * length / step)) + 1))]
     states = np.array(inside)
     flagged = states[np.asarray(scene.in_collision(states), dtype=np.bool_).reshape(-1)]
-    return not bool(np.asarray(scene.in_collision(flagged, exact=True)).any()) if len(flagged) else True
+    return not any(np.asarray(scene.in_collision(flagged[i:i + 4], exact=True)).any()  # early exit
+                   for i in range(0, len(flagged), 4))

@@ -25,7 +25,8 @@ import numpy as np
 config_free = None  # bound by the loader to collision/_kernels.py's config_free
 motion_free = None  # ... and motion_free
 # the checks the search calls, by global name: the loader binds them to config_free, interior_free (below)
-# and coarse_first (motion_free twice); `_loader.generic` compiles copies of the search with other functions in their place
+# and coarse_first (motion_free twice); `_loader.generic` compiles copies of the search with other functions
+# in their place
 state_free = edge_free = segment_free = None
 
 RUNNING, CONNECTED, FULL = 0, 1, 2

@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -84,8 +85,9 @@ class OMPLSpace:
         >>> sp.endpoints([_demo.START, _demo.GOAL])
         """
         Q = np.array(qs, dtype=np.float64).reshape(-1, self.n)
-        if self.scene is not None:  # only those the spheres flag need the exception
-            Q = Q[np.asarray(self.scene.in_collision(Q), dtype=bool).reshape(-1)]
+        scene: Any = self.scene
+        if scene is not None:  # only those the spheres flag need the exception
+            Q = Q[np.asarray(scene.in_collision(Q), dtype=np.bool_).reshape(-1)]
         self._keep[-1][:] = [Q] if len(Q) else []
 
     def path(self, geometric_path) -> np.ndarray:

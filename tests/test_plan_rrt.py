@@ -125,3 +125,17 @@ def test_nearest_node_scan_matches_numpy():
         for q in rng.uniform(-3, 3, (20, 7)):
             want = int(np.argmin(((X[:, :count].T - q) ** 2).sum(axis=1)))
             assert scan(X, count, q, D) == want
+
+
+def test_repair_replaces_an_edge_blocked_between_coarse_states():
+    """A path whose middle edge crosses a thin slab (missed at a coarse spacing) gets a free detour there."""
+    slab = (np.array([[0.49, -0.3, -0.3]]), np.array([[0.51, 0.3, 0.3]]))  # thinner than the coarse spacing
+    chk = checker(slab)
+    path = np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0], [0.7, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    assert _search.Checker(inflated(slab, STEP), box_free, box_motion_free).first_blocked(path, STEP) == 1
+    fixed, iterations, _ = _search._repair(chk, path, LO, HI, reach=0.3, step=STEP, time_limit=30.0, seed=0,
+                                           t0=time.perf_counter())
+    assert fixed is not None and iterations > 0
+    np.testing.assert_array_equal(fixed[:2], path[:2])    # the free edges stay
+    np.testing.assert_array_equal(fixed[-2:], path[-2:])
+    assert dense_free(slab, fixed, STEP / 4) and not dense_free(slab, path, STEP / 4)

@@ -54,14 +54,14 @@ class Checker:
             return bool(_loader.kernels().segment_ok(self.model, q0, q1, step))
         return bool(self.mf(self.model, q0, q1, step))
 
-    def vertices_joined(self, path: np.ndarray, step: float) -> bool:
-        """True when every segment's interior is free (its vertices are known to be)."""
+    def first_blocked(self, path: np.ndarray, step: float) -> int:
+        """Index of the first segment of `path` whose interior collides (vertices known free), or -1."""
         from . import _loader
 
         path = np.ascontiguousarray(path, dtype=np.float64)
         if self.cf is None:
-            return int(_loader.kernels().interiors_free(self.model, path, len(path), step)) < 0
-        return self.path_free(path, step)
+            return int(_loader.kernels().interiors_free(self.model, path, len(path), step))
+        return next((i for i in range(len(path) - 1) if not self.mf(self.model, path[i], path[i + 1], step)), -1)
 
     def path_free(self, path: np.ndarray, step: float) -> bool:
         from . import _loader
@@ -101,13 +101,49 @@ def search(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, h
         its, nodes = its + i, nodes + k
         if path is None:
             return None, its, nodes
-        if coarse == 1 or chk.vertices_joined(path, step):
+        if coarse == 1:
             return path, its, nodes
+        fixed, i, k = _repair(chk, path, lo, hi, reach=reach, step=step, time_limit=time_limit, seed=seed, t0=t0)
+        its, nodes = its + i, nodes + k
+        if fixed is not None:
+            return fixed, its, nodes
     return None, its, nodes
 
 
+REPAIR_ITERATIONS = 256  # per blocked edge of a lazily found path; beyond that the search runs again at full
+# resolution. On 102 MBM problems the full-resolution check rejected 43 lazily found paths (an edge clipping
+# a corner between two coarse states), and searching again cost 3-10x the first search
+
+
+def _repair(chk: Checker, path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, reach: float, step: float,
+            time_limit: float, seed: int, t0: float):
+    """`path` (its vertices free, edges checked coarsely) with every edge blocked at `step` replaced by a
+    full-resolution RRT-Connect detour between its two ends, sampled in the edge's box widened by
+    max(reach, edge length): ``(path or None, iterations, nodes)``; None when a detour is not found
+    within REPAIR_ITERATIONS."""
+    out, its, nodes, i, k = [path[:1]], 0, 0, 0, 0
+    while True:
+        j = chk.first_blocked(path[i:], step)
+        if j < 0:
+            out.append(path[i + 1:])
+            return np.concatenate(out), its, nodes
+        out.append(path[i + 1:i + j + 1])
+        a, b = path[i + j], path[i + j + 1]
+        margin = max(reach, float(np.linalg.norm(b - a)))
+        box_lo = np.maximum(lo, np.minimum(a, b) - margin)
+        box_hi = np.minimum(hi, np.maximum(a, b) + margin)
+        sub, si, sk = _rrt_connect(chk, a, b[None], box_lo, box_hi, reach=reach, step=step, time_limit=time_limit,
+                                   seed=seed, t0=t0, stream=2 + k, max_iterations=REPAIR_ITERATIONS)
+        its, nodes, k = its + si, nodes + sk, k + 1
+        if sub is None:
+            return None, its, nodes
+        out.append(sub[1:])
+        i += j + 1
+
+
 def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
-                 reach: float, step: float, time_limit: float, seed: int, t0: float):
+                 reach: float, step: float, time_limit: float, seed: int, t0: float, stream: int = 0,
+                 max_iterations: int | None = None):
     n = start.shape[0]
     cap = max(1024, 2 * len(goals) + 2)
     nodes = np.empty((2, cap, n))
@@ -119,8 +155,8 @@ def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndar
     cols[0, :, 0] = start
     cols[1, :, :len(goals)] = goals.T
     info = np.zeros(4, dtype=np.int64)
-    rng = seed_state(seed, 0)
-    budget = 64
+    rng = seed_state(seed, stream)
+    budget = 64 if max_iterations is None else min(64, max_iterations)
     while True:
         status = chk.rrt(nodes, cols, parent, count, lo, hi, rng, reach, step, budget, info)
         if status == 1:
@@ -135,10 +171,13 @@ def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndar
             gc[:, :, :cols.shape[2]] = cols
             nodes, parent, cols = grown, gp, gc
         elapsed = time.perf_counter() - t0
-        if elapsed >= time_limit:
+        left = None if max_iterations is None else max_iterations - int(info[1])
+        if elapsed >= time_limit or (left is not None and left <= 0):
             return None, int(info[1]), int(count.sum())
         per_iter = elapsed / max(int(info[1]), 1)
         budget = int(max(16, min(CHUNK_SECONDS, time_limit - elapsed) / max(per_iter, 1e-7)))
+        if left is not None:
+            budget = min(budget, left)
     rows = []
     for side in (0, 1):
         i, chain = int(info[2 + side]), []

@@ -79,7 +79,8 @@ def seed_state(seed: int, stream: int) -> np.ndarray:
 
 
 LAZY = 8  # the search checks edges LAZY times coarser; the path it returns is then checked at full resolution
-# (a path that fails there is searched again at full resolution): most tree edges never make it into a path.
+# (an edge that fails there is repaired by a local full-resolution detour, `_repair`; only when that fails is
+# the whole search run again at full resolution): most tree edges never make it into a path.
 # Development problems (90, 30 per MBM scenario, reach 0.6, load ~4): median 8.8 ms (1) -> 5.0 (4) -> 3.9 (8)
 
 

@@ -301,3 +301,15 @@ def scene_from_args(robot, args):
         return collision.Scene(robot, **options)
     path = _existing(args.scene, "--scene")
     return collision.Scene.from_moveit(robot, path, **options)
+
+
+def joint_limit_option(values, mask, degrees: bool, name: str):
+    """A per-joint limit option (`--vmax` ...): None, or 1 or n values as (n,), degrees converted
+    where `mask` (revolute joints) says so (`kinchain traj` and `kinchain plan` share it)."""
+    if values is None:
+        return None
+    v = np.array(values, dtype=float)
+    if v.shape[0] not in (1, mask.shape[0]):
+        raise ValueError(f"`{name}` takes 1 or {mask.shape[0]} values; got {v.shape[0]}.")
+    v = np.broadcast_to(v, mask.shape)
+    return np.where(mask, np.deg2rad(v), v) if degrees else v.copy()

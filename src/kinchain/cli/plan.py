@@ -13,9 +13,8 @@ import sys
 
 import numpy as np
 
-from ._common import add_robot_argument, add_scene_options, parse_joint_values, print_json, robot_from_args, \
-    scene_from_args
-from .traj import _limit  # one parser of the per-joint limit options for `traj` and `plan`
+from ._common import add_robot_argument, add_scene_options, joint_limit_option as _limit, parse_joint_values, \
+    print_json, robot_from_args, scene_from_args
 
 __all__ = ["register"]
 

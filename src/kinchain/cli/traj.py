@@ -17,7 +17,8 @@ import sys
 
 import numpy as np
 
-from ._common import add_file_options, joint_csv, parse_joint_values, print_json, robot_from_args
+from ._common import add_file_options, joint_csv, joint_limit_option as _limit, parse_joint_values, print_json, \
+    robot_from_args
 
 __all__ = ["register"]
 
@@ -84,18 +85,6 @@ def _joints(robot, tokens, degrees: bool, what: str) -> np.ndarray:
     if robot is not None and not bool(robot.within_limits(q)):
         raise ValueError(f"`{what}` is outside the joint limits of {robot.name or 'the robot'}.")
     return q
-
-
-def _limit(values, mask, degrees: bool, name: str):
-    """A per-joint limit option (`--vmax` ...): None, or 1 or n values as (n,), degrees converted
-    where `mask` (revolute joints) says so (`kinchain traj` and `kinchain plan` share it)."""
-    if values is None:
-        return None
-    v = np.array(values, dtype=float)
-    if v.shape[0] not in (1, mask.shape[0]):
-        raise ValueError(f"`{name}` takes 1 or {mask.shape[0]} values; got {v.shape[0]}.")
-    v = np.broadcast_to(v, mask.shape)
-    return np.where(mask, np.deg2rad(v), v) if degrees else v.copy()
 
 
 def _run(args) -> int:

@@ -681,15 +681,16 @@ def _toward(x, s, qlim, rev, limits, i):
     return x
 
 
-def _nearest_free(G, T, S, grid, level, qlim, rev, limits, tol, tol_pos, tol_rot, out, seed):
+def _nearest_free(G, T, S, grid, level, fine, qlim, rev, limits, tol, tol_pos, tol_rot, out, seed):
     """robot.ik's closed form on a 7-joint arm (analytic.nearest): per target T[t], the usable solution
     nearest to its start S[t] (or S[0]) with the fixed joint at the start's value; if there is none, the
     values `grid` (sorted joint values q of the fixed joint) are tried coarse to fine (by `level`, 0 first)
     and nearest to the start's value first within a level; the first value with a usable solution gives
-    the answer (its solution nearest to the start). out (N, n + 5) in IKResult's layout as `_pick` fills
-    it; for targets without a usable solution seed[t] gets the candidate of least limit violation, clipped
-    into the limits (NaN if there was none). Returns the number of targets without success, or -1 - t
-    for a target T[t] that is not a rigid transform."""
+    the answer (its solution nearest to the start); if none has one, the values `fine` (sorted, one level:
+    narrow windows of the self-motion between coarse values) nearest to the start's value first. out
+    (N, n + 5) in IKResult's layout as `_pick` fills it; for targets without a usable solution seed[t]
+    gets the candidate of least limit violation, clipped into the limits (NaN if there was none). Returns
+    the number of targets without success, or -1 - t for a target T[t] that is not a rigid transform."""
     N, n, j, K = T.shape[0], int(G[1]), int(G[3]), grid.shape[0]
     nlev = 0
     for i in range(K):
@@ -707,26 +708,28 @@ def _nearest_free(G, T, S, grid, level, qlim, rev, limits, tol, tol_pos, tol_rot
         worst = math.inf                 # least limit violation among the pruned candidates (the seed)
         for i in range(n):
             seed[t, i] = math.nan
-        start = 0
-        while start < K and grid[start] < f0:
-            start += 1
-        for lev in range(-1, nlev):      # level -1: the start's own value
+        for lev in range(-1, nlev + 1):  # level -1: the start's own value; level nlev: the fine values
+            g = fine if lev == nlev else grid
+            Kg = g.shape[0]
+            start = 0
+            while start < Kg and g[start] < f0:
+                start += 1
             lo, hi = start - 1, start
             while True:
                 if lev == -1:
                     f = f0
-                elif hi >= K and lo < 0:
+                elif hi >= Kg and lo < 0:
                     break
-                elif hi >= K or (lo >= 0 and f0 - grid[lo] <= grid[hi] - f0):
+                elif hi >= Kg or (lo >= 0 and f0 - g[lo] <= g[hi] - f0):
                     lo -= 1
-                    if level[lo + 1] != lev:
+                    if lev < nlev and level[lo + 1] != lev:
                         continue
-                    f = grid[lo + 1]
+                    f = g[lo + 1]
                 else:
                     hi += 1
-                    if level[hi - 1] != lev:
+                    if lev < nlev and level[hi - 1] != lev:
                         continue
-                    f = grid[hi - 1]
+                    f = g[hi - 1]
                 if _free(G, T[t], f + off, tol, Q1, F1, B1, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn,
                          limits) & 1:
                     return -1 - t

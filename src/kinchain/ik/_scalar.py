@@ -151,8 +151,9 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
         if row is False:             # the sweep of the fixed joint, as the kernel orders it
             from ._sweep import _sweep_grid, _sweep_order
 
-            grid = _sweep_grid(plan, robot.qlim, j)
-            for f in grid[_sweep_order(grid, s[j])].tolist():
+            grid, fine = _sweep_grid(plan, robot.qlim, j), _sweep_grid(plan, robot.qlim, j, True)
+            values = grid[_sweep_order(grid, s[j])].tolist() + fine[_sweep_order(fine, s[j], None)].tolist()
+            for f in values:
                 row = _nearest(m, code, G, Td, f + offset, s, robot.n)
                 if row is not False:
                     break

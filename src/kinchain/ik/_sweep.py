@@ -17,29 +17,36 @@ from ._plans import _kernel_params
 SWEEP = 32   # 7-joint arms: values of the fixed joint tried by robot.ik when q0's own value gives nothing
 # their order, coarse to fine: 4 values spread over the range, then the 4 between them, then 8, then 16
 # (on the Panda's q7 from mid-limits starts: 3 values tried on average instead of 8 nearest-first)
+FINE = 256   # then, if none of them has an in-limit solution, this many finer values nearest to q0's first: the
+# Panda's self-motion can stay inside the limits over a q7 window narrower than SWEEP's spacing (0.19 rad) or
+# beyond its outermost values (0.4% of random poses: 0.05-0.3 rad wide); 0.023 rad apart, cheaper than a
+# cold numerical start
 
 
 _LEVEL = np.array([0 if i % 8 == 4 else 1 if i % 8 == 0 else 2 if i % 4 == 2 else 3 for i in range(SWEEP)])
 
 
-def _sweep_grid(plan, qlim, j):
-    """The fixed joint's sweep values (sorted): the midpoints of SWEEP equal cells of its limits."""
+def _sweep_grid(plan, qlim, j, fine=False):
+    """The fixed joint's sweep values (sorted): the midpoints of SWEEP (``fine``: FINE) equal cells of its limits."""
     last = plan.data.get("sweep_last")
     if last is not None and last[0] is qlim:          # the same robot calling again
-        return last[1]
+        return last[2 if fine else 1]
     lo, hi = (float(x) for x in qlim[j])
     if not (math.isfinite(lo) and math.isfinite(hi)):
         lo, hi = max(lo, -math.pi), min(hi, math.pi)
-    grid = lo + (np.arange(SWEEP) + 0.5) * ((hi - lo) / SWEEP)
+    grid, fine_grid = (lo + (np.arange(k) + 0.5) * ((hi - lo) / k) for k in (SWEEP, FINE))
     if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:
-        plan.data["sweep_last"] = (qlim, grid)
-    return grid
+        plan.data["sweep_last"] = (qlim, grid, fine_grid)
+    return fine_grid if fine else grid
 
 
-def _sweep_order(grid, f0):
-    """Indices into `grid` in the order the sweep tries them for start values f0 (M,): (M, SWEEP)."""
+def _sweep_order(grid, f0, level=_LEVEL):
+    """Indices into `grid` in the order the sweep tries them for start values f0 (M,): (M, len(grid)); by
+    `level` first (None: one level), then nearest to f0 (at a tie the lower value first)."""
     d = np.abs(grid - np.asarray(f0)[..., None])
-    return np.lexsort((d, np.broadcast_to(_LEVEL, d.shape)), axis=-1)
+    if level is None:
+        return np.argsort(d, axis=-1, kind="stable")
+    return np.lexsort((d, np.broadcast_to(level, d.shape)), axis=-1)
 
 
 def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
@@ -78,17 +85,17 @@ def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
     rev = plan.data.get("revolute")
     if rev is None:
         rev = plan.data["revolute"] = ~plan.geo.prismatic
-    G, grid = _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j)
+    G, grid, fine = _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j), _sweep_grid(plan, qlim, j, True)
     N = Tf.shape[0]
     out, seed = np.empty((N, n + 5)), np.empty((N, n))
     kernel, limits, tp, tr = kernels["nearest_free"], bool(joint_limits), float(tol_pos), float(tol_rot)
     if N == 1:                       # one target: no thread split
-        m = kernel(G, Tf, S, grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr, out, seed)
+        m = kernel(G, Tf, S, grid, _LEVEL, fine, qlim, rev, limits, 1e-9, tp, tr, out, seed)
         return None if m < 0 else (out, batch, m, seed)
 
     def block(a, b):
-        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, _LEVEL, qlim, rev, limits, 1e-9, tp, tr,
-                   out[a:b], seed[a:b])
+        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, _LEVEL, fine, qlim, rev, limits, 1e-9, tp,
+                   tr, out[a:b], seed[a:b])
         return m if m >= 0 else m - a
 
     counts = run_split(block, N, 256, blocks_per_thread=4)
@@ -100,32 +107,37 @@ def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
 def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limits):
     """The NumPy twin of the kernel's sweep for the targets `nearest` left without a solution (out updated)."""
     n, qlim = robot.n, robot.qlim
-    miss = out[:, n + 2] < 0.5
-    idx = np.flatnonzero(miss)
-    Tm = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)[idx]
-    Sm = np.ascontiguousarray(np.broadcast_to(S, (out.shape[0], n))[idx])
-    grid = _sweep_grid(plan, qlim, j)
-    sol = _an.ik_all(robot.chain, Tm[:, None], qlim=qlim, free=grid, backend="numpy")   # (no first compile here)
-    M = idx.size
-    Q, F, B = sol._Q.reshape(M, len(grid), -1, n), sol._F.reshape(M, len(grid), -1, 3), sol._B.reshape(
-        M, len(grid), -1, 3)
-    # the kernel's order (coarse to fine, nearest to the start's value first); the first with a usable solution
-    order = _sweep_order(grid, Sm[:, j])
-    usable = (B[..., 1] if joint_limits else B[..., 0]).any(axis=-1)
-    first = order[np.arange(M), np.argmax(np.take_along_axis(usable, order, axis=-1), axis=-1)]
-    rows = np.arange(M)
-    part = np.empty((M, n + 5))
-    _pick_numpy(Q[rows, first], F[rows, first], B[rows, first], Sm, qlim,
-                plan.data.get("revolute", ~plan.geo.prismatic), joint_limits, tol_pos, tol_rot, part)
-    Q, B = Q.reshape(M, -1, n), B.reshape(M, -1, 3)
-    found = ~np.isnan(part[:, 0])
-    out[idx[found]] = part[found]
+    Tall = np.broadcast_to(np.asarray(T, dtype=float), batch + (4, 4)).reshape(-1, 4, 4)
+    Sall = np.broadcast_to(S, (out.shape[0], n))
+    rev = plan.data.get("revolute", ~plan.geo.prismatic)
     seed = np.full((out.shape[0], n), np.nan)
-    if joint_limits:   # a seed for the numerical solver: the valid candidate of least limit violation, clipped
-        with np.errstate(invalid="ignore"):
-            v = (np.maximum(qlim[:, 0] - Q, 0.0) + np.maximum(Q - qlim[:, 1], 0.0)).sum(axis=-1)
-        v = np.where(B[..., 0], v, np.inf)
-        k = np.argmin(v, axis=-1)
-        has = np.isfinite(v[np.arange(M), k])
-        seed[idx[has]] = np.clip(Q[np.arange(M), k][has], qlim[:, 0], qlim[:, 1])
+    least = np.full(out.shape[0], np.inf)      # limit violation of each target's seed so far
+    for grid, level in ((_sweep_grid(plan, qlim, j), _LEVEL), (_sweep_grid(plan, qlim, j, True), None)):
+        idx = np.flatnonzero(out[:, n + 2] < 0.5)
+        if idx.size == 0:
+            break
+        M, K = idx.size, len(grid)
+        Sm = np.ascontiguousarray(Sall[idx])
+        sol = _an.ik_all(robot.chain, Tall[idx][:, None], qlim=qlim, free=grid, backend="numpy")   # (no compile)
+        Q, F, B = sol._Q.reshape(M, K, -1, n), sol._F.reshape(M, K, -1, 3), sol._B.reshape(M, K, -1, 3)
+        # the kernel's order (coarse to fine, nearest to the start's value first); the first with a usable solution
+        order = _sweep_order(grid, Sm[:, j], level)
+        usable = (B[..., 1] if joint_limits else B[..., 0]).any(axis=-1)
+        rows = np.arange(M)
+        first = order[rows, np.argmax(np.take_along_axis(usable, order, axis=-1), axis=-1)]
+        part = np.empty((M, n + 5))
+        _pick_numpy(Q[rows, first], F[rows, first], B[rows, first], Sm, qlim, rev, joint_limits, tol_pos, tol_rot,
+                    part)
+        found = ~np.isnan(part[:, 0])
+        out[idx[found]] = part[found]
+        if joint_limits:   # a seed for the numerical solver: the valid candidate of least limit violation, clipped
+            Q, B = Q.reshape(M, -1, n), B.reshape(M, -1, 3)
+            with np.errstate(invalid="ignore"):
+                v = (np.maximum(qlim[:, 0] - Q, 0.0) + np.maximum(Q - qlim[:, 1], 0.0)).sum(axis=-1)
+            v = np.where(B[..., 0], v, np.inf)
+            k = np.argmin(v, axis=-1)
+            better = v[rows, k] < least[idx]
+            least[idx[better]] = v[rows, k][better]
+            seed[idx[better]] = np.clip(Q[rows, k][better], qlim[:, 0], qlim[:, 1])
+    seed[out[:, n + 2] >= 0.5] = np.nan
     return int(np.count_nonzero(out[:, n + 2] < 0.5)), seed

@@ -88,18 +88,25 @@ def run_kinchain(robot, T, mid, method):
 
 def tail_rows(name, robot, T, mid, t):
     """7-joint arms: which stage of robot.ik answered each target (the fixed joint at q0's value, the sweep
-    of its other values, the numerical solver) and what each stage's targets cost in the timed loop."""
+    of its coarse values, of its fine values, the numerical solver) and what each stage's targets cost in the
+    timed loop."""
     from kinchain import ik
 
     j = ik.default_free_joint(robot.chain)
     if j is None:
         return []
+    from kinchain.ik import _sweep
+    from kinchain.ik._families import _plan
+
     first = robot.ik_all(T, free=mid[j]).within_limits.any(axis=-1)
+    coarse = robot.ik_all(T[:, None], free=_sweep._sweep_grid(_plan(robot.chain), robot.qlim, j))
+    coarse = coarse.within_limits.any(axis=(-1, -2))
     closed = np.asarray(robot.ik(T, q0=mid, method="analytic").success)
-    stage = np.where(first, 0, np.where(closed, 1, 2))
+    stage = np.where(first, 0, np.where(coarse, 1, np.where(closed, 2, 3)))
     t = np.asarray(t) * 1e3
     rows = []
-    for k, label in enumerate((f"q{j + 1} at q0's value", f"q{j + 1} swept", "numerical")):
+    for k, label in enumerate((f"q{j + 1} at q0's value", f"q{j + 1} swept, {_sweep.SWEEP} values",
+                               f"q{j + 1} swept, {getattr(_sweep, 'FINE', 0)} finer values", "numerical")):
         sel = stage == k
         if sel.any():
             rows.append([f"{name}: {label}", int(sel.sum()), f"{sel.mean():.4f}", float(t[sel].mean()),

@@ -88,3 +88,56 @@ def kinchain_cmd():
                               input=stdin, capture_output=True, text=True, timeout=120)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def kinchain_main():
+    """Run the command line in this process: ``kinchain.cli.main(argv)``, as `kinchain` would run it.
+
+    ``kinchain_main(*args, cwd=None, stdin=None)`` returns a CompletedProcess like `kinchain_cmd`'s: the exit
+    status (``main``'s return value, or argparse's ``SystemExit`` code) and what went to stdout and stderr,
+    Python warnings included, formatted as a fresh interpreter would print them (its default filters: once per
+    place, DeprecationWarning hidden). An exception escaping ``main`` (a traceback in the real command) is
+    raised here, so it fails the test. What only a process shows (the entry point, ``python -m``, import
+    time, exit 141 on a closed pipe, environment variables read at import) is `kinchain_cmd`'s to test.
+    """
+    import contextlib
+    import io
+    import os
+    import subprocess
+    import sys
+    import warnings
+
+    from kinchain.cli import main
+
+    def run(*args, cwd=None, stdin=None):
+        argv = [str(a) for a in args]
+        out, err = io.StringIO(), io.StringIO()
+        here = os.getcwd()
+        saved_stdin = sys.stdin
+        try:
+            if cwd is not None:
+                os.chdir(cwd)
+            sys.stdin = io.StringIO(stdin or "")
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+                    warnings.catch_warnings(record=True) as caught:
+                warnings.resetwarnings()           # a fresh interpreter's filters, not pytest's
+                warnings.simplefilter("default")
+                for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+                    warnings.simplefilter("ignore", category)
+                try:
+                    status = main(argv)
+                except SystemExit as exc:          # argparse: usage errors (2), --help and --version (0)
+                    if exc.code is None or isinstance(exc.code, int):
+                        status = exc.code or 0
+                    else:
+                        print(exc.code, file=sys.stderr)
+                        status = 1
+                for w in caught:
+                    err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line))
+        finally:
+            sys.stdin = saved_stdin
+            os.chdir(here)
+        return subprocess.CompletedProcess(["kinchain", *argv], status, out.getvalue(), err.getvalue())
+
+    return run

@@ -2,22 +2,17 @@
 
 Lines between random reachable poses, followed from the robot's default start (``configs["home"]``,
 what ``kinchain traj --cartesian`` uses), are checked by FK (independent of the solver) and for
-continuity; the CLI case from the issue runs through the real ``kinchain`` command.
+continuity; the CLI case from the issue runs through the command line's ``main`` (`kinchain_main`).
 """
 
 from __future__ import annotations
 
-import os
-import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from kinchain import models, se3, so3, traj
 
-SRC = pathlib.Path(__file__).resolve().parents[1] / "src"
 POSITION = [1, 1, 1, 0, 0, 0]
 
 
@@ -88,13 +83,7 @@ ISSUE = ["traj", "puma560", "--cartesian", "--from-pose", "0.5", "0.1", "0.3", "
          "--to-pose", "0.4", "-0.2", "0.5", "180", "0", "0", "--deg", "--steps", "5"]
 
 
-def _kinchain(*argv, cwd):
-    env = dict(os.environ, PYTHONPATH=str(SRC))
-    return subprocess.run([sys.executable, "-m", "kinchain", *argv], capture_output=True, text=True, env=env,
-                          cwd=cwd)
-
-
-def test_cli_case_from_the_issue(tmp_path):
+def test_cli_case_from_the_issue(kinchain_main, tmp_path):
     """The issue's command: robot.ik solves the first pose, so the path starts there; the Puma's branch then
     reaches q5's limit at the last sample: one error line naming it, exit 1, no CSV unless --force."""
     puma = models.puma560()
@@ -104,7 +93,7 @@ def test_cli_case_from_the_issue(tmp_path):
     bad = np.flatnonzero(~expected.success)
     assert puma.ik(path.T[0], puma.configs["home"]).success and expected.success[0]
 
-    out = _kinchain(*ISSUE, "-o", "path.csv", cwd=tmp_path)
+    out = kinchain_main(*ISSUE, "-o", "path.csv", cwd=tmp_path)
     assert out.returncode == 1 and out.stdout == "" and not (tmp_path / "path.csv").exists()
     assert out.stderr.count("\n") == 1 and out.stderr.startswith("kinchain traj: error: ")
     assert "warning" not in out.stderr and "Traceback" not in out.stderr
@@ -112,7 +101,7 @@ def test_cli_case_from_the_issue(tmp_path):
         assert f"{k} (t={path.t[k]:g})" in out.stderr
     assert "joint limit" in out.stderr and "q5 at its limit" in out.stderr and "--force" in out.stderr
 
-    forced = _kinchain(*ISSUE, "-o", "path.csv", "--force", cwd=tmp_path)
+    forced = kinchain_main(*ISSUE, "-o", "path.csv", "--force", cwd=tmp_path)
     assert forced.returncode == 1 and "written anyway" in forced.stderr
     data = np.loadtxt([ln for ln in (tmp_path / "path.csv").read_text().splitlines() if not ln.startswith("#")][1:],
                       delimiter=",", ndmin=2)

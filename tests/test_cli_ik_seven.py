@@ -1,4 +1,4 @@
-"""`kinchain ik ... --all` on 7-joint arms (issue 17.3), through the real `kinchain` command.
+"""`kinchain ik ... --all` on 7-joint arms (issue 17.3), through the command line's ``main`` (`kinchain_main`).
 
 The free joint's held value is said in the header and taken from --free, else from --q0 (else the
 middle of its limits, the single-pose command's start); each printed row is checked by FK, its named
@@ -8,23 +8,13 @@ out-of-limit joints against `qlim`, and the columns for alignment.
 from __future__ import annotations
 
 import json
-import os
-import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from kinchain import models, so3
 
-SRC = pathlib.Path(__file__).resolve().parents[1] / "src"
 pytestmark = pytest.mark.filterwarnings("ignore::kinchain.robot.serial.JointLimitWarning")   # FK of out-of-limit rows
-
-
-def kinchain(*argv):
-    env = dict(os.environ, PYTHONPATH=str(SRC))
-    return subprocess.run([sys.executable, "-m", "kinchain", *argv], capture_output=True, text=True, env=env)
 
 
 def pose_args(T):
@@ -44,9 +34,9 @@ def _table(text):
     return lines[0], lines[1], lines[2:]
 
 
-def test_free_joint_defaults_to_q0s_value_and_rows_are_checked(panda_pose):
+def test_free_joint_defaults_to_q0s_value_and_rows_are_checked(kinchain_main, panda_pose):
     panda, q, T = panda_pose
-    out = kinchain("ik", "panda", *pose_args(T), "--all", "--q0", *map(repr, np.rad2deg(q).tolist()))
+    out = kinchain_main("ik", "panda", *pose_args(T), "--all", "--q0", *map(repr, np.rad2deg(q).tolist()))
     assert out.returncode == 0, out.stderr
     header, columns, rows = _table(out.stdout)
     assert "q7 = 45 deg held" in header and "within the joint limits" in header
@@ -75,9 +65,9 @@ def test_free_joint_defaults_to_q0s_value_and_rows_are_checked(panda_pose):
     assert found                                       # the generating configuration is among them
 
 
-def test_free_value_and_joint_given(panda_pose):
+def test_free_value_and_joint_given(kinchain_main, panda_pose):
     panda, q, T = panda_pose
-    out = kinchain("ik", "panda", *pose_args(T), "--all", "--free", "30", "--free-joint", "q7", "--json")
+    out = kinchain_main("ik", "panda", *pose_args(T), "--all", "--free", "30", "--free-joint", "q7", "--json")
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     assert doc["free_joint"] == "q7" and doc["free"] == pytest.approx(30.0)
@@ -88,17 +78,17 @@ def test_free_value_and_joint_given(panda_pose):
         assert s["q"][6] == pytest.approx(30.0)
         np.testing.assert_allclose(panda.fk(qr), T, atol=1e-9)
         assert s["within_limits"] == (not s["outside_limits"]) == bool(panda.within_limits(qr))
-    numbered = kinchain("ik", "panda", *pose_args(T), "--all", "--free", "30", "--free-joint", "7", "--json")
+    numbered = kinchain_main("ik", "panda", *pose_args(T), "--all", "--free", "30", "--free-joint", "7", "--json")
     assert json.loads(numbered.stdout) == doc
 
 
-def test_without_q0_the_middle_of_the_limits_is_held(panda_pose):
+def test_without_q0_the_middle_of_the_limits_is_held(kinchain_main, panda_pose):
     panda, q, _ = panda_pose
     mid = panda.qlim[6].mean()
     T = panda.fk(np.r_[q[:6], mid])
-    out = kinchain("ik", "panda", *pose_args(T), "--all")
+    out = kinchain_main("ik", "panda", *pose_args(T), "--all")
     assert out.returncode == 0 and f"q7 = {np.rad2deg(mid):.6g} deg held" in out.stdout.splitlines()[0]
-    away = kinchain("ik", "panda", *pose_args(panda_pose[2]), "--all")   # q7 = 45 deg generated it, 0 is held
+    away = kinchain_main("ik", "panda", *pose_args(panda_pose[2]), "--all")   # q7 = 45 deg generated it, 0 is held
     assert away.returncode == 1 and "0 closed-form solution(s)" in away.stdout and "--free" in away.stdout
 
 
@@ -107,6 +97,6 @@ def test_without_q0_the_middle_of_the_limits_is_held(panda_pose):
     (["ik", "panda", "--xyz", "0.4", "0.1", "0.5", "--all", "--free-joint", "q9"], "--free-joint must be a joint"),
     (["ik", "panda", "--xyz", "0.4", "0.1", "0.5", "--all", "--free-joint", "3"], "no closed form with q3"),
 ])
-def test_errors_are_one_line(argv, message):
-    out = kinchain(*argv)
+def test_errors_are_one_line(kinchain_main, argv, message):
+    out = kinchain_main(*argv)
     assert out.returncode == 1 and message in out.stderr and out.stderr.count("\n") == 1

@@ -1,4 +1,8 @@
-"""The command line in the shell's words, through the real `kinchain` command (issue 17 items 5 and 6)."""
+"""The command line in the shell's words (issue 17 items 5 and 6).
+
+What only a process shows goes through the real `kinchain` command (`kinchain_cmd`): --help, the exit status on a
+closed pipe, the browser the environment names; the rest through ``main`` in this process (`kinchain_main`).
+"""
 
 from __future__ import annotations
 
@@ -58,9 +62,9 @@ def test_open_says_when_no_browser_could_be_opened(kinchain_cmd, tmp_path):
                                        f"{(tmp_path / 'p.html').as_uri()} yourself"]
 
 
-def test_workspace_prints_what_it_wrote(kinchain_cmd, tmp_path):
+def test_workspace_prints_what_it_wrote(kinchain_main, tmp_path):
     out = tmp_path / "map.npz"
-    res = kinchain_cmd("workspace", "planar2", "--samples", "2000", "--voxel", "0.5", "--workers", "1",
+    res = kinchain_main("workspace", "planar2", "--samples", "2000", "--voxel", "0.5", "--workers", "1",
                        "-o", out)
     assert res.returncode == 0, res.stderr
     lines = res.stdout.splitlines()
@@ -69,37 +73,37 @@ def test_workspace_prints_what_it_wrote(kinchain_cmd, tmp_path):
     assert workspace.WorkspaceMap.load(out).samples == 2000
 
 
-def test_ik_suggests_position_only_for_an_arm_with_fewer_than_six_joints(kinchain_cmd):
+def test_ik_suggests_position_only_for_an_arm_with_fewer_than_six_joints(kinchain_main):
     # a point the lecture arm reaches (its FK at a random configuration), with an orientation it cannot have
     from kinchain import models
     arm = models.lecture_arm()
     p = arm.fk(arm.random_q(rng=2))[:3, 3]
-    res = kinchain_cmd("ik", "lecture_arm", "--xyz", *p, "--rpy", "0", "0", "0")
+    res = kinchain_main("ik", "lecture_arm", "--xyz", *p, "--rpy", "0", "0", "0")
     assert res.returncode == 1 and "NOT solved" in res.stdout
     said = [line for line in res.stderr.splitlines() if not line.startswith("kinchain: compiling")]
     assert said == ["kinchain ik: hint: lecture_arm has 4 joints, too few for an arbitrary "
                     "orientation; the position alone is reachable: add --position-only"]
-    ok = kinchain_cmd("ik", "lecture_arm", "--xyz", *p, "--position-only")
+    ok = kinchain_main("ik", "lecture_arm", "--xyz", *p, "--position-only")
     assert ok.returncode == 0 and "hint" not in ok.stderr
-    six = kinchain_cmd("ik", "puma560", "--xyz", "5", "0", "0")      # out of reach: no hint for 6 joints
+    six = kinchain_main("ik", "puma560", "--xyz", "5", "0", "0")      # out of reach: no hint for 6 joints
     assert six.returncode == 1 and "hint" not in six.stderr
 
 
 @pytest.mark.parametrize("word", ["planar", "planar3"])
-def test_planar_words(kinchain_cmd, word):
-    res = kinchain_cmd("show", word, "--json")
+def test_planar_words(kinchain_main, word):
+    res = kinchain_main("show", word, "--json")
     import json
     assert res.returncode == 0 and json.loads(res.stdout)["n"] == (2 if word == "planar" else 3)
 
 
-def test_traj_bspline_through_via_points(kinchain_cmd):
+def test_traj_bspline_through_via_points(kinchain_main):
     """`--kind bspline` (the README's B-splines): through --from, each --via, --to; the same as traj.bspline."""
     import json
 
     import numpy as np
 
     from kinchain import models, traj
-    res = kinchain_cmd("traj", "puma560", "--from", "home", "--via", "10", "20", "-30", "0", "40", "0",
+    res = kinchain_main("traj", "puma560", "--from", "home", "--via", "10", "20", "-30", "0", "40", "0",
                        "--via", "-20", "40", "-10", "30", "0", "60", "--to", "0", "0", "0", "0", "0", "90",
                        "--kind", "bspline", "--steps", "31", "--duration", "3", "--deg", "--json")
     assert res.returncode == 0, res.stderr
@@ -112,9 +116,9 @@ def test_traj_bspline_through_via_points(kinchain_cmd):
     ref = traj.bspline(np.deg2rad(points), 31, duration=3.0)
     np.testing.assert_allclose(np.deg2rad(q), ref.q, atol=1e-12)
     assert models.puma560().within_limits(ref.q).all()
-    bad = kinchain_cmd("traj", "--from", "0", "--via", "1", "--to", "2")
+    bad = kinchain_main("traj", "--from", "0", "--via", "1", "--to", "2")
     assert bad.returncode == 1
     assert bad.stderr.splitlines() == ["kinchain traj: error: `--via` applies to --time-optimal and --kind bspline "
                                        "only."]
-    bad = kinchain_cmd("traj", "--from", "0", "0", "--via", "1", "--to", "2", "2", "--kind", "bspline")
+    bad = kinchain_main("traj", "--from", "0", "0", "--via", "1", "--to", "2", "2", "--kind", "bspline")
     assert bad.stderr.splitlines() == ["kinchain traj: error: every `--via` must have 2 values like `--from`."]

@@ -1,6 +1,7 @@
 """kinchain.view in a real headless browser: Debian's chromium driven by PyPI playwright.
 
-One browser for the module (software WebGL through SwiftShader). Every page is
+One browser (software WebGL through SwiftShader) for this module and the other browser tests run
+after it (tests/conftest.py's `browser`). Every page is
 saved into an empty folder and opened from file://; every request is routed and
 any request other than the page itself fails the test. Where no browser is
 found the module skips with one reason (`.ci/browser-setup` installs it).
@@ -24,20 +25,8 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no Chromium found (Debian package `chromium`; run .ci/browser-setup)", allow_module_level=True)
 
-ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
-        "--disable-component-update", "--no-first-run", "--disable-sync", "--disable-gpu-sandbox"]
 URDFS = ["double_pendulum.urdf", "kuka_iiwa.urdf", "panda.urdf:panda_hand_tcp", "panda.urdf:panda_rightfinger",
          "ur10_robot.urdf:tool0", "ur5_robot.urdf:tool0", "view_primitives.urdf"]
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        context = b.new_context(viewport={"width": 1000, "height": 640})
-        yield context
-        context.close()
-        b.close()
 
 
 class Opened:

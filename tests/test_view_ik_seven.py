@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("playwright.sync_api", reason="needs playwright: pip install -e '.[test]'")
-from test_view_browser import browser, opened  # noqa: E402,F401  (the shared browser fixtures)
+from test_view_browser import opened  # noqa: E402,F401  (its page fixture; the browser is conftest's)
 
 from kinchain import models, se3, so3  # noqa: E402
 

@@ -17,7 +17,6 @@ pytest.importorskip("trimesh")
 import test_view_browser as _vb  # noqa: E402  (skips there skip here)
 
 Opened = _vb.Opened
-browser = _vb.browser    # the same module-scoped Chromium fixture
 
 
 @pytest.fixture(scope="module")
@@ -42,12 +41,20 @@ def scene(panda, data_dir):
     return s
 
 
+@pytest.fixture(scope="module")
+def page(browser, tmp_path_factory, panda, scene):
+    """One page of the scene (no trajectory) for the tests that only query it, move the sliders or toggle layers
+    (each leaves the layers as it found them); opening a page is the costly part (bundle, SwiftShader)."""
+    opened = Opened(browser, tmp_path_factory.mktemp("scene-page"), panda, scene=scene)
+    yield opened
+    opened.close()        # no page errors, no request beyond the page itself, over all the tests that used it
+
+
 def _q(panda, count, seed):
     return panda.random_q(count, rng=seed)
 
 
-def test_page_checks_what_the_scene_checks(browser, tmp_path, panda, scene):
-    page = Opened(browser, tmp_path / "p", panda, scene=scene)
+def test_page_checks_what_the_scene_checks(page, panda, scene):
     info = page.js("window.kinchain.sceneInfo")
     assert info["obstacles"] == list(scene.names) and info["links"] == list(scene.links)
     Q = _q(panda, 600, 1)
@@ -59,14 +66,14 @@ def test_page_checks_what_the_scene_checks(browser, tmp_path, panda, scene):
     np.testing.assert_array_equal(got[clear], want[clear])
     np.testing.assert_array_equal(got, margin <= 0)           # the verdict is the margin's sign
     assert min(want.sum(), (~want).sum()) >= 20, want.mean()  # both verdicts are exercised
-    # each obstacle kind is hit somewhere
-    hit = {b for q in Q[want][:200] for _, b in page.js("q => window.kinchain.collidingPairs(q)", q.tolist())}
+    # each obstacle kind is hit somewhere (the pairs of 200 colliding configurations, in one call to the page)
+    pairs = page.js("Qs => Qs.map(q => window.kinchain.collidingPairs(q))", Q[want][:200].tolist())
+    hit = {b for found in pairs for _, b in found}
     assert set(scene.names) <= hit | set(scene.links), hit
-    page.close()
+    assert page.errors == []
 
 
-def test_links_in_collision_turn_red_as_the_sliders_move(browser, tmp_path, panda, scene):
-    page = Opened(browser, tmp_path / "p", panda, scene=scene)
+def test_links_in_collision_turn_red_as_the_sliders_move(page, panda, scene):
     Q = _q(panda, 60, 2)
     states = scene.in_collision(Q)
     for q in (Q[np.flatnonzero(states)[:3]].tolist() + Q[np.flatnonzero(~states)[:2]].tolist()):
@@ -84,40 +91,42 @@ def test_links_in_collision_turn_red_as_the_sliders_move(browser, tmp_path, pand
     slider.fill(str(float(np.rad2deg(panda.qlim[1, 1]))))
     q = np.array(page.js("window.kinchain.getQ()"))
     assert page.js("window.kinchain.inCollision()") == bool(scene.in_collision(q))
-    page.close()
+    assert page.errors == []
 
 
-def test_toggles_show_the_layers(browser, tmp_path, panda, scene):
-    page = Opened(browser, tmp_path / "p", panda, scene=scene)
-    assert page.js("window.kinchain.sceneLayers()") == {"obstacles": True, "collision": False, "spheres": False}
-    for box in ("#kc-show-collision", "#kc-show-spheres", "#kc-show-obstacles"):
+def test_toggles_show_the_layers(page, panda, tmp_path):
+    initial = {"obstacles": True, "collision": False, "spheres": False}
+    assert page.js("window.kinchain.sceneLayers()") == initial
+    boxes = ("#kc-show-collision", "#kc-show-spheres", "#kc-show-obstacles")
+    for box in boxes:
         page.page.click(box)
     assert page.js("window.kinchain.sceneLayers()") == {"obstacles": False, "collision": True, "spheres": True}
     assert page.js("window.kinchain.sceneInfo.collisionShapes") == len(panda.collisions)
     page.page.screenshot(path=str(tmp_path / "layers.png"))
-    page.close()
+    for box in boxes:                    # and back: the checkboxes switch both ways
+        page.page.click(box)
+    assert page.js("window.kinchain.sceneLayers()") == initial
+    assert page.errors == []
 
 
 def test_a_planned_trajectory_plays_in_its_scene(browser, tmp_path, panda, scene):
+    """A move from a free configuration through a colliding one to another free one: the frames in collision
+    are the ones the scene finds, and playing it ends free at its last row."""
     free = _q(panda, 200, 3)
     free = free[~scene.in_collision(free)]
-    move = traj.quintic(free[0], free[1], 25)
-    page = Opened(browser, tmp_path / "p", panda, scene=scene, trajectory=move)
-    last = page.page.evaluate("window.kinchain.play()")
-    assert last == 24
-    np.testing.assert_allclose(page.js("window.kinchain.getQ()"), move.q[-1], atol=1e-12)
-    assert page.js("window.kinchain.inCollision()") == bool(scene.in_collision(move.q[-1]))
-    assert page.page.inner_text("#kc-collide-status").startswith("free")
-    assert page.js("window.kinchain.trajectoryCollisions()") == np.flatnonzero(scene.in_collision(move.q)).tolist()
-    page.close()
-    # a move through a collision: the frames in collision are the ones the scene finds
     hit = _q(panda, 200, 4)
     hit = hit[scene.in_collision(hit)]
     through = traj.via_points([free[0], hit[0], free[1]], durations=1.0, t=31)
     page = Opened(browser, tmp_path / "q", panda, scene=scene, trajectory=through)
     frames = page.js("window.kinchain.trajectoryCollisions()")
-    assert frames and frames == np.flatnonzero(scene.in_collision(through.q)).tolist()
+    want = np.flatnonzero(scene.in_collision(through.q)).tolist()
+    assert frames and frames == want and len(want) < 31          # frames of both kinds
     assert f"{len(frames)} of 31 frames in collision" in page.page.inner_text("#kc-scene-info")
+    last = page.page.evaluate("window.kinchain.play()")
+    assert last == 30
+    np.testing.assert_allclose(page.js("window.kinchain.getQ()"), through.q[-1], atol=1e-12)
+    assert page.js("window.kinchain.inCollision()") is False and not scene.in_collision(through.q[-1])
+    assert page.page.inner_text("#kc-collide-status").startswith("free")
     page.close()
 
 

@@ -37,6 +37,16 @@ def test_help_texts_carry_no_restructuredtext(kinchain_cmd):
     assert not RST.search(kinchain_cmd("compile", "--help").stdout)
 
 
+def test_in_process_runner_matches_the_real_command(kinchain_cmd, kinchain_main):
+    """`kinchain_main` (``main`` in this process, what most CLI tests use) prints and exits as the real command."""
+    for argv in (["fk", "puma560", "0", "0", "0", "0", "0", "400", "--deg"],    # stdout and a warning line
+                 ["fk", "puma560", "--bogus"],                                  # argparse's usage error: 2
+                 ["fk", "pumaa", "0"]):                                         # kinchain's own error: 1
+        real, here = kinchain_cmd(*argv), kinchain_main(*argv)
+        assert real.stdout or real.stderr
+        assert (here.returncode, here.stdout, here.stderr) == (real.returncode, real.stdout, real.stderr), argv
+
+
 def test_robots_into_head_exits_quietly():
     """`kinchain robots | head -1`: no `error: [Errno 32] Broken pipe`; status 141 (128 + SIGPIPE) like `yes`."""
     cmd = f"'{sys.executable}' -m kinchain robots | head -1; echo \"status ${{PIPESTATUS[0]}}\""

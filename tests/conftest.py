@@ -143,27 +143,18 @@ def kinchain_main():
     return run
 
 
-# -- one headless Chromium for the browser tests (tests/test_view_browser.py and the view tests importing it) --
+# -- the headless Chromium of the browser tests (tests/test_view_browser.py and the view tests importing it) --
 CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
                  "--disable-component-update", "--no-first-run", "--disable-sync", "--disable-gpu-sandbox"]
-_BROWSER: dict = {}      # "pw", "browser", "context" while a browser is open
-
-
-def _close_browser():
-    if _BROWSER:
-        _BROWSER["context"].close()
-        _BROWSER["browser"].close()
-        _BROWSER["pw"].stop()
-        _BROWSER.clear()
 
 
 @pytest.fixture(scope="module")
 def browser():
-    """A browser context (1000 x 640) of Debian's chromium through playwright, shared by the browser test modules.
+    """A browser context (1000 x 640) of Debian's chromium through playwright, one per test module.
 
-    Launching Chromium costs seconds, so it stays open from one module to the next while the next test needs it,
-    and is closed as soon as one does not (`pytest_runtest_teardown` below): playwright's sync API keeps an
-    asyncio loop running, under which no later test could call ``asyncio.run`` (dask's does).
+    Per module, not per session: playwright's sync API keeps an asyncio loop running, under which no later
+    test could call ``asyncio.run`` (dask's does). One browser kept across the three browser modules was
+    tried and saved no measurable CPU: the pages cost, not the launch.
     """
     import shutil
 
@@ -171,20 +162,9 @@ def browser():
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
         pytest.skip("no Chromium found (Debian package `chromium`; run .ci/browser-setup)")
-    if not _BROWSER:
-        pw = sync_api.sync_playwright().start()
+    with sync_api.sync_playwright() as pw:
         b = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
-        _BROWSER.update(pw=pw, browser=b, context=b.new_context(viewport={"width": 1000, "height": 640}))
-    return _BROWSER["context"]
-
-
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_teardown(item, nextitem):
-    yield     # after the fixtures this test's module no longer needs (its pages) are torn down
-    same_module = nextitem is not None and getattr(nextitem, "module", None) is getattr(item, "module", False)
-    if _BROWSER and not same_module and "browser" not in getattr(nextitem, "fixturenames", ()):
-        _close_browser()
-
-
-def pytest_sessionfinish(session):
-    _close_browser()
+        context = b.new_context(viewport={"width": 1000, "height": 640})
+        yield context
+        context.close()
+        b.close()

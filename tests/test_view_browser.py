@@ -1,7 +1,6 @@
 """kinchain.view in a real headless browser: Debian's chromium driven by PyPI playwright.
 
-One browser (software WebGL through SwiftShader) for this module and the other browser tests run
-after it (tests/conftest.py's `browser`). Every page is
+One browser per module (software WebGL through SwiftShader; tests/conftest.py's `browser`). Every page is
 saved into an empty folder and opened from file://; every request is routed and
 any request other than the page itself fails the test. Where no browser is
 found the module skips with one reason (`.ci/browser-setup` installs it).

@@ -19,6 +19,7 @@ __all__ = [
     "check_finite",
     "check_positive",
     "to_radians",
+    "writable",
 ]
 
 
@@ -88,3 +89,21 @@ def to_radians(angle: np.ndarray, degrees: bool) -> np.ndarray:
     if not isinstance(degrees, (bool, np.bool_)):
         raise TypeError(f"`degrees` must be True or False; got {type(degrees).__name__}.")
     return np.deg2rad(angle) if degrees else np.array(angle, dtype=np.float64, copy=True)
+
+
+def writable(arr: np.ndarray) -> np.ndarray:
+    """`arr` itself when writeable, else a copy: the kernels' one compiled signature takes writeable arrays.
+
+    The robot's frozen arrays (qlim, vlim, configs, ...) and ``np.broadcast_to`` views are read-only; Numba
+    compiles a second machine-code variant of a kernel for a read-only argument (seconds, on a first call),
+    so array boundaries into the kernels normalise with this once.
+
+    Examples
+    --------
+    >>> a = np.zeros(3); a.setflags(write=False)
+    >>> writable(a).flags.writeable, writable(a) is a
+    (True, False)
+    >>> b = np.zeros(3); writable(b) is b
+    True
+    """
+    return arr if arr.flags.writeable else arr.copy()

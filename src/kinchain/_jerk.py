@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._checks import writable
+
 __all__ = ["scurve_rest", "rest_profiles", "ruckig_profiles", "profile_eval", "integrate_phases", "rest_move",
            "rest_batch"]
 
@@ -192,8 +194,8 @@ def rest_batch(Q0, Q1, v, a, j, K=None):
 
     shape = Q0.shape[:-1]
     n = Q0.shape[-1]
-    A = np.ascontiguousarray(Q0.reshape(-1, n))
-    B = np.ascontiguousarray(Q1.reshape(-1, n))
+    A = writable(np.ascontiguousarray(Q0.reshape(-1, n)))     # frozen inputs: one kernel signature
+    B = writable(np.ascontiguousarray(Q1.reshape(-1, n)))
     rows = A.shape[0]
     T, jerk, total = np.empty((rows, n, 8)), np.empty((rows, n, 7)), np.empty(rows)
     run_split(lambda lo, hi: K.scurve_batch(A, B, v, a, j, T, jerk, total, lo, hi), rows, 5000)

@@ -172,8 +172,8 @@ def polygon_path(P: np.ndarray, blend: float, smooth: bool = False) -> tuple[Pat
 # -- limits --------------------------------------------------------------------------------------------
 
 def _limit(value, name: str, n: int, default) -> np.ndarray:
-    if value is None:
-        return np.asarray(default, dtype=np.float64) if default is not None else np.full(n, np.inf)
+    if value is None:        # robot.vlim is frozen; the kernels take writeable arrays (one signature)
+        return np.array(default, dtype=np.float64) if default is not None else np.full(n, np.inf)
     arr = as_float_array(value, name)
     if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
         raise ValueError(f"`{name}` must be a number or have shape ({n},) like the path's joints; got {arr.shape}.")

@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._checks import as_batch, as_float_array, check_choice, check_finite, check_positive
+from ._checks import as_batch, as_float_array, check_choice, check_finite, check_positive, writable
 from ._traj_kernels import (_CUBIC, _CUBIC_POW, _QUINTIC, _QUINTIC_POW, _MARGIN, _check_degree, _endpoints,
                             _hermite_eval, _like, _lspb_eval, _lspb_fixed, _lspb_min_time, _poly_eval, _pose,
                             _rotvec, _scaling_eval, _steps_or_times, _time_grid, _via_eval, _via_layout)
@@ -1011,7 +1011,7 @@ def _jerk_limits(n, vmax, amax, jmax):
         lo, hi = arr.min(), arr.max()
         if not (lo > 0 and hi < np.inf):       # NaN fails both
             raise ValueError(f"`{name}` must be finite and > 0; got {np.atleast_1d(arr).tolist()}.")
-        out.append(np.ascontiguousarray(arr))
+        out.append(writable(np.ascontiguousarray(arr)))   # robot.vlim etc. are frozen: one kernel signature
     return out
 
 
@@ -1047,10 +1047,11 @@ def _rest_fast(q0, q1, vmax, amax, jmax) -> Trajectory | None:
     if K is None:
         return None
     n = q0.shape[0]
+    q0, q1 = writable(q0), writable(q1)        # e.g. robot.configs values
     lim = []
     for x in (vmax, amax, jmax):
         if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == q0.shape:
-            lim.append(x)
+            lim.append(writable(x))            # robot.vlim etc. are frozen: one kernel signature
         elif type(x) in _NUM:
             lim.append(np.full(n, float(x)))
         else:

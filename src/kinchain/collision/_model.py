@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from .. import se3
+from .._checks import writable
 from . import _fit
 
 __all__ = ["kernel_model"]
@@ -110,7 +111,9 @@ def kernel_model(scene, tables: bool = True) -> tuple:
                    pairs, np.ascontiguousarray(np.concatenate(lomask_cols, axis=1)) if lomask_cols
                    else np.zeros((L, 0), dtype=np.uint8),
                    ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
-    return model + (_world_boxes(model[8]), _plain_joints(cpl))
+    # the chain's arrays (base, coupling, qoffset) and cached tables are frozen: copy those so that every kernel
+    # has one compiled signature (writeable arrays), whichever arrays the other callers pass
+    return tuple(writable(a) for a in model + (_world_boxes(model[8]), _plain_joints(cpl)))
 
 
 def _world_boxes(obs: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .. import se3
-from .._checks import as_batch
+from .._checks import as_batch, writable
 from ..robot.collision_geometry import Collision
 from . import _fit
 from ._model import _Obstacle, _pose, _positive, _row, _spherized_urdf, kernel_model
@@ -413,7 +413,7 @@ class Scene:
         out = object.__new__(type(self))
         out.__dict__.update(self.__dict__)
         out._robot, out._obstacles = robot, dict(self._obstacles)
-        out._model = (np.ascontiguousarray(robot.chain.base[:3].reshape(12)),) + model[1:]
+        out._model = (np.array(robot.chain.base[:3].reshape(12)),) + model[1:]     # a writeable copy
         out._exact_model = None if self._exact_model is None else self._exact_model.for_scene(out)
         return out
 
@@ -438,7 +438,7 @@ class Scene:
             raise ValueError(f"`{name}` must have shape (..., {n}); got {Q.shape}.")
         if not np.all(np.isfinite(Q)):
             raise ValueError(f"`{name}` must be finite (no NaN or inf).")
-        return np.ascontiguousarray(Q.reshape(-1, n), dtype=float), Q.shape[:-1]
+        return writable(np.ascontiguousarray(Q.reshape(-1, n), dtype=float)), Q.shape[:-1]   # frozen: one signature
 
     def in_collision(self, q, *, exact: bool = False) -> np.ndarray:
         """True where configuration(s) q (..., n) collide: sphere model (conservative) or exact geometry.
@@ -493,8 +493,11 @@ class Scene:
         B, _ = self._q(q1, "q1")
         n = self._robot.n
         shape = np.broadcast_shapes(np.shape(q0)[:-1], np.shape(q1)[:-1])
-        A = np.ascontiguousarray(np.broadcast_to(A.reshape(np.shape(q0)[:-1] + (n,)), shape + (n,)).reshape(-1, n))
-        B = np.ascontiguousarray(np.broadcast_to(B.reshape(np.shape(q1)[:-1] + (n,)), shape + (n,)).reshape(-1, n))
+        # writable: a broadcast_to view of the same shape stays read-only through ascontiguousarray
+        A = writable(np.ascontiguousarray(np.broadcast_to(A.reshape(np.shape(q0)[:-1] + (n,)), shape + (n,))
+                                          .reshape(-1, n)))
+        B = writable(np.ascontiguousarray(np.broadcast_to(B.reshape(np.shape(q1)[:-1] + (n,)), shape + (n,))
+                                          .reshape(-1, n)))
         model = self._kernel_model()
         out = np.zeros(len(A), dtype=np.bool_)
         k = _kernels.load()

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .._checks import writable
 from . import analytic as _an
 from ._families import _Plan, _plan
 from ._pick import _fill_missing, _pick_numpy
@@ -80,8 +81,8 @@ def nearest(robot, T, q0=None, *, tol_pos: float = 1e-9, tol_rot: float = 1e-9, 
     out = np.empty((Q.shape[0], n + 5))
     kernels = _an._KERNELS[0]
     if kernels is not None:
-        missing = kernels["pick"](Q, F, B, np.ascontiguousarray(S), qlim, rev, bool(joint_limits), float(tol_pos),
-                                  float(tol_rot), out)
+        Sc = writable(np.ascontiguousarray(S))          # a same-shape broadcast_to view is read-only
+        missing = kernels["pick"](Q, F, B, Sc, qlim, rev, bool(joint_limits), float(tol_pos), float(tol_rot), out)
     else:
         missing = _pick_numpy(Q, F, B, S, qlim, rev, joint_limits, tol_pos, tol_rot, out)
     if missing and plan.family == "seven":
@@ -100,13 +101,13 @@ def _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
         return None
     n, qlim = robot.n, robot.qlim
     Q, F, B = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
-    if kernels[code](_kernel_params(plan, qlim, None), T.reshape(1, 4, 4), 1e-9, Q, F, B):
+    if kernels[code](_kernel_params(plan, qlim, None), writable(T).reshape(1, 4, 4), 1e-9, Q, F, B):
         return None                   # a near miss to polish or a bad target: the general path
     rev = plan.data.get("revolute")
     if rev is None:
         rev = plan.data["revolute"] = ~plan.geo.prismatic
     out = np.empty((1, n + 5))
-    S = start.reshape(1, n) if start.flags.c_contiguous else np.ascontiguousarray(start).reshape(1, n)
+    S = writable(np.ascontiguousarray(start).reshape(1, n))   # a frozen start (robot.configs): one signature
     missing = kernels["pick"](Q, F, B, S, qlim, rev, bool(joint_limits), float(tol_pos), float(tol_rot), out)
     return out, (), int(missing)
 

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from .._checks import as_batch
+from .._checks import as_batch, writable
 from ..robot._jit import run_split
 from . import analytic as _an
 from ._pick import _pick_numpy
@@ -81,7 +81,7 @@ def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
         S = np.ascontiguousarray(start.reshape(-1, n))
     else:
         return None
-    Tf = Tf if Tf.flags.c_contiguous else np.ascontiguousarray(Tf)
+    Tf, S = writable(np.ascontiguousarray(Tf)), writable(S)     # frozen poses / starts: one kernel signature
     rev = plan.data.get("revolute")
     if rev is None:
         rev = plan.data["revolute"] = ~plan.geo.prismatic

@@ -56,7 +56,7 @@ import time
 
 import numpy as np
 
-from .._checks import as_batch, as_float_array, check_finite
+from .._checks import as_batch, as_float_array, check_finite, writable
 from ..robot import fk as _fk
 from ..robot.chain import Chain
 from ._analytic_kernels import POLISH_MAX
@@ -251,6 +251,7 @@ def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol, force=False):
             return None
         _KERNELS[0] = kernels
     G = _kernel_params(plan, qlim, revolute)
+    Tf, fv = writable(Tf), fv if fv is None else writable(fv)    # frozen poses / broadcast views: one signature
     N, n = Tf.shape[0], chain.n
     Q, F, B = np.empty((N, 8, n)), np.empty((N, 8, 3)), np.empty((N, 8, 3), dtype=np.bool_)
     code = plan.data["kernel"]
@@ -308,7 +309,7 @@ def _one_pose(plan, chain, T, free, qlim, tol):
     kernels = _KERNELS[0]
     if not code or kernels is None or type(tol) is not float or not tol > 0:
         return None
-    G = _kernel_params(sub, qlim, None)
+    G, T = _kernel_params(sub, qlim, None), writable(T)      # a frozen pose: one kernel signature
     Q, F, B = np.empty((1, 8, chain.n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
     if j is not None:
         if free is None:

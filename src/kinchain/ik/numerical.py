@@ -50,7 +50,7 @@ import weakref
 
 import numpy as np
 
-from .._checks import as_batch, as_float_array, check_choice, check_positive
+from .._checks import as_batch, as_float_array, check_choice, check_positive, writable
 from ..robot import fk as _fk
 from ..robot import jacobian as _jac
 from ..robot._jit import run_split
@@ -284,9 +284,9 @@ def _settings(robot, mask, tol_pos, tol_rot, max_iter, restarts, joint_limits, d
 def _targets(T):
     """T as (N, 4, 4) contiguous float64 plus its batch shape (rigidity checked later)."""
     if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4):
-        return np.ascontiguousarray(T).reshape(1, 4, 4), ()
+        return writable(np.ascontiguousarray(T).reshape(1, 4, 4)), ()   # frozen (trajectory poses): one signature
     T = as_batch(T, "T", (4, 4))
-    return np.ascontiguousarray(T.reshape(-1, 4, 4)), T.shape[:-2]
+    return writable(np.ascontiguousarray(T.reshape(-1, 4, 4))), T.shape[:-2]
 
 
 def _start(robot, q0, s, batch):
@@ -301,7 +301,7 @@ def _start(robot, q0, s, batch):
     except ValueError:
         raise ValueError(f"`q0` must have shape (n,) or broadcast to {batch + (robot.n,)}; "
                          f"got {q0.shape}.") from None
-    return np.ascontiguousarray(Q0.reshape(-1, robot.n))
+    return writable(np.ascontiguousarray(Q0.reshape(-1, robot.n)))   # a same-shape broadcast_to view is read-only
 
 
 def ik(robot, T, q0=None, *, method="auto", mask=None, tol_pos=1e-9, tol_rot=1e-9, max_iter=60,
@@ -406,7 +406,7 @@ def _lean(robot, T, q0, mask, tol_pos, tol_rot, max_iter, restarts, rng, joint_l
         Q0 = q0.reshape(1, n)
     else:
         Q0 = _start(robot, q0, s, ())
-    Tf = T.reshape(1, 4, 4) if T.flags.c_contiguous else np.ascontiguousarray(T).reshape(1, 4, 4)
+    Tf = T.reshape(1, 4, 4) if T.flags.c_contiguous and T.flags.writeable else np.array(T).reshape(1, 4, 4)
     Out = np.empty((1, n + 5))
     bad = K.ik_batch(P, s["S"], Tf, Q0, _seed_base(rng), 0, Out)
     if bad != -1:

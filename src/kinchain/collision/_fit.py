@@ -11,10 +11,13 @@ Every such set is split into convex *pieces* given by their vertices (a triangle
 subdivision, a cell of a box, a wedge of a circumscribed prism around a cylinder); a convex piece lies
 in a ball exactly when all its vertices do. The fit assigns each piece to one sphere and sets that
 sphere's radius to the largest distance from its centre to a vertex of its pieces (rounded up), so
-every piece is inside some sphere by construction, whatever the centres are. Centres come from a
-k-means of the pieces followed by a minimum-enclosing-ball refinement; the number of spheres per link
-grows until the largest protrusion (how far the spheres reach beyond the geometry) is below a fraction
-of the link's size.
+every piece is inside some sphere by construction, whatever the centres are (the last step,
+`_polish`, moves pieces only to spheres that contain them and then recomputes every radius the same
+way). Centres come from candidate sphere sets (slabs along the link's main axis, farthest-point
+seeds) refined by a minimax k-means of the pieces (each piece to the centre whose farthest vertex is
+nearest, each centre to its pieces' enclosing ball), searched on a random subset of the pieces; the
+candidate whose union has the least volume (plus a small cost per sphere) is then fitted to every
+piece.
 
 Fits are cached on disk (``cache_dir()``), keyed by a hash of the fit's version, its settings and the
 link's geometry (poses, sizes and the bytes of every mesh file).
@@ -31,10 +34,15 @@ import numpy as np
 
 __all__ = ["cache_dir", "load_mesh", "link_pieces", "fit_link", "sphere_report", "robot_spheres"]
 
-FIT_VERSION = "kinchain-spheres-4"
+FIT_VERSION = "kinchain-spheres-5"
 H_DIV = 20            # pieces: at most a 20th of the link's extent long (a piece must fit in one sphere)
 PENALTY = 0.02        # score = union volume * (1 + PENALTY * spheres): more spheres cost check time
 SLABS = ((1, (2, 3, 4, 5, 6, 8, 10)), (2, (2, 3, 4)))   # slabs along the main axis, times 1 or 2 across
+POLISH = 3            # rounds of `_polish`
+SEEDED = (4, 6, 8, 10)   # farthest-point seeded candidates (sphere counts)
+POLISHED = 3          # candidates polished (the best by their unpolished score)
+CENTRE_ITERS = 8      # Badoiu-Clarkson steps of the candidates' centres
+SEARCH = 1200         # pieces the candidates are searched on (the chosen one is then fitted to all)
 
 
 def cache_dir() -> str:
@@ -192,12 +200,78 @@ def _cover(pieces, centres, p2=None):
     computed from the differences themselves, so they contain every vertex of every assigned piece.
     """
     p2 = (pieces ** 2).sum(-1) if p2 is None else p2
-    far2 = (p2[:, :, None] - 2.0 * pieces @ centres.T + (centres ** 2).sum(-1)[None, None, :]).max(1)
+    far2 = _far2(pieces, p2, centres)
     own = far2.argmin(1)
-    exact = np.sqrt(((pieces - centres[own][:, None, :]) ** 2).sum(-1)).max(-1)
+    return own, _radii(pieces, own, centres)
+
+
+def _radii(P, own, centres):
+    """Per centre the largest distance to a vertex of its pieces (0 for a centre without pieces), computed
+    from the differences themselves (no cancellation): every vertex of a piece is inside its sphere."""
+    D = P - centres[own][:, None, :]
+    exact = np.sqrt(_vmax(np.einsum("nvk,nvk->nv", D, D)))
     radii = np.zeros(len(centres))
-    np.maximum.at(radii, own, exact)
-    return own, radii
+    order = np.argsort(own, kind="stable")
+    o = own[order]
+    starts = np.flatnonzero(np.r_[True, o[1:] != o[:-1]])
+    radii[o[starts]] = np.maximum.reduceat(exact[order], starts)
+    return radii
+
+
+def _enclose(P, own, centres, iters=12):
+    """Centres moved towards the minimum enclosing ball of each group's vertices (Badoiu-Clarkson steps
+    from the given centres); groups without pieces keep theirs."""
+    V = P.reshape(-1, 3)
+    lab = np.repeat(own, P.shape[1])
+    order = np.argsort(lab, kind="stable")
+    V, lab = V[order], lab[order]
+    starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
+    used = lab[starts]
+    idx = np.arange(len(V))
+    c = centres.copy()
+    for t in range(iters):
+        D = V - c[lab]
+        d2 = np.einsum("nk,nk->n", D, D)
+        top = np.maximum.reduceat(d2, starts)
+        hit = idx[d2 == top[np.searchsorted(used, lab)]]
+        first = hit[np.r_[True, lab[hit][1:] != lab[hit][:-1]]]
+        c[used] += (V[first] - c[used]) / (t + 4)
+    return c
+
+
+def _polish(P, p2, centres, own, rounds=POLISH):
+    """Shrink a cover without losing it: recentre each sphere on its pieces (kept only where the radius
+    drops), then give every piece to the sphere that contains it most deeply (its own contains it, so no
+    radius grows); repeat. Returns (centres, radii)."""
+    radii = _radii(P, own, centres)
+    for _ in range(rounds):
+        c2 = _enclose(P, own, centres)
+        r2 = _radii(P, own, c2)
+        better = r2 < radii
+        centres = np.where(better[:, None], c2, centres)
+        far = np.sqrt(np.maximum(_far2(P, p2, centres), 0.0))
+        own = (far / np.maximum(radii, 1e-300)).argmin(1)
+        radii = _radii(P, own, centres)
+    return centres, radii
+
+
+def _far2(P, p2, centres):
+    """(N, k) squared distance from each centre to the farthest vertex of each piece (rounding: assignment only)."""
+    return _vmax(p2[:, :, None] - 2.0 * P @ centres.T + np.einsum("kj,kj->k", centres, centres)[None, None, :])
+
+
+def _vmax(X):
+    """X (N, v, ...) -> its maximum over axis 1 (v is small: a loop beats the reduction)."""
+    out = X[:, 0].copy()
+    for i in range(1, X.shape[1]):
+        np.maximum(out, X[:, i], out=out)
+    return out
+
+
+def _inside_any(P, S, grow=1.0):
+    """Per point of P (M, 3): inside some sphere of S (k, 4) (radius times `grow`)."""
+    d2 = np.einsum("mj,mj->m", P, P)[:, None] - 2.0 * P @ S[:, :3].T + np.einsum("kj,kj->k", S[:, :3], S[:, :3])
+    return (d2 <= (S[:, 3] * grow) ** 2).any(1)
 
 
 def _balls(pieces):
@@ -219,7 +293,7 @@ def _centres(pieces, labels, iters=16, balls=None):
     idx = np.arange(len(pc))
     for t in range(1, iters + 1):
         diff = pc - c[lab]
-        dist = np.sqrt((diff ** 2).sum(-1))
+        dist = np.sqrt(np.einsum("nk,nk->n", diff, diff))
         far = dist + pr
         top = np.maximum.reduceat(far, starts)
         hit = idx[far == top[lab]]
@@ -232,7 +306,19 @@ def _centres(pieces, labels, iters=16, balls=None):
 
 def _group_centres(pieces, cell, balls=None):
     _, lab = np.unique(cell, return_inverse=True)
-    return _centres(pieces, lab, balls=balls)
+    return _centres(pieces, lab, iters=CENTRE_ITERS, balls=balls)
+
+
+def _farthest_seeds(X, k):
+    """k rows of X spread out: the farthest from the mean, then each time the farthest from those chosen."""
+    d = np.einsum("nj,nj->n", X - X.mean(0), X - X.mean(0))
+    pick = [int(np.argmax(d))]
+    d = np.full(len(X), np.inf)
+    for _ in range(1, min(k, len(X))):
+        D = X - X[pick[-1]]
+        d = np.minimum(d, np.einsum("nj,nj->n", D, D))
+        pick.append(int(np.argmax(d)))
+    return X[pick].copy()
 
 
 def _slab_centres(pieces, axes, k1, k2, balls=None):
@@ -247,23 +333,38 @@ def _slab_centres(pieces, axes, k1, k2, balls=None):
 def fit_link(pieces, exact, samples, *, seed=0):
     """Spheres (k, 4) that cover every piece (and the exact spheres, kept as they are).
 
-    Candidates: 2 to 10 slabs along the main axis of the pieces, or 2 to 4 times 2 across it; each is
-    refined (assign, move every centre to its pieces' enclosing-ball centre, twice) and scored by the
-    union's volume (Monte Carlo) times (1 + 0.05 per sphere); the best one is kept. The radii always
-    come from `_cover`, so every candidate covers every piece.
+    Candidates: 2 to 10 slabs along the main axis of the pieces, or 2 to 4 times 2 across it, or 4 to 10
+    farthest-point seeds (`_farthest_seeds`: links bent like an L are not slabs); each is
+    refined on a random subset of SEARCH pieces (assign, move every centre to its pieces'
+    enclosing-ball centre, twice) and scored by the union's volume (Monte Carlo) times (1 + PENALTY per
+    sphere); the POLISHED best are polished (`_polish`) and scored again. The best centres are then fitted to every piece (`_cover`, `_polish`), so
+    every piece lies in the sphere it is assigned to: the radii come from its vertices.
     """
     if len(pieces) == 0:
         return exact.copy()
     if np.all(pieces[:, 3:] == pieces[:, 2:3]):     # triangles padded to 8 vertices: 3 are enough
         pieces = np.ascontiguousarray(pieces[:, :3])
-    V = pieces.reshape(-1, 3)
-    axes = np.linalg.svd(V[::7] - V.mean(0), full_matrices=False)[2]
-    balls, p2 = _balls(pieces), (pieces ** 2).sum(-1)
     rng = np.random.default_rng(seed)
+    V = pieces.reshape(-1, 3)
     lo, hi = V.min(0), V.max(0)
     pad = 0.5 * float(np.linalg.norm(hi - lo))
     probe = lo - pad + rng.random((4000, 3)) * (hi - lo + 2 * pad)
-    best = None
+    full, p2full = pieces, (pieces ** 2).sum(-1)
+    if len(pieces) > SEARCH:
+        pieces = pieces[np.sort(rng.choice(len(pieces), SEARCH, replace=False))]
+    V = pieces.reshape(-1, 3)
+    axes = np.linalg.svd(V[::3] - V.mean(0), full_matrices=False)[2]
+    balls, p2 = _balls(pieces), (pieces ** 2).sum(-1)
+
+    def spheres(centres, radii):
+        used = radii > 0
+        S = np.concatenate([centres[used], radii[used, None] * (1 + 1e-9) + 1e-12], axis=1)
+        return np.concatenate([S, exact]) if len(exact) else S
+
+    def score(S):
+        return _inside_any(probe, S).mean() * (1 + PENALTY * len(S))
+
+    cands = []
     for k2, k1s in SLABS:
         for k1 in k1s:
             centres = _slab_centres(pieces, axes, k1, k2, balls)
@@ -271,14 +372,22 @@ def fit_link(pieces, exact, samples, *, seed=0):
                 own, _r = _cover(pieces, centres, p2)
                 centres = _group_centres(pieces, own, balls)
             own, radii = _cover(pieces, centres, p2)
-            used = radii > 0
-            S = np.concatenate([centres[used], radii[used, None] * (1 + 1e-9) + 1e-12], axis=1)
-            S = np.concatenate([S, exact]) if len(exact) else S
-            vol = (((probe[:, None, :] - S[None, :, :3]) ** 2).sum(-1) <= S[None, :, 3] ** 2).any(1).mean()
-            score = vol * (1 + PENALTY * len(S))
-            if best is None or score < best[0]:
-                best = (score, S)
-    return best[1]
+            cands.append((score(spheres(centres, radii)), len(cands), centres, own))
+    for k in SEEDED:                          # farthest-point seeds: bent links (an elbow housing on a tube)
+        centres = _farthest_seeds(balls[0], k)
+        for _ in range(3):
+            own, _r = _cover(pieces, centres, p2)
+            centres = _group_centres(pieces, own, balls)
+        own, radii = _cover(pieces, centres, p2)
+        cands.append((score(spheres(centres, radii)), len(cands), centres, own))
+    best = None
+    for _s, _i, centres, own in sorted(cands, key=lambda c: c[:2])[:POLISHED]:
+        centres, radii = _polish(pieces, p2, centres, own)
+        sc = score(spheres(centres, radii))
+        if best is None or sc < best[0]:
+            best = (sc, centres[radii > 0])
+    own, _r = _cover(full, best[1], p2full)
+    return spheres(*_polish(full, p2full, best[1], own, rounds=1))
 
 
 def protrusion(S, samples, n=96):
@@ -309,8 +418,7 @@ def coverage(S, samples):
         return 1.0
     if len(S) == 0:
         return 0.0
-    d2 = ((samples[:, None, :] - S[None, :, :3]) ** 2).sum(-1)
-    return float((d2 <= (S[None, :, 3] * (1 + 1e-9)) ** 2).any(1).mean())   # samples on a sphere: rounding
+    return float(_inside_any(samples, S, 1 + 1e-9).mean())   # samples on a sphere: rounding
 
 
 def volume_excess(S, samples, n=20000):
@@ -322,7 +430,7 @@ def volume_excess(S, samples, n=20000):
     rng = np.random.default_rng(0)
     lo, hi = (S[:, :3] - S[:, 3:]).min(0), (S[:, :3] + S[:, 3:]).max(0)
     P = lo + rng.random((n, 3)) * (hi - lo)
-    inside = (((P[:, None, :] - S[None, :, :3]) ** 2).sum(-1) <= S[None, :, 3] ** 2).any(1)
+    inside = _inside_any(P, S)
     union = float(np.prod(hi - lo)) * float(inside.mean())
     try:
         geo = ConvexHull(samples).volume
@@ -338,7 +446,7 @@ def sphere_report(S, samples):
 
 
 def _link_key(collisions):
-    h = hashlib.sha256(f"{FIT_VERSION}|{H_DIV}|{PENALTY}|{SLABS}".encode())
+    h = hashlib.sha256(f"{FIT_VERSION}|{H_DIV}|{PENALTY}|{SLABS}|{SEEDED}|{POLISH}|{POLISHED}|{CENTRE_ITERS}|{SEARCH}".encode())
     for c in collisions:
         h.update(repr((c.link, c.frame, c.geometry, c.size, np.round(c.T_frame_collision, 12).tolist())).encode())
         if c.geometry == "mesh" and c.mesh_found:

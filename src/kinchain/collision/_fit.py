@@ -42,6 +42,7 @@ POLISH = 3            # rounds of `_polish`
 SEEDED = (4, 6, 8, 10)   # farthest-point seeded candidates (sphere counts)
 POLISHED = 3          # candidates polished (the best by their unpolished score)
 CENTRE_ITERS = 8      # Badoiu-Clarkson steps of the candidates' centres
+PROBE_COUNT = 4000    # Monte Carlo points for a candidate's union volume
 SEARCH = 1200         # pieces the candidates are searched on (the chosen one is then fitted to all)
 
 
@@ -337,8 +338,9 @@ def fit_link(pieces, exact, samples, *, seed=0):
     farthest-point seeds (`_farthest_seeds`: links bent like an L are not slabs); each is
     refined on a random subset of SEARCH pieces (assign, move every centre to its pieces'
     enclosing-ball centre, twice) and scored by the union's volume (Monte Carlo) times (1 + PENALTY per
-    sphere); the POLISHED best are polished (`_polish`) and scored again. The best centres are then fitted to every piece (`_cover`, `_polish`), so
-    every piece lies in the sphere it is assigned to: the radii come from its vertices.
+    sphere); the POLISHED best are polished (`_polish`) and scored again. The best centres are then
+    fitted to every piece (`_cover`, `_polish`), so every piece lies in the sphere it is assigned to:
+    the radii come from its vertices.
     """
     if len(pieces) == 0:
         return exact.copy()
@@ -348,7 +350,7 @@ def fit_link(pieces, exact, samples, *, seed=0):
     V = pieces.reshape(-1, 3)
     lo, hi = V.min(0), V.max(0)
     pad = 0.5 * float(np.linalg.norm(hi - lo))
-    probe = lo - pad + rng.random((4000, 3)) * (hi - lo + 2 * pad)
+    probe = lo - pad + rng.random((PROBE_COUNT, 3)) * (hi - lo + 2 * pad)
     full, p2full = pieces, (pieces ** 2).sum(-1)
     if len(pieces) > SEARCH:
         pieces = pieces[np.sort(rng.choice(len(pieces), SEARCH, replace=False))]
@@ -446,7 +448,8 @@ def sphere_report(S, samples):
 
 
 def _link_key(collisions):
-    h = hashlib.sha256(f"{FIT_VERSION}|{H_DIV}|{PENALTY}|{SLABS}|{SEEDED}|{POLISH}|{POLISHED}|{CENTRE_ITERS}|{SEARCH}".encode())
+    settings = (FIT_VERSION, H_DIV, PENALTY, SLABS, SEEDED, POLISH, POLISHED, CENTRE_ITERS, SEARCH, PROBE_COUNT)
+    h = hashlib.sha256(repr(settings).encode())
     for c in collisions:
         h.update(repr((c.link, c.frame, c.geometry, c.size, np.round(c.T_frame_collision, 12).tolist())).encode())
         if c.geometry == "mesh" and c.mesh_found:

@@ -29,7 +29,7 @@ __all__ = ["pair_tables"]
 
 TABLE_VERSION = "kinchain-pair-tables-3"
 MARGIN = 0.0125   # the bound's largest loss at the middle of a cell, as a fraction of the second link's size
-MAX_NODES = 129   # per joint (coarse to fine: coal only where the links come close; a call costs ~0.15 ms)
+MAX_NODES = 257   # per joint (coarse to fine: coal only where the links come close; a call costs ~0.15 ms)
 COARSE = 16       # the first lattice's cells per joint
 SOLID = 4         # cells this many nodes wide whose corners all touch are taken as touching (stored 0)
 OFTEN = 0.05      # only pairs whose spheres touch in more than this fraction of random configurations

@@ -40,23 +40,87 @@ def load() -> str:
     return "load average " + " ".join(open("/proc/loadavg").read().split()[:3])
 
 
-def build_rows(panda):
-    rows = []
+_BUILD = """
+import os, sys, time
+sys.path.insert(0, {tests!r})
+from _collision_ref import MBM, mbm_problem, mbm_robot
+from kinchain import collision
+panda = mbm_robot()
+t0, c0 = time.perf_counter(), time.process_time()
+import coal, trimesh  # noqa: the build's heavy imports, timed on their own
+t1, c1 = time.perf_counter(), time.process_time()
+scene = collision.Scene.from_mbm(panda, mbm_problem("box"), srdf=MBM / "panda.srdf")
+scene._kernel_model()
+t2, c2 = time.perf_counter(), time.process_time()
+scene = collision.Scene.from_mbm(panda, mbm_problem("box"), srdf=MBM / "panda.srdf")
+scene._kernel_model()
+t3, c3 = time.perf_counter(), time.process_time()
+print(t1 - t0, c1 - c0, t2 - t1, c2 - c1, t3 - t2, c3 - c2)
+"""
+
+
+def build_rows(panda, repeat=3):
+    """Median of `repeat` fresh processes: the build with an empty cache directory (cold) and with the
+    cache filled (warm); in each, the heavy imports (trimesh, coal) timed apart, and a second build in the
+    same process (what a session pays after its first scene)."""
+    import statistics
+    import subprocess
+
+    tests = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests")
+    code = _BUILD.format(tests=tests)
+    runs: dict = {"cold": [], "warm": []}
     with tempfile.TemporaryDirectory() as tmp:
-        old = os.environ.get("KINCHAIN_CACHE_DIR")
-        os.environ["KINCHAIN_CACHE_DIR"] = tmp
-        try:
-            for label in ("cold (empty cache)", "warm (cached)"):
-                t0 = time.perf_counter()
-                scene = collision.Scene.from_mbm(panda, mbm_problem("box"), srdf=SRDF)
-                scene._kernel_model()
-                rows.append([label, time.perf_counter() - t0, load()])
-        finally:
-            if old is None:
-                del os.environ["KINCHAIN_CACHE_DIR"]
-            else:
-                os.environ["KINCHAIN_CACHE_DIR"] = old
+        env = dict(os.environ, KINCHAIN_CACHE_DIR=tmp)
+        for label in ["cold"] + ["warm"] * repeat:
+            for _ in range(1 if label == "warm" else repeat):
+                if label == "cold":
+                    for f in os.listdir(os.path.join(tmp, "spheres")) if os.path.isdir(os.path.join(tmp, "spheres")) \
+                            else ():
+                        os.remove(os.path.join(tmp, "spheres", f))
+                out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                     check=True).stdout.split()
+                runs[label].append([float(x) for x in out])
+    rows = []
+    for label, what in (("cold (empty cache)", "cold"), ("warm (cached on disk)", "warm")):
+        med = [statistics.median(r[i] for r in runs[what]) for i in range(6)]
+        rows.append([label, f"{med[2]:.3f}", f"{med[3]:.3f}", f"{med[0]:.3f} / {med[1]:.3f}",
+                     f"{med[4]:.3f} / {med[5]:.3f}", load()])
     return rows
+
+
+def false_hit_rows(panda, scenario, count):
+    """Where the sphere tier's false collisions come from: per flagged pair, how often it is flagged in an
+    exactly free configuration (kinchain's exact tier on every flagged pair), and how often it is the only
+    flagged pair there, as % of the exactly free configurations."""
+    import collections
+
+    scene = collision.Scene.from_mbm(panda, mbm_problem(scenario), srdf=SRDF)
+    ex = scene._exact()
+    Q = panda.random_q(count, rng=np.random.default_rng(7))
+    H = scene._sphere_hits(Q)
+    rows = np.flatnonzero(H.any(1))
+    F = np.asarray(panda.fk_all(Q[rows])).reshape(len(rows), -1, 4, 4)
+    falsely, sole = collections.Counter(), collections.Counter()
+    colliding = 0
+    for i, flagged in enumerate(scene._flagged(H[rows])):
+        cache: dict = {}
+        if any(ex.pair_collides(F[i], a, b, cache) for a, b in flagged):
+            colliding += 1
+            continue
+        falsely.update(flagged)
+        if len(flagged) == 1:
+            sole[flagged[0]] += 1
+    free = count - colliding
+    tabled = {scene.self_pairs[p] for p, r in enumerate(scene._kernel_model()[11]) if r >= 0}
+    kind = {p: "table" if p in tabled else "self" if p[1] in scene.links else "obstacle" for p in falsely}
+    out = [[scenario, "all (false collisions)", "", f"{100 * (len(rows) - colliding) / free:.2f}", "", load()]]
+    for k in ("table", "self", "obstacle"):
+        flagged_k = sum(v for p, v in falsely.items() if kind[p] == k)
+        sole_k = sum(v for p, v in sole.items() if kind[p] == k)
+        out.append([scenario, f"({k} pairs)", k, f"{100 * flagged_k / free:.2f}", f"{100 * sole_k / free:.2f}", ""])
+    for p, v in falsely.most_common(8):
+        out.append([scenario, f"{p[0]} - {p[1]}", kind[p], f"{100 * v / free:.2f}", f"{100 * sole[p] / free:.2f}", ""])
+    return out
 
 
 def rate(fn, count):
@@ -114,34 +178,56 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--speed", type=int, default=200_000)
+    ap.add_argument("--allowed", type=int, default=1_000_000, help="allowed_collisions samples")
+    ap.add_argument("--diagnose", type=int, default=0, help="configurations per scene for the false-collision "
+                    "breakdown by pair (0: skip)")
+    ap.add_argument("--only", default="build,speed,safety,allowed", help="comma-separated sections to run")
     ap.add_argument("--quick", action="store_true", help="one scene for safety, 10^5 allowed samples")
     args = ap.parse_args(argv)
+    only = set(args.only.split(","))
     panda = mbm_robot()
     print(f"MBM Panda, {os.cpu_count()} cores, {load()}")
-    print_table("Building the Panda scene (meshes, sphere fit, distance tables)", ["run", "s", "load"],
-                build_rows(panda))
-    rows = []
-    for scenario in ("box", "table_pick"):
-        rows += speed_rows(panda, scenario, args.speed)
-    print_table("Collision checks per second (random configurations in the joint limits)",
-                ["scene", "method", "configs/s", "us/config", "x Pinocchio loop", "note"], rows)
-    rows = []
-    for scenario in SCENARIOS[:1] if args.quick else SCENARIOS:
-        rows.append(safety_rows(panda, scenario, args.samples))
-        rows.append(safety_rows(panda, scenario, max(args.samples // 10, 10_000), spheres=MBM / "panda_spherized.urdf",
-                                label="VAMP's 59 spheres"))
-    print_table("Sphere model vs Pinocchio + coal (false free must be 0)",
-                ["scene", "spheres", "configs", "sphere-free", "false free", "false coll. (sample)",
-                 "false coll. % of exact-free", "s", "load"], rows)
-    n = 100_000 if args.quick else 1_000_000
-    t0 = time.perf_counter()
-    ac = collision.allowed_collisions(panda, samples=n, default_q=[0, -0.785, 0, -2.356, 0, 1.571, 0.785])
-    dt = time.perf_counter() - t0
-    counts = {r: sum(1 for v in ac.pairs.values() if v == r) for r in collision.REASONS}
-    print_table("allowed_collisions (MBM Panda)", ["samples", "s", "Adjacent", "Default", "Always", "Never",
-                                                    "Never bound", "load"],
-                [[n, dt, counts["Adjacent"], counts["Default"], counts["Always"], counts["Never"],
-                  f"p < {ac.never_bound:.1g}", load()]])
+    if "build" in only:
+        print_table("Building the Panda scene (meshes, sphere fit, distance tables), median of 3 fresh processes",
+                    ["run", "build s (wall)", "build s (CPU)", "imports trimesh+coal s (wall / CPU)",
+                     "2nd build same process s (wall / CPU)", "load"], build_rows(panda))
+    if "speed" in only:
+        rows = []
+        for scenario in ("box", "table_pick"):
+            rows += speed_rows(panda, scenario, args.speed)
+        print_table("Collision checks per second (random configurations in the joint limits)",
+                    ["scene", "method", "configs/s", "us/config", "x Pinocchio loop", "note"], rows)
+    if "safety" in only:
+        rows = []
+        for scenario in SCENARIOS[:1] if args.quick else SCENARIOS:
+            rows.append(safety_rows(panda, scenario, args.samples))
+            rows.append(safety_rows(panda, scenario, max(args.samples // 10, 10_000),
+                                    spheres=MBM / "panda_spherized.urdf", label="VAMP's 59 spheres"))
+        print_table("Sphere model vs Pinocchio + coal (false free must be 0)",
+                    ["scene", "spheres", "configs", "sphere-free", "false free", "false coll. (sample)",
+                     "false coll. % of exact-free", "s", "load"], rows)
+        scene = collision.Scene(panda, srdf=SRDF)
+        print_table("Fitted spheres per link", ["link", "spheres", "coverage", "volume excess", "protrusion (cm)"],
+                    [[k, v["count"], v["coverage"], v["volume_excess"], 100 * v["protrusion"]]
+                     for k, v in scene.spheres.items()]
+                    + [["total", sum(v["count"] for v in scene.spheres.values()), "", "", ""]])
+    if args.diagnose:
+        rows = []
+        for scenario in SCENARIOS:
+            rows += false_hit_rows(panda, scenario, args.diagnose)
+        print_table(f"Where the false collisions come from ({args.diagnose} configurations per scene; % of the "
+                    "exactly free ones)", ["scene", "pair", "kind", "flagged while free %", "only flagged pair %",
+                                           "load"], rows)
+    if "allowed" in only:
+        n = 100_000 if args.quick else args.allowed
+        t0, c0 = time.perf_counter(), time.process_time()
+        ac = collision.allowed_collisions(panda, samples=n, default_q=[0, -0.785, 0, -2.356, 0, 1.571, 0.785])
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
+        counts = {r: sum(1 for v in ac.pairs.values() if v == r) for r in collision.REASONS}
+        print_table("allowed_collisions (MBM Panda)", ["samples", "s (wall)", "s (CPU)", "Adjacent", "Default",
+                                                        "Always", "Never", "Never bound", "load"],
+                    [[n, dt, dc, counts["Adjacent"], counts["Default"], counts["Always"], counts["Never"],
+                      f"p < {ac.never_bound:.1g}", load()]])
     return 0
 
 

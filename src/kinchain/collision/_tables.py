@@ -79,9 +79,44 @@ def pair_tables(scene):
 
 
 def _often(scene, pairs):
-    """Per checked pair: do its spheres touch in more than OFTEN of 2,000 random configurations?"""
+    """Per checked pair: do its spheres touch in more than OFTEN of 2,000 random configurations?
+
+    Cached on disk (keyed by the spheres, the pairs, the chain and the padding): a cached scene build
+    then needs neither the compiled kernels nor coal.
+    """
     from . import _kernels
 
+    chain = scene.robot.chain
+    h = hashlib.sha256(repr((TABLE_VERSION, OFTEN, list(pairs), scene.padding, scene.robot.qlim.tolist(),
+                             [np.round(x, 12).tolist() for x in (chain.base, chain.tool, chain.pre, chain.post,
+                                                                chain.axis, chain.qoffset)] + [list(chain.prismatic)],
+                             sorted(scene._frame.items()))).encode())
+    for k, S in sorted(scene._link_spheres().items()):
+        h.update(k.encode() + np.ascontiguousarray(S, dtype=float).tobytes())
+    path = os.path.join(_fit.cache_dir(), "often-" + h.hexdigest()[:32] + ".npy")
+    if os.path.isfile(path):
+        try:
+            got = np.load(path)
+            if got.shape == (len(pairs),):
+                return got
+        except (OSError, ValueError):
+            pass
+    often = _often_now(scene, pairs, _kernels)
+    _save(path, often)
+    return often
+
+
+def _save(path, values):
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        tmp = path + f".{os.getpid()}.tmp.npy"
+        np.save(tmp, values)
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
+def _often_now(scene, pairs, _kernels):
     model = scene._kernel_model(tables=False)
     k = _kernels.load() or _kernels
     counts = np.zeros(model[9].shape[0] + model[7].shape[0] * model[8].shape[0], dtype=np.int64)
@@ -92,11 +127,8 @@ def _often(scene, pairs):
 
 
 def _table(scene, a, b, fa, fb, joints, lim, S_b):
-    """(record, values) for the pair (a on frame fa, b on frame fb); None when coal is missing."""
-    try:
-        import coal  # noqa: F401
-    except ImportError:
-        return None
+    """(record, values) for the pair (a on frame fa, b on frame fb); None when coal is missing (and the
+    table is not cached)."""
     chain = scene.robot.chain
     L = lipschitz(chain, joints, lim, S_b)
     size = float(S_b[:, 3].max() + np.ptp(S_b[:, :3], axis=0).max() / 2)
@@ -115,15 +147,13 @@ def _table(scene, a, b, fa, fb, joints, lim, S_b):
         except (OSError, ValueError):
             values = None
     if values is None or values.size != int(np.prod(n)):
+        try:
+            import coal  # noqa: F401
+        except ImportError:
+            return None
         loss = sum(Lj * _step(g) / 2 for Lj, g in zip(L, grids))
         values = _compute(scene, a, b, joints, grids, L, loss + 2.0 * scene.padding)
-        try:
-            os.makedirs(_fit.cache_dir(), exist_ok=True)
-            tmp = path + f".{os.getpid()}.tmp.npy"
-            np.save(tmp, values)
-            os.replace(tmp, path)
-        except OSError:
-            pass
+        _save(path, values)
     head = np.zeros(12)
     if len(joints) == 2:
         head[:6] = joints[0], joints[1], grids[0][0], _step(grids[0]), n[0], L[0]

@@ -157,3 +157,21 @@ def test_lipschitz_constants_bound_the_geometry_speed(panda, scene, rng):
         measured = float(np.linalg.norm(speed, axis=-1).max() / h)
         assert measured <= L[i] * (1 + 1e-3), f"joint {j}: points move {measured:.4f}/rad, bound {L[i]:.4f}"
         assert measured > 0.5 * L[i]            # and the bound is not wildly loose
+
+
+@pytest.mark.parametrize("name,V,F", [
+    ("plate", [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]]),       # flat: 2 triangles
+    ("twice", [[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2], [0, 1, 2]]),                   # the same triangle
+    ("strip", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0, 2, 0]], [[0, 1, 2], [1, 3, 2], [2, 3, 4]]),
+])
+def test_small_flat_mesh_obstacles_are_covered(name, V, F, rng):
+    """A few coplanar triangles (a plate, a strip, a repeated triangle): fitted, and every point of them
+    inside the obstacle's spheres."""
+    from kinchain.collision._demo import ball_arm
+
+    s = collision.Scene(ball_arm())
+    V, F = np.asarray(V, dtype=float) + [0.5, -0.5, 0.0], np.asarray(F)
+    s.add_mesh(name, np.eye(4), (V, F))
+    rows = s._obstacles[name].rows
+    S = np.concatenate([rows[:, 1:4], rows[:, 13:14]], axis=1)
+    assert _inside(_on_triangles(V, F, 500, rng), S).all()

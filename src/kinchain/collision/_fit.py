@@ -355,7 +355,11 @@ def fit_link(pieces, exact, samples, *, seed=0):
     if len(pieces) > SEARCH:
         pieces = pieces[np.sort(rng.choice(len(pieces), SEARCH, replace=False))]
     V = pieces.reshape(-1, 3)
-    axes = np.linalg.svd(V[::3] - V.mean(0), full_matrices=False)[2]
+    if len(V[::3]) >= 3:
+        axes = np.linalg.svd(V[::3] - V.mean(0), full_matrices=False)[2]
+    else:                                          # a few triangles: still 3 main axes (largest spread first)
+        X = V - V.mean(0)
+        axes = np.linalg.eigh(X.T @ X)[1][:, ::-1].T
     balls, p2 = _balls(pieces), (pieces ** 2).sum(-1)
 
     def spheres(centres, radii):

@@ -137,7 +137,10 @@ def _table(scene, a, b, fa, fb, joints, lim, S_b):
     key = hashlib.sha256(repr((TABLE_VERSION, MARGIN, MAX_NODES, COARSE, SOLID, n, lim.tolist(), L, scene.padding,
                                [np.round(x, 12).tolist() for x in (chain.pre[joints], chain.post[joints],
                                                                   chain.axis[joints], chain.qoffset[joints])],
-                               [_fit._link_key(scene._cols[k]) for k in (a, b)])).encode()).hexdigest()[:32]
+                               [_fit._link_key(scene._cols[k]) for k in (a, b)],
+                               # the spheres bound L and give cheap lower bounds: tables built on other spheres
+                               [hashlib.sha256(np.ascontiguousarray(scene._link_spheres()[k], dtype=float).tobytes())
+                                .hexdigest() for k in (a, b)])).encode()).hexdigest()[:32]
     path = os.path.join(_fit.cache_dir(), "table-" + key + ".npy")
     grids = [np.linspace(lo, hi, k) for (lo, hi), k in zip(lim, n)]
     values = None

@@ -68,22 +68,26 @@ def test_mbm_paths_are_exactly_free(panda, scenario, i):
 
 
 def test_exact_bridge_tree_leaves_a_goal_the_spheres_flag(panda):
-    """The exact-geometry bridge tree (used where no straight bridge leaves a start/goal) ends sphere-free
-    and every state along it is exactly free at the audit's resolution; table_pick #32's goal is one
-    that no straight bridge leaves (found by scanning the 300 MBM problems)."""
+    """The exact-geometry bridge tree (the fallback where no straight bridge leaves a start/goal that only
+    the spheres flag) ends sphere-free and every state along it is exactly free at the audit's resolution.
+    table_pick #59's goal is one the fitted spheres flag and the exact geometry calls free (6 of the 600
+    MBM starts/goals are; with this fit each of them also has a straight bridge, so the tree is grown
+    directly here); its tree needs more than one extension."""
     from kinchain.plan import _motion
 
-    prob = next(p for p in json.loads((DATA / "table_pick.json").read_text())["problems"] if p["index"] == 32)
+    prob = next(p for p in json.loads((DATA / "table_pick.json").read_text())["problems"] if p["index"] == 59)
     scene = mbm_scene(panda, prob)
     goal, start = np.array(prob["goal"]), np.array(prob["start"])
-    assert bool(scene.in_collision(goal)) and not bool(scene.in_collision(goal, exact=True))
+    assert bool(scene.in_collision(goal)) and not bool(scene.in_collision(goal, exact=True)), \
+        "the premise (a goal only the spheres flag) no longer holds for this fit: pick another MBM goal"
     lo, hi = _motion.sample_box(panda)
     step = _motion.DEFAULT_RESOLUTION
     bridge = _motion._exact_tree(scene, goal, start, lo, hi, step / _motion.EXACT_FACTOR, np.random.default_rng(0),
                                  deadline=float("inf"))
-    assert bridge is not None
+    assert bridge is not None and len(bridge) >= 2
     np.testing.assert_array_equal(bridge[0], goal)
     assert not bool(scene.in_collision(bridge[-1]))
+    assert all(bool(scene.in_collision(b)) for b in bridge[:-1])   # it stops at the first sphere-free node
     assert exact_colliding_states(scene, bridge, step / 4) == 0
 
 

@@ -137,3 +137,14 @@ def test_ik_kernels_take_frozen_poses_and_starts(name, no_new_readonly):
     np.testing.assert_allclose(robot.fk(outs[1]), T, atol=1e-7)
     np.testing.assert_allclose(robot.fk(outs[4]), T, atol=1e-7)
     assert _signatures("kinchain.ik._lm_kernels", "solve_many")
+
+
+def test_jacobian_kernels_take_frozen_configurations(no_new_readonly):
+    robot = models.panda()
+    q = robot.configs["ready"]
+    Q = _frozen(np.stack([q, robot.configs["home"]]))
+    J = [robot.jacobian(q), robot.jacobian(q.copy()), robot.jacobian(Q), robot.jacobian(np.array(Q))]
+    np.testing.assert_array_equal(J[0], J[1])
+    np.testing.assert_array_equal(J[2], J[3])
+    np.testing.assert_array_equal(J[2][0], J[0])               # the batch's first row is the single call
+    assert _signatures("kinchain.robot._jac_kernels", "jac_one")

@@ -74,6 +74,8 @@ def jacobian(chain: Chain, q: np.ndarray, frame: str = "base", *, backend: str |
     K, P = packed(chain) if backend != "numpy" else (None, None)
     if K is None:
         return _jacobian_numpy(chain, q, tool)
+    if not q.flags.writeable:  # one compiled signature: writeable float64 (robot.configs values are frozen)
+        q = q.copy()
     if q.ndim == 1:
         return K.jac_one(P, np.ascontiguousarray(q), tool)
     flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))

@@ -90,6 +90,11 @@ def test_timing_kernels_take_frozen_limits(no_new_readonly):
     g = traj.time_optimal(np.stack([q0, q1]), robot=robot)
     h = traj.time_optimal(np.stack([q0, q1]), vmax=copies["vmax"], amax=copies["amax"])
     np.testing.assert_allclose(g.duration, h.duration)
+    assert not g.t.flags.writeable
+    np.testing.assert_allclose(g(g.t).q, g(g.t.copy()).q)        # resampled at its own (frozen) times
+    np.testing.assert_allclose(g(g.t).q, g.q, atol=1e-12)
+    jt = traj.time_optimal(np.stack([q0, q1]), robot=robot, jmax=robot.jlim)      # jerk-limited timing
+    np.testing.assert_allclose(jt(jt.t).q, jt.q, atol=1e-12)
     for kernel in ("scurve_sync", "rest_sampled", "scurve_batch"):
         assert _signatures("kinchain._topp_kernels", kernel), kernel
 

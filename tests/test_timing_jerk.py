@@ -174,7 +174,8 @@ def test_jerk_verification_kernel_matches_numpy_and_bounds_the_samples():
     K = _topp_kernels.load()
     if K is not None:
         kern = np.empty_like(numpy_r)
-        K.verify_intervals(pp.coef, pp.xb, h, law.s, law.sd, law.sdd, law.sddd, V, A, J, kern)
+        # (writeable copies of the robot's frozen limits: the kernel's one compiled signature)
+        K.verify_intervals(pp.coef, pp.xb, h, law.s, law.sd, law.sdd, law.sddd, V.copy(), A.copy(), J.copy(), kern)
         assert np.allclose(kern, numpy_r, rtol=1e-12, atol=0)
     ev = _timing.timed_eval(pp, law, 0.0, jerk=True)
     _, qd, qdd, qddd, _ = ev(np.linspace(0.0, law.duration, 50001))

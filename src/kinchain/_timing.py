@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._checks import as_float_array
+from ._checks import as_float_array, writable
 
 __all__ = ["PathPoly", "path_from", "resolve_limits", "waypoint_law", "grid_law", "timed_eval", "polygon_path"]
 
@@ -267,7 +267,7 @@ def _solve(mod, pp: PathPoly, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
     corners = _corner_s(pp) if corners is None else corners
     work = np.empty((4, s.shape[0]))
     piece = np.empty(s.shape[0] - 1, np.int64)
-    status = mod.topp2_grid(pp.coef, pp.xb, s, corners, vmax, amax, work, piece)
+    status = mod.topp2_grid(pp.coef, pp.xb, s, corners, writable(vmax), writable(amax), work, piece)
     xcap, x, speed2 = work[0], work[2], work[3, :-1]
     _cusps(s, speed2, xcap)
     if status:
@@ -353,7 +353,7 @@ def timed_eval(pp: PathPoly, law: TimeLaw, t0: float, jerk: bool, compiled: bool
         piece = np.ascontiguousarray(law.piece, dtype=np.int64)
 
         def ev_kernel(tn):
-            tt = np.ascontiguousarray(tn, dtype=np.float64)
+            tt = writable(np.ascontiguousarray(tn, dtype=np.float64))     # e.g. a trajectory's frozen t
             out = np.empty((4, tt.shape[0], pp.n))
             s = np.empty(tt.shape[0])
             K.law_samples(pp.coef, xb, *arrays, piece, tt, float(t0), out, s)
@@ -615,6 +615,7 @@ def verify_law(pp: PathPoly, law: TimeLaw, vmax, amax, jmax, depth: int = 4, spl
     """
     h = np.diff(law.t)
     s0, sd0, a0, j3 = law.s, law.sd, law.sdd, law.sddd
+    vmax, amax, jmax = (writable(np.ascontiguousarray(x, dtype=np.float64)) for x in (vmax, amax, jmax))
     worst = np.zeros(3)
     from . import _topp_kernels as K
 

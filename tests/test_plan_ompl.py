@@ -63,3 +63,63 @@ def test_same_seed_same_search_with_either_validator():
              for m in ("batched", "per_state", "batched")]
     np.testing.assert_array_equal(paths[0], paths[2])
     np.testing.assert_allclose(paths[0], paths[1], rtol=0, atol=1e-12)
+
+
+def test_states_read_without_indexing_match_indexing():
+    """The reader copies an OMPL state's values through OMPL's serialize; they equal state[i], joint by joint."""
+    sp = _ompl.build(3, LO, HI, warm(checker()), STEP, "batched")
+    rd = _ompl._reader(sp.space, 3)
+    (view, cap), _, _ = rd.views
+    rng = np.random.default_rng(5)
+    for q in rng.uniform(LO, HI, (20, 3)):
+        s = sp.state(q)
+        rd.read(cap, s)
+        np.testing.assert_array_equal(view, q)
+        np.testing.assert_array_equal(view, [s[i] for i in range(3)])
+
+
+class _NoSerialize:
+    """A state space whose serialize refuses the capsule (other bindings): the reader must index instead."""
+
+    def serialize(self, cap, s):
+        raise TypeError("incompatible function arguments")
+
+    def allocState(self):
+        return [0.0, 0.0, 0.0]
+
+
+def test_reader_falls_back_to_indexing():
+    rd = _ompl._reader(_NoSerialize(), 3)
+    (view, cap), _, _ = rd.views
+    rd.read(cap, [0.25, -0.5, 0.75])
+    np.testing.assert_array_equal(view, [0.25, -0.5, 0.75])
+
+
+@pytest.mark.parametrize("motion", ["batched", "per_state"])
+def test_checks_from_another_thread_agree_with_the_checker(motion):
+    """The buffers belong to the thread that built the space; a planner thread of OMPL gets its own arrays."""
+    import threading
+
+    chk = warm(checker())
+    sp = _ompl.build(3, LO, HI, chk, STEP, motion)
+    rng = np.random.default_rng(7)
+    Q = rng.uniform(LO, HI, (40, 3))
+    want_s = [chk.state_free(q) for q in Q]
+    want_m = [chk.state_free(Q[i + 1]) and chk.segment_free(Q[i], Q[i + 1], STEP) for i in range(len(Q) - 1)]
+    assert any(want_s) and not all(want_s) and any(want_m) and not all(want_m)
+
+    def ask(out):
+        S = [sp.state(q) for q in Q]
+        mv = sp.si.getMotionValidator()
+        out.append(([sp.si.isValid(s) for s in S],
+                    [want_s[i] and mv.checkMotion(S[i], S[i + 1]) for i in range(len(Q) - 1)]))
+
+    here: list = []
+    ask(here)
+    there: list = []
+    t = threading.Thread(target=ask, args=(there,))
+    t.start()
+    t.join()
+    for got_s, got_m in (here[0], there[0]):
+        assert got_s == want_s
+        assert got_m == want_m

@@ -7,14 +7,20 @@ sphere-free space and reach a start or goal only the spheres flag by exactly che
 (``motion="batched"``, the default) checks a whole edge in one compiled call
 (``motion_free``: its states spread first, early exit), where OMPL's own
 ``DiscreteMotionValidator`` (``motion="per_state"``) calls the Python checker once per
-state. Both check states at most `resolution` apart (joint space, rad).
+state. Both check states at most `resolution` apart (joint space, rad). The callbacks read
+OMPL's states through OMPL's own ``serialize`` into preallocated arrays (`_Reader`) and call
+the compiled checks bound to the model (`functools.partial`, no Python frame between): what is
+left of a batched run is the compiled checks' work (docs/plan.md, the OMPL section).
 """
 
 from __future__ import annotations
 
+import ctypes
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -27,6 +33,58 @@ __all__ = ["OMPLSpace", "ompl_space"]
 
 def _state_array(s, n: int) -> np.ndarray:
     return np.array([s[i] for i in range(n)])
+
+
+_NB_HANDLE = b"nb_handle"  # the capsule name nanobind passes as a C++ `void *` (kept alive: the capsule
+# holds a pointer to these bytes)
+
+
+def _capsule(buf: np.ndarray):
+    """A capsule on the memory of the float64 array `buf`, in the form nanobind takes for a `void *`."""
+    new = ctypes.pythonapi.PyCapsule_New
+    new.restype, new.argtypes = ctypes.py_object, [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
+    return new(buf.ctypes.data, _NB_HANDLE, None)
+
+
+@dataclass(eq=False)
+class _Reader:
+    """Reading OMPL states into NumPy without a Python call per joint.
+
+    ``read(cap, state)`` is OMPL's ``RealVectorStateSpace::serialize``: a copy of the n values into
+    the memory of ``views[i][0]`` through its capsule ``views[i][1]`` (0.17 us for 7 joints, where
+    ``np.fromiter`` over ``state[i]`` took 2.3 us and allocated). The views belong to the thread
+    that built the space (``owner``): the compiled checks release the GIL, so a second planner
+    thread gets fresh arrays from ``vec`` instead. When these bindings do not take the capsule
+    (checked on a state when built), ``read`` falls back to indexing.
+    """
+
+    read: Callable
+    vec: Callable
+    views: tuple
+    owner: int
+
+
+def _reader(space, n: int) -> _Reader:
+    idx = range(n)
+
+    def vec(s):
+        return np.fromiter(map(s.__getitem__, idx), np.float64, n)
+
+    arrays = [np.empty(n) for _ in range(3)]
+    views = tuple((a, _capsule(a)) for a in arrays)
+    read = space.serialize
+    probe = space.allocState()
+    for i in range(n):
+        probe[i] = 0.5 + i
+    try:
+        read(views[0][1], probe)
+        ok = bool(np.array_equal(views[0][0], vec(probe)))
+    except (TypeError, ValueError, RuntimeError):
+        ok = False
+    if not ok:
+        def read(cap, s, _views={id(c): a for a, c in views}):
+            _views[id(cap)][:] = vec(s)
+    return _Reader(read, vec, views, threading.get_ident())
 
 
 @dataclass(eq=False)
@@ -235,60 +293,55 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
         bounds.setHigh(i, float(hi[i]))
     space.setBounds(bounds)
     si = ob.SpaceInformation(space)
-    state_free, segment_free = chk.state_free, chk.segment_free
-    if chk.cf is None:  # the compiled entries themselves: no lookup per call
+    sphere_free, segment_free = chk.state_free, chk.segment_free
+    if chk.cf is None:  # the compiled entries themselves, bound to the model: no Python frame between
         from . import _loader
 
-        k, model = _loader.kernels(), chk.model
-        state_ok, segment_ok = k.state_ok, k.segment_ok
-
-        def state_free(q):
-            return state_ok(model, q)
-
-        def segment_free(q0, q1, step):
-            return segment_ok(model, q0, q1, step)
+        k = _loader.kernels()
+        sphere_free, segment_free = partial(k.state_ok, chk.model), partial(k.segment_ok, chk.model)
 
     ends: list = []  # the registered endpoints (rows), filled by OMPLSpace.solve / .endpoints
 
     def near_end(q) -> bool:
         return bool(ends) and bool((((ends[0] - q) ** 2).sum(axis=1) <= ENDPOINT_ZONE ** 2).any())
 
-    sphere_free = state_free
-    exact_segment: Callable[[np.ndarray, np.ndarray], bool] | None = None
-    if scene is not None:
-        def state_free(q):
-            return sphere_free(q) or (near_end(q) and not bool(scene.in_collision(q, exact=True)))
+    def exact_free(q) -> bool:  # a state the spheres flag: free when in a zone and the exact geometry agrees
+        return scene is not None and near_end(q) and not bool(scene.in_collision(q, exact=True))
 
-        def exact_check(q0, q1) -> bool:
-            return _zone_segment(scene, q0, q1, step, ends[0], segment_free)
+    def exact_segment(q0, q1) -> bool:  # an edge the spheres reject: its zone states exactly (_zone_segment)
+        return scene is not None and bool(ends) and _zone_segment(scene, q0, q1, step, ends[0], segment_free)
 
-        exact_segment = exact_check
+    rd = _reader(space, n)
+    (qv, cv), (qa, ca), (qb, cb) = rd.views
+    read, vec, owner, ident = rd.read, rd.vec, rd.owner, threading.get_ident
 
-    idx = range(n)
-
-    def vec(s):  # 2.3 us for 7 joints, where np.array of a list comprehension took 5
-        return np.fromiter(map(s.__getitem__, idx), np.float64, n)
-
-    def valid(s) -> bool:
-        return state_free(vec(s))
+    def valid(s) -> bool:  # the buffers are the building thread's; another thread gets fresh arrays
+        if ident() == owner:
+            read(cv, s)
+            q = qv
+        else:
+            q = vec(s)
+        return bool(sphere_free(q)) or exact_free(q)
 
     si.setStateValidityChecker(valid)
     si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
-    keep: tuple = (valid,)
+    keep: tuple = (valid, rd)
     if motion == "batched":
         class BatchedMotionValidator(ob.MotionValidator):
             def checkMotion(self, s1, s2, *last) -> bool:
-                a, b = vec(s1), vec(s2)
-                if segment_free(a, b, step):
-                    return True
-                return exact_segment is not None and bool(ends) and exact_segment(a, b)
+                if ident() == owner:
+                    read(ca, s1)
+                    read(cb, s2)
+                    a, b = qa, qb
+                else:
+                    a, b = vec(s1), vec(s2)
+                return bool(segment_free(a, b, step)) or exact_segment(a, b)
 
         mv = BatchedMotionValidator(si)
         si.setMotionValidator(mv)
         keep = keep + (mv, BatchedMotionValidator)
     si.setup()
     return OMPLSpace(si, space, n, step, motion, scene, keep + (ends,))
-
 
 
 def _zone_intervals(a: np.ndarray, b: np.ndarray, E: np.ndarray) -> list[tuple[float, float]]:

@@ -133,6 +133,8 @@ def main(argv=None) -> int:
     ap.add_argument("--ompl", type=int, default=20, help="problems per scenario for OMPL on kinchain's checks")
     ap.add_argument("--ik", type=int, default=2000, help="IK targets per scenario (batched); 200 one at a time")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-ompl-split", dest="ompl_split", action="store_false",
+                    help="skip the time split of the batched OMPL runs (OMPL itself vs the compiled checks)")
     ap.add_argument("--spheres", default="fitted", help="sphere model: 'fitted' (default: kinchain's conservative "
                     "fit) or 'mbm' (MotionBenchMaker's panda_spherized.urdf, 59 spheres, what VAMP plans with)")
     args = ap.parse_args(argv)
@@ -208,36 +210,80 @@ def main(argv=None) -> int:
           f"({time.perf_counter() - t_a:.1f} s)")
 
     # 2. OMPL RRT-Connect on kinchain's checks, batched vs per state; 3. the Pinocchio + coal baseline
-    rows, sub = [], []
-    for sc in args.scenarios:
-        sub += [(sc, p) for p in problems(sc)[:max(args.ompl, args.baseline)]]
-    k_sub, b_sub, s_sub, p_sub = [], [], [], []
+    ompl_bench(robot, args, res, invalid, spheres)
+
+    if args.ik:
+        ik_bench(robot, args, spheres)
+    return 0
+
+
+def ompl_bench(robot, args, res, invalid, spheres) -> None:
+    """OMPL RRT-Connect on kinchain's checks (batched vs per state, same seed: same search), the baseline.
+
+    Problems beyond those of section 1 (``--problems`` smaller than ``--ompl``) are planned here by
+    ``plan.motion`` as in section 1, so every row is on the same problems. Besides the planning time
+    (wall), the CPU time of the thread per solve: the ratio on the problems both validators solved.
+    """
+    from kinchain import plan
+
+    k_sub, b_sub, s_sub, p_sub, pairs, splits = [], [], [], [], [], []
+    if args.ompl_split:  # its compiled batch entries loaded outside the timings
+        warm = problems(args.scenarios[0])[0]
+        ompl_split(kinchain_scene(robot, warm, spheres), warm, args.seed)
     ns = {"b": 0, "s": 0, "p": 0, "k": 0, "nb": 0, "ns": 0, "np": 0, "nk": 0}
-    for i, (sc, prob) in enumerate(sub):
-        r = res.get((sc, prob["index"]))
-        if r is None or (sc, prob["index"]) in [(s, j) for s, j, _ in invalid]:
-            continue
-        scene = r[0]
-        if i % max(args.ompl, args.baseline) < args.ompl:
-            for key, mode, acc in (("b", "batched", b_sub), ("s", "per_state", s_sub)):
-                o = plan.ompl_space(scene, motion=mode).solve(prob["start"], prob["goal"], time_limit=1.0,
-                                                              simplify=False, seed=args.seed)  # same search
-                ns["n" + key] += 1
+    bad = {(s, j) for s, j, _ in invalid}
+    extra: set = set()  # planned here by plan.motion (not in section 1)
+    audit = [0, 0]  # paths planned here (plan.motion beyond section 1, both OMPL runs) audited, with a colliding state
+    for sc in args.scenarios:
+        for j, prob in enumerate(problems(sc)[:max(args.ompl, args.baseline)]):
+            key = (sc, prob["index"])
+            if key not in res and j < args.ompl:
+                scene = kinchain_scene(robot, prob, spheres)
+                if scene.in_collision(np.array([prob["start"], prob["goal"]]), exact=True).any():
+                    bad.add(key)
+                    continue
+                scene.in_collision(np.zeros(robot.n), exact=True)  # the exact tier built untimed, as in section 1
+                c0 = time.thread_time()
+                res[key] = (scene, plan.motion(scene, prob["start"], prob["goal"], time_limit=1.0, seed=args.seed))
+                CPU[key] = time.thread_time() - c0
+                extra.add(key)
+            if key in bad or key not in res:
+                continue
+            scene, r = res[key]
+            if j < args.ompl:
+                got, paths = {}, [r.path] if key in extra and r.success else []
+                for k, mode, acc in (("b", "batched", b_sub), ("s", "per_state", s_sub)):
+                    c0 = time.thread_time()
+                    o = plan.ompl_space(scene, motion=mode).solve(prob["start"], prob["goal"], time_limit=1.0,
+                                                                  simplify=False, seed=args.seed)  # same search
+                    cpu = time.thread_time() - c0
+                    ns["n" + k] += 1
+                    if o.success:
+                        ns[k] += 1
+                        acc.append(1e3 * o.planning_time)
+                        got[k] = (o.planning_time, cpu)
+                        paths.append(o.path)
+                if paths:
+                    chk = PinocchioChecker(prob)
+                    for path in paths:
+                        audit[0] += 1
+                        audit[1] += chk.audit(path, r.resolution / 4) > 0
+                if len(got) == 2:
+                    pairs.append((got["b"], got["s"]))
+                    if args.ompl_split:
+                        splits.append(ompl_split(scene, prob, args.seed) + (got["s"][1],))
+                ns["nk"] += 1
+                ns["k"] += r.success
+                if r.success:
+                    k_sub.append(1e3 * r.planning_time)
+            if j < args.baseline:
+                pc = PinocchioChecker(prob)
+                sp = plan._ompl.build(7, *plan._motion.sample_box(robot), _PinChecker(pc), r.resolution, "per_state")
+                o = sp.solve(prob["start"], prob["goal"], time_limit=10.0, simplify=False, seed=args.seed)
+                ns["np"] += 1
                 if o.success:
-                    ns[key] += 1
-                    acc.append(1e3 * o.planning_time)
-            ns["nk"] += 1
-            ns["k"] += r[1].success
-            if r[1].success:
-                k_sub.append(1e3 * r[1].planning_time)
-        if i % max(args.ompl, args.baseline) < args.baseline:
-            pc = PinocchioChecker(prob)
-            sp = plan._ompl.build(7, *plan._motion.sample_box(robot), _PinChecker(pc), r[1].resolution, "per_state")
-            o = sp.solve(prob["start"], prob["goal"], time_limit=10.0, simplify=False, seed=args.seed)
-            ns["np"] += 1
-            if o.success:
-                ns["p"] += 1
-                p_sub.append(1e3 * o.planning_time)
+                    ns["p"] += 1
+                    p_sub.append(1e3 * o.planning_time)
     ld = load()
     rows = [("kinchain plan.motion (same problems)", ns["k"], ns["nk"], k_sub, ld),
             ("OMPL RRTConnect + kinchain batched motion", ns["b"], ns["nb"], b_sub, ld),
@@ -246,17 +292,123 @@ def main(argv=None) -> int:
     table(f"OMPL side by side ({args.ompl} problems per scenario for kinchain's checks, {args.baseline} for the "
           "Pinocchio + coal checker; time limit 1 s, 10 s for the baseline)", rows)
     base_k = [1e3 * res[(sc, p["index"])][1].planning_time for sc in args.scenarios
-              for p in problems(sc)[:args.baseline] if res[(sc, p["index"])][1].success]
+              for p in problems(sc)[:args.baseline] if (sc, p["index"]) in res and res[(sc, p["index"])][1].success]
     if p_sub and base_k and args.baseline:
         print(f"speed-up by median vs OMPL + Pinocchio/coal on its {len(p_sub)} problems: "
               f"{np.median(p_sub) / np.median(base_k):.0f}x (kinchain median {np.median(base_k):.3f} ms there)")
-    if b_sub and s_sub:
-        print(f"OMPL with the batched motion validator vs per-state checker, by median: "
-              f"{np.median(s_sub) / np.median(b_sub):.1f}x")
+    print(f"audit (Pinocchio + coal meshes, resolution/4) of the {audit[0]} paths planned in this section "
+          f"(OMPL's, and plan.motion's beyond section 1): {audit[1]} with a colliding state")
+    if pairs:
+        P = 1e3 * np.array(pairs)  # (k, 2 validators, wall / CPU)
+        print(f"OMPL with the batched motion validator vs per-state checker on the {len(P)} problems both solved, "
+              f"by median: planning time {np.median(P[:, 1, 0]) / np.median(P[:, 0, 0]):.1f}x "
+              f"({np.median(P[:, 0, 0]):.3f} vs {np.median(P[:, 1, 0]):.3f} ms), CPU time of the thread "
+              f"{np.median(P[:, 1, 1]) / np.median(P[:, 0, 1]):.1f}x ({np.median(P[:, 0, 1]):.3f} vs "
+              f"{np.median(P[:, 1, 1]):.3f} ms); per problem (CPU) median {np.median(P[:, 1, 1] / P[:, 0, 1]):.1f}x")
+    if splits:
+        split_report(splits)
 
-    if args.ik:
-        ik_bench(robot, args, spheres)
-    return 0
+
+def ompl_split(scene, prob, seed) -> tuple:
+    """Where a batched OMPL solve's CPU time goes, from the same search replayed.
+
+    A recording solve notes every validity and motion query (inputs, answers); the same search is
+    then run through the adapter with checks that return the recorded answers (OMPL itself, its
+    Python callbacks and the state reading: no collision check); the recorded queries go one call
+    each from Python to the compiled checks (dispatch included) and in one compiled call per kind
+    (``free_batch``, ``motion_batch``: the sphere work alone). Every space here gets its validators
+    set again after its set-up (which the recording needs: OMPL then draws one more generator), so
+    all runs search alike. Returns CPU seconds (whole solve, replay, calls, compiled) and the number
+    of queries, or NaNs when a run did not repeat the search.
+    """
+    from ompl import base as ob
+
+    from kinchain import plan
+    from kinchain.collision import _kernels as ck
+    from kinchain.plan import _loader
+
+    def reset(sp, valid, motion):
+        sp.si.setStateValidityChecker(valid)
+        sp.si.setMotionValidator(motion)
+        return sp
+
+    def timed(sp):
+        c0 = time.thread_time()
+        o = sp.solve(prob["start"], prob["goal"], time_limit=10.0, simplify=False, seed=seed)
+        return time.thread_time() - c0, o.raw_path
+
+    sp = plan.ompl_space(scene, motion="batched")
+    t_whole, path = timed(reset(sp, sp._keep[0], sp.si.getMotionValidator()))
+    sp = plan.ompl_space(scene, motion="batched")
+    chk, mv = sp._keep[0], sp.si.getMotionValidator()
+    V, M, av, am = [], [], [], []
+
+    def rec_valid(s):
+        V.append([s[i] for i in range(7)])
+        av.append(chk(s))
+        return av[-1]
+
+    class Rec(ob.MotionValidator):
+        def checkMotion(self, s1, s2, *last):
+            M.append(([s1[i] for i in range(7)], [s2[i] for i in range(7)]))
+            am.append(mv.checkMotion(s1, s2))
+            return am[-1]
+
+    rec = Rec(sp.si)
+    _, first = timed(reset(sp, rec_valid, rec))
+    iv, im, over = iter(av), iter(am), []
+
+    def answer(it):
+        x = next(it, None)
+        if x is None:  # a query the recording has not seen: the search did not repeat
+            over.append(1)
+        return bool(x)
+
+    replay = _Replay(lambda q: answer(iv), lambda a, b, step: answer(im))
+    rp = plan._ompl.build(7, *plan._motion.sample_box(scene.robot), replay, sp.resolution, "batched")
+    t_replay, again = timed(reset(rp, rp._keep[0], rp.si.getMotionValidator()))
+    if over or next(iv, None) is not None or next(im, None) is not None or \
+            not (np.array_equal(first, again) and np.array_equal(first, path)):
+        return (np.nan,) * 5
+    model, k = scene._kernel_model(), _loader.kernels()
+    QV = np.array(V, dtype=np.float64).reshape(-1, 7)
+    QA = np.array([a for a, _ in M], dtype=np.float64).reshape(-1, 7)
+    QB = np.array([b for _, b in M], dtype=np.float64).reshape(-1, 7)
+    c0 = time.thread_time()
+    for q in QV:
+        k.state_ok(model, q)
+    for a, b in zip(QA, QB):
+        k.segment_ok(model, a, b, sp.resolution)
+    t_calls = time.thread_time() - c0
+    ov, om = np.zeros(len(QV), dtype=np.bool_), np.zeros(len(QA), dtype=np.bool_)
+    c0 = time.thread_time()
+    ck.free_batch(model, QV, ov)
+    ck.motion_batch(model, QA, QB, sp.resolution, om)
+    t_comp = time.thread_time() - c0
+    return t_whole, t_replay, t_calls, t_comp, len(QV) + len(QA)
+
+
+class _Replay:
+    """A `Checker` surface that answers from a recording (`ompl_split`)."""
+
+    cf = mf = True
+
+    def __init__(self, state_free, segment_free):
+        self.state_free, self.segment_free = state_free, segment_free
+
+
+def split_report(splits) -> None:
+    S = np.array([x for x in splits if np.isfinite(x[0])])  # whole, replay, calls, compiled (s), queries, per state
+    if not len(S):
+        return
+    S[:, [0, 1, 2, 3, 5]] *= 1e3
+    med = np.median(S, axis=0)
+    print(f"batched runs' CPU time split ({len(S)} problems, medians, ms): whole solve {med[0]:.3f}; the same search "
+          f"with recorded answers (OMPL + the adapter's callbacks, no check) {med[1]:.3f}; its {med[4]:.0f} queries "
+          f"one Python call each to the compiled checks {med[2]:.3f}, in one compiled call {med[3]:.3f} (the sphere "
+          f"work alone). Per-state run {med[5]:.3f}: per-state / batched {np.median(S[:, 5] / S[:, 0]):.1f}x by "
+          f"problem; if the batched run cost only OMPL + the compiled work: "
+          f"{np.median(S[:, 5] / (S[:, 1] + S[:, 3])):.1f}x")
 
 
 class _PinChecker:

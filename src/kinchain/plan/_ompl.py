@@ -308,8 +308,12 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
     def exact_free(q) -> bool:  # a state the spheres flag: free when in a zone and the exact geometry agrees
         return scene is not None and near_end(q) and not bool(scene.in_collision(q, exact=True))
 
+    near_zone = _compiled_near_zone() if chk.cf is None else None  # (compiled: a quick no before the intervals)
+
     def exact_segment(q0, q1) -> bool:  # an edge the spheres reject: its zone states exactly (_zone_segment)
-        return scene is not None and bool(ends) and _zone_segment(scene, q0, q1, step, ends[0], segment_free)
+        return scene is not None and bool(ends) and \
+            (near_zone is None or near_zone(q0, q1, ends[0], ENDPOINT_ZONE ** 2)) and \
+            _zone_segment(scene, q0, q1, step, ends[0], segment_free)
 
     rd = _reader(space, n)
     (qv, cv), (qa, ca), (qb, cb) = rd.views
@@ -371,6 +375,42 @@ def _zone_intervals(a: np.ndarray, b: np.ndarray, E: np.ndarray) -> list[tuple[f
         else:
             merged.append((t0, t1))
     return merged
+
+
+def _near_zone(a, b, E, r2):
+    """True when the segment a -> b comes within sqrt(r2) of a row of E (closest approach; a hair
+    generous, so it never rejects an edge `_zone_intervals` finds a zone on). The quick test before
+    `_zone_intervals`: plain loops, compiled by `_compiled_near_zone`."""
+    n = a.shape[0]
+    A = 0.0
+    for j in range(n):
+        A += (b[j] - a[j]) ** 2
+    for i in range(E.shape[0]):
+        wd = 0.0
+        ww = 0.0
+        for j in range(n):
+            w = a[j] - E[i, j]
+            wd += w * (b[j] - a[j])
+            ww += w * w
+        t = 0.0 if A == 0.0 else min(1.0, max(0.0, -wd / A))
+        if ww + 2.0 * t * wd + t * t * A <= r2 * (1.0 + 1e-9) + 1e-12:
+            return True
+    return False
+
+
+_NEAR: dict = {}
+
+
+def _compiled_near_zone():
+    """`_near_zone` compiled (Numba, disk-cached: it calls nothing), or None without Numba."""
+    if "f" not in _NEAR:
+        try:
+            import numba
+        except ImportError:
+            _NEAR["f"] = None
+        else:
+            _NEAR["f"] = numba.njit(cache=True, nogil=True)(_near_zone)
+    return _NEAR["f"]
 
 
 def _zone_segment(scene, a: np.ndarray, b: np.ndarray, step: float, E: np.ndarray, segment_free) -> bool:

@@ -125,22 +125,20 @@ def test_checks_from_another_thread_agree_with_the_checker(motion):
         assert got_m == want_m
 
 
-def test_quick_zone_test_never_rejects_an_edge_with_a_zone():
-    """`_near_zone` (plain and compiled) is True exactly where `_zone_intervals` finds a zone, up to a hair."""
+def test_compiled_zone_intervals_equal_the_numpy_ones():
+    """`_zone_cut` (plain and compiled) gives `_zone_intervals`' merged intervals (which a dense scan checks)."""
     rng = np.random.default_rng(11)
-    fns = [_ompl._near_zone] + ([_ompl._compiled_near_zone()] if _ompl._compiled_near_zone() else [])
-    hits = 0
+    fns = [_ompl._zone_cut] + ([_ompl._compiled_zone_cut()] if _ompl._compiled_zone_cut() else [])
+    counts = set()
     for _ in range(3000):
-        n, k = int(rng.integers(1, 8)), int(rng.integers(1, 3))
+        n, k = int(rng.integers(1, 8)), int(rng.integers(1, 4))
         a = rng.uniform(-1, 1, n)
         b = a + rng.uniform(-1, 1, n) * rng.choice([0.0, 1e-9, 0.3, 1.0, 3.0])
-        E = rng.uniform(-1.5, 1.5, (k, n))
-        want = bool(_ompl._zone_intervals(a, b, E))
-        hits += want
+        E = rng.uniform(-1.2, 1.2, (k, n))
+        want = np.array(_ompl._zone_intervals(a, b, E)).reshape(-1, 2)
+        counts.add(len(want))
         for f in fns:
-            got = bool(f(a, b, E, _ompl.ENDPOINT_ZONE ** 2))
-            assert got or not want
-            if got and not want:  # only at the boundary
-                d = np.linalg.norm(a + np.linspace(0, 1, 20001)[:, None] * (b - a) - E[:, None], axis=2).min()
-                assert d <= _ompl.ENDPOINT_ZONE * (1 + 1e-6)
-    assert 100 < hits < 2900  # both answers occur often
+            out = np.full((k, 2), np.nan)
+            m = f(a, b, E, _ompl.ENDPOINT_ZONE ** 2, out)
+            np.testing.assert_allclose(out[:m], want, rtol=0, atol=1e-12)
+    assert {0, 1, 2} <= counts  # no zone, one, two merged or apart all occur

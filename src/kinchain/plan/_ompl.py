@@ -16,6 +16,7 @@ left of a batched run is the compiled checks' work (docs/plan.md, the OMPL secti
 from __future__ import annotations
 
 import ctypes
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -308,12 +309,17 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
     def exact_free(q) -> bool:  # a state the spheres flag: free when in a zone and the exact geometry agrees
         return scene is not None and near_end(q) and not bool(scene.in_collision(q, exact=True))
 
-    near_zone = _compiled_near_zone() if chk.cf is None else None  # (compiled: a quick no before the intervals)
+    cut = _compiled_zone_cut() if chk.cf is None else None  # the zone intervals compiled, with the kernels
 
     def exact_segment(q0, q1) -> bool:  # an edge the spheres reject: its zone states exactly (_zone_segment)
-        return scene is not None and bool(ends) and \
-            (near_zone is None or near_zone(q0, q1, ends[0], ENDPOINT_ZONE ** 2)) and \
-            _zone_segment(scene, q0, q1, step, ends[0], segment_free)
+        if scene is None or not ends:
+            return False
+        E = ends[0]
+        if cut is None:
+            return _zone_segment(scene, q0, q1, step, E, segment_free)
+        out = np.empty((len(E), 2))
+        m = cut(q0, q1, E, ENDPOINT_ZONE ** 2, out)
+        return m > 0 and _zone_segment(scene, q0, q1, step, E, segment_free, out[:m].tolist())
 
     rd = _reader(space, n)
     (qv, cv), (qa, ca), (qb, cb) = rd.views
@@ -377,14 +383,17 @@ def _zone_intervals(a: np.ndarray, b: np.ndarray, E: np.ndarray) -> list[tuple[f
     return merged
 
 
-def _near_zone(a, b, E, r2):
-    """True when the segment a -> b comes within sqrt(r2) of a row of E (closest approach; a hair
-    generous, so it never rejects an edge `_zone_intervals` finds a zone on). The quick test before
-    `_zone_intervals`: plain loops, compiled by `_compiled_near_zone`."""
+def _zone_cut(a, b, E, r2, out):
+    """`_zone_intervals` in plain loops for Numba: the merged intervals into ``out`` (k, 2), their count.
+
+    Compiled by `_compiled_zone_cut`: it runs on every edge the spheres reject once an endpoint is
+    registered (~1 us, where the NumPy arithmetic per row took ~13 us).
+    """
     n = a.shape[0]
     A = 0.0
     for j in range(n):
         A += (b[j] - a[j]) ** 2
+    m = 0
     for i in range(E.shape[0]):
         wd = 0.0
         ww = 0.0
@@ -392,32 +401,59 @@ def _near_zone(a, b, E, r2):
             w = a[j] - E[i, j]
             wd += w * (b[j] - a[j])
             ww += w * w
-        t = 0.0 if A == 0.0 else min(1.0, max(0.0, -wd / A))
-        if ww + 2.0 * t * wd + t * t * A <= r2 * (1.0 + 1e-9) + 1e-12:
-            return True
-    return False
+        B, C = 2.0 * wd, ww - r2
+        if A == 0.0:
+            if C <= 0.0:
+                out[m, 0], out[m, 1] = 0.0, 1.0
+                m += 1
+            continue
+        disc = B * B - 4.0 * A * C
+        if disc < 0.0:
+            continue
+        r = math.sqrt(disc)
+        t0, t1 = max(0.0, (-B - r) / (2 * A)), min(1.0, (-B + r) / (2 * A))
+        if t0 <= t1:
+            k = m  # insertion, sorted by (t0, t1)
+            while k > 0 and (out[k - 1, 0] > t0 or (out[k - 1, 0] == t0 and out[k - 1, 1] > t1)):
+                out[k, 0], out[k, 1] = out[k - 1, 0], out[k - 1, 1]
+                k -= 1
+            out[k, 0], out[k, 1] = t0, t1
+            m += 1
+    if m == 0:
+        return 0
+    w = 0
+    for i in range(1, m):
+        if out[i, 0] <= out[w, 1]:
+            out[w, 1] = max(out[w, 1], out[i, 1])
+        else:
+            w += 1
+            out[w, 0], out[w, 1] = out[i, 0], out[i, 1]
+    return w + 1
 
 
-_NEAR: dict = {}
+_CUT: dict = {}
 
 
-def _compiled_near_zone():
-    """`_near_zone` compiled (Numba, disk-cached: it calls nothing), or None without Numba."""
-    if "f" not in _NEAR:
+def _compiled_zone_cut():
+    """`_zone_cut` compiled (Numba, disk-cached: it calls nothing), or None without Numba."""
+    if "f" not in _CUT:
         try:
             import numba
         except ImportError:
-            _NEAR["f"] = None
+            _CUT["f"] = None
         else:
-            _NEAR["f"] = numba.njit(cache=True, nogil=True)(_near_zone)
-    return _NEAR["f"]
+            _CUT["f"] = numba.njit(cache=True, nogil=True)(_zone_cut)
+    return _CUT["f"]
 
 
-def _zone_segment(scene, a: np.ndarray, b: np.ndarray, step: float, E: np.ndarray, segment_free) -> bool:
+def _zone_segment(scene, a: np.ndarray, b: np.ndarray, step: float, E: np.ndarray, segment_free,
+                  zones: list | None = None) -> bool:
     """a -> b valid under `build`'s rule, states at most `step` apart: the pieces outside every endpoint
     zone by the compiled sphere edge check (early exit), then the states inside a zone: spheres first
-    (one batch), the flagged ones by the exact geometry (batches of 4, early exit)."""
-    zones = _zone_intervals(a, b, E)
+    (one batch), the flagged ones by the exact geometry (batches of 4, early exit). `zones`: the
+    edge's `_zone_intervals` when the caller has them."""
+    if zones is None:
+        zones = _zone_intervals(a, b, E)
     if not zones:
         return False  # the sphere check of the whole edge has failed already
     d = b - a

@@ -7,8 +7,10 @@ Planners, all on the same problems (tests/data/mbm/panda, 3 scenarios x 100), on
 
 - kinchain ``plan.motion`` (RRT-Connect in compiled kernels on the sphere model), time limit 1 s;
 - OMPL RRT-Connect on kinchain's space: batched motion validator vs. OMPL's per-state
-  discrete validator calling kinchain's compiled state check (``--ompl`` problems per scenario;
-  OMPL seeded alike for both, so they run the same search and the ratio is the validators' cost);
+  discrete validator calling kinchain's compiled state check (``--ompl`` problems per scenario,
+  planned by ``plan.motion`` here too when ``--problems`` is smaller; OMPL seeded alike for both,
+  so they run the same search and the ratio is the validators' cost; wall and CPU time), and the
+  batched runs' CPU time split by replaying their search (``--no-ompl-split`` skips it);
 - OMPL RRT-Connect with a per-state Python checker over Pinocchio + coal (the meshes) as a
   user would write it (``--baseline`` problems per scenario: it is slow).
 

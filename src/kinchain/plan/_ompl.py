@@ -9,8 +9,8 @@ sphere-free space and reach a start or goal only the spheres flag by exactly che
 ``DiscreteMotionValidator`` (``motion="per_state"``) calls the Python checker once per
 state. Both check states at most `resolution` apart (joint space, rad). The callbacks read
 OMPL's states through OMPL's own ``serialize`` into preallocated arrays (`_Reader`) and call
-the compiled checks bound to the model (`functools.partial`, no Python frame between): what is
-left of a batched run is the compiled checks' work (docs/plan.md, the OMPL section).
+the compiled checks bound to the model (`functools.partial`, no Python frame between): a
+batched run is then mostly the compiled checks' own work (docs/plan.md, the OMPL section).
 """
 
 from __future__ import annotations

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from .._checks import writable
+from . import _scalar
 from . import analytic as _an
 from ._families import _Plan, _plan
 from ._pick import _fill_missing, _pick_numpy
@@ -131,8 +132,6 @@ def one_pose(robot, T, q0, tol_pos, tol_rot):
     if _an._KERNELS[0] is None:        # the NumPy tier: the kernels' source on plain floats (ik/_scalar.py)
         if not math.isfinite(float(start @ start)):
             return None
-        from . import _scalar
-
         return _scalar.one_pose(plan, robot, T, start, tol_pos, tol_rot)
     if plan.family == "seven":
         if q0 is not None and not math.isfinite(float(q0.sum())):

@@ -3,8 +3,8 @@
 A process that has not loaded Numba (the NumPy tier: a script solving a few poses, the
 ``kinchain ik`` command) used to solve one target through the batched NumPy subproblems,
 hundreds of small array operations (~3 ms). The Numba kernels in ``_analytic_kernels.py``
-are scalar Python on tuples of floats before they are compiled, so this module executes a
-second, never-compiled copy of that file (`_src`) and runs it on Python floats: lists and
+are scalar Python on tuples of floats before they are compiled, so this module binds their
+code to a second, never-compiled module (`_src`) and runs it on Python floats: lists and
 dicts keyed by index tuples stand in for the arrays (``V8[k, i]`` works on both). Same
 source, same subproblems, same root order: the answers are the kernels' to rounding.
 
@@ -18,11 +18,13 @@ nothing) returns None, and the general path answers.
 
 from __future__ import annotations
 
-import importlib.util
+import heapq
 import math
 import time
+import types
 
 from . import analytic as _an
+from ._analytic_kernels import POLISH_MAX
 from ._plans import _kernel_params
 
 __all__ = ["one_pose", "solve_all"]
@@ -32,14 +34,22 @@ _KEYS = tuple((i, j) for i in range(4) for j in range(4))
 
 
 def _src():
-    """The pure-Python copy of ``_analytic_kernels`` (never compiled; its own module object)."""
+    """The pure-Python copy of ``_analytic_kernels``: its functions' code objects (a compiled kernel's
+    ``py_func``'s) bound to a module of their own, so that they call one another uncompiled whether or not
+    Numba has compiled the original (no second compile of the source: that cost ~20 ms without .pyc files)."""
     mod = _STATE.get("mod")
     if mod is None:
-        from . import _analytic_kernels
+        from . import _analytic_kernels as kernels
 
-        spec = importlib.util.spec_from_file_location("kinchain.ik._analytic_scalar", _analytic_kernels.__file__)
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
+        mod = types.ModuleType("kinchain.ik._analytic_scalar")
+        g = mod.__dict__
+        for name, value in list(vars(kernels).items()):
+            if name.startswith("__"):
+                continue
+            f = getattr(value, "py_func", value)
+            if isinstance(f, types.FunctionType) and f.__module__ == kernels.__name__:
+                value = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
+            g[name] = value
         _STATE["mod"] = mod
     return mod
 
@@ -140,21 +150,22 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     sub, code, j, offset = _sub_plan(plan)
     if not code:
         return None
-    m = _src()
     G = _params(sub, robot.qlim)
-    Td = dict(zip(_KEYS, T.ravel().tolist()))
-    s = start.tolist()
-    if j is None:
-        row = _nearest(m, code, G, Td, 0.0, s, robot.n)
+    ctx = _context(sub, G, code, robot.n)
+    Tl = T.ravel().tolist()
+    target = _target(ctx[0], Tl)
+    if target[1]:
+        row = None                   # not a rigid transform: the general path says so
     else:
-        row = _nearest(m, code, G, Td, s[j] + offset, s, robot.n)
-        if row is False:             # the sweep of the fixed joint, as the kernel orders it
+        s = start.tolist()
+        row = _nearest(ctx, code, G, target, Tl, 0.0 if j is None else s[j] + offset, s)
+        if row is False and j is not None:   # the sweep of the fixed joint, as the kernel orders it
             from ._sweep import _sweep_grid, _sweep_order
 
             grid, fine = _sweep_grid(plan, robot.qlim, j), _sweep_grid(plan, robot.qlim, j, True)
             values = grid[_sweep_order(grid, s[j])].tolist() + fine[_sweep_order(fine, s[j], None)].tolist()
             for f in values:
-                row = _nearest(m, code, G, Td, f + offset, s, robot.n)
+                row = _nearest(ctx, code, G, target, Tl, f + offset, s)
                 if row is not False:
                     break
     _an._SPENT[0] += time.perf_counter() - t0
@@ -165,6 +176,89 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     import numpy as np
 
     return np.array([row])
+
+
+def _context(sub, G, code, n):
+    """What `_nearest` needs of a plan besides the target, cached per packed parameters G: (inv(M) rows,
+    FK joints and tool for `_fk_error`, per joint (q = 0 value, lower, upper, revolute), core arguments
+    (kernels 1, 2: `_pieper_core`'s constant ones), the source module, kernel 3's `_free_core` that returns
+    its `_pieper_core` arguments)."""
+    last = sub.data.get("scalar_ctx")
+    if last is not None and last[0] is G:
+        return last[1]
+    m = _src()
+    if code == 3:
+        fk = ([((G[10 + 3 * i], G[11 + 3 * i], G[12 + 3 * i]), (G[31 + 3 * i], G[32 + 3 * i], G[33 + 3 * i]), False)
+               for i in range(n)], tuple(G[64:76]))
+        args = None
+        glob = dict(vars(m), _pieper_core=_capture, _target_m=lambda Mi, T, P: T)   # T: the target made already
+        free = types.FunctionType(m._free_core.__code__, glob, "_free_core_args")
+    else:
+        fk = ([((G[4 + 3 * i], G[5 + 3 * i], G[6 + 3 * i]), (G[22 + 3 * i], G[23 + 3 * i], G[24 + 3 * i]),
+                G[1] == 1.0 and i == 2) for i in range(6)], tuple(G[52:64]))
+        args = ((G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), (G[13], G[14], G[15]),
+                (G[16], G[17], G[18]), (G[19], G[20], G[21]), (G[28], G[29], G[30]), (G[64], G[65], G[66]),
+                (G[67], G[68], G[69]), (G[94], G[95], G[96]), G[70:76], G[1] == 1.0, G[2])
+        free = None
+    d0, l0, r0 = _offsets(code)
+    joints = [(G[d0 + i], G[l0 + 2 * i], G[l0 + 1 + 2 * i], G[r0 + i] == 1.0) for i in range(n)]
+    ctx = (G[52:64] if code == 3 else G[40:52], fk, joints, args, m, free)
+    sub.data["scalar_ctx"] = (G, ctx)
+    return ctx
+
+
+def _capture(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, C8, S8, Z8):
+    """Kernel 3's `_pieper_core` in `_context`'s copy of `_free_core`: keeps its arguments (in V8)."""
+    V8["args"] = (w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots)
+
+
+def _nearest(ctx, code, G, target, T, fval, s):
+    """`_nearest_all`'s row by the search of the branches (`_search`): the same row, False or None."""
+    if not math.isfinite(fval):
+        return None
+    Mi, fk, joints, args, m, free = ctx
+    n = len(joints)
+    qs = [0.0] * n
+    if code == 3:
+        j, sign = int(G[3]), -1.0 if G[5] == 1.0 else 1.0
+        bound = 0.0
+        if j >= 0:                   # the fixed joint: the same distance for every candidate
+            d, lo, hi, rev = joints[j]
+            node = _child(0.0, qs, ((fval, (j, 1.0, d, lo, hi, rev, s[j])),))
+            if node is None:
+                return False
+            bound, qs = node
+        V8, idx = {}, [0] * 6
+        if free(G, target, fval, [0.0] * 12, {}, {}, {}, idx, V8, None, None, None):
+            return None
+        args = V8["args"]
+        cols = [(i, sign) + joints[i] + (s[i],) for i in idx]
+        expand = _pieper_tree(m, args, cols)
+        cf, sf = (math.cos(fval), math.sin(fval)) if j >= 0 else (0.0, 0.0)
+
+        def check(leaf):             # `_free_slot`, then `_finish_n`'s re-check (no near-miss exit: the sweep's)
+            C, Sn = [cf] * n, [sf] * n
+            for i in range(6):
+                C[idx[i]] = leaf[2][i]
+                Sn[idx[i]] = -leaf[3][i] if sign < 0.0 else leaf[3][i]
+            pos, rot = _fk_error(m._compose, fk, C, Sn, C, T)     # (V unused: no prismatic joint)
+            return (pos, rot) if max(pos / G[2], rot) <= 1e-9 else False
+    else:
+        cols = [(i, 1.0) + joints[i] + (s[i],) for i in range(6)]
+        if code == 2:
+            expand = _ur_tree(m, G, target[0], cols)
+        else:
+            expand = _pieper_tree(m, args + (target[0], G[101:105]), cols)
+
+        def check(leaf):             # `_finish`'s re-check; a near miss: the general path polishes it
+            V = leaf[1]
+            C, Sn = _ur_cs(V) if code == 2 else (leaf[2], leaf[3])
+            pos, rot = _fk_error(m._compose, fk, C, Sn, V, T)
+            res = max(pos / G[2], rot)
+            if 1e-12 < res < POLISH_MAX:
+                return None
+            return (pos, rot) if res <= 1e-9 else False
+    return _search((bound if code == 3 else 0.0, 0, expand, None, qs), check)
 
 
 def _joints(code, G, n):
@@ -192,7 +286,7 @@ def _values(code, G, cand, k, n, fval):
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 
 
-def _nearest(m, code, G, Td, fval, s, n):
+def _nearest_all(m, code, G, Td, fval, s, n):
     """The row (q toward s, 0, 0, success placeholder, position and rotation error) of the valid in-limit
     candidate nearest to s for the fixed joint value fval; False if there is none; None if the general
     path must answer (a near miss to polish, T not rigid, fval not finite; kernel 3, the sweep's, skips
@@ -293,3 +387,263 @@ def solve_all(plan, qlim, T, free=None):
     return (np.array([[[Qd[0, k, i] for i in range(n)] for k in range(8)]]),
             np.array([[[F[0, k, c] for c in range(3)] for k in range(8)]]),
             np.array([[[B[0, k, c] for c in range(3)] for k in range(8)]], dtype=bool))
+
+
+# -- robot.ik's search: only the branches that can hold the nearest candidate ------------------------------
+#
+# The cores compute all 8 candidates; the pick (the nearest in-limit one to s: smallest largest joint
+# difference, ties to the lower slot) needs few of them. A core is a tree of 2-way choices, Pieper q3 -> (q1,
+# q2) -> (q4, q5, q6), UR q1 -> (q5, q6) -> (q3, q2, q4); a node's bound is the largest difference of the
+# joints it has fixed (each joint turned and wrapped as `_nearest_all` does, a joint outside its limits
+# prunes the node), which no candidate below it beats. Nodes leave a heap by (bound, lowest slot below),
+# so candidates leave it in `_nearest_all`'s order (distance, slot) and only those are FK-checked. Each node
+# evaluates the core's own expressions with the core's helpers: the floats of the full enumeration
+# (tests/test_ik_scalar.py compares both).
+
+
+def _turn(v, col):
+    """Joint value v of column col = (joint, sign, q = 0 value, lower, upper, revolute, start) as
+    `_nearest_all` turns it (wrap, whole turns into the limits, toward the start); None outside the limits."""
+    q = col[1] * v - col[2]
+    lo, hi, si = col[3], col[4], col[6]
+    if col[5]:
+        if not -_PI < q <= _PI:
+            q = _src()._wrap_pi(q)
+        if not lo <= q <= hi:
+            if lo <= q + _TWO_PI <= hi:
+                q += _TWO_PI
+            elif lo <= q - _TWO_PI <= hi:
+                q -= _TWO_PI
+        if not lo <= q <= hi:        # (False for NaN too: an unreachable root)
+            return None
+        alt = q + _TWO_PI * math.floor((si - q) / _TWO_PI + 0.5)
+        if lo <= alt <= hi:
+            q = alt
+        return q
+    return q if lo <= q <= hi else None
+
+
+def _child(bound, qs, pairs):
+    """(bound, qs) of a node that fixes the (value, column) pairs below a node of (bound, qs); None if pruned."""
+    qs = list(qs)
+    for v, col in pairs:
+        q = _turn(v, col)
+        if q is None:
+            return None
+        qs[col[0]] = q
+        e = abs(q - col[6])
+        if e > bound:
+            bound = e
+    return bound, qs
+
+
+def _search(root, check):
+    """Best-first over the tree below `root` (a node: (bound, lowest slot, expand, data, qs)); expand(data, bound,
+    qs) lists the children, leaves have expand None and are FK-checked by check(data): the row of the first
+    valid one, False if none, None if a check says the general path must answer."""
+    heap = [root]
+    pop, push = heapq.heappop, heapq.heappush
+    while heap:
+        bound, _, expand, data, qs = pop(heap)
+        if expand is not None:
+            for node in expand(data, bound, qs):
+                push(heap, node)
+            continue
+        ok = check(data)
+        if ok is None:
+            return None
+        if ok:
+            return qs + [0.0, 0.0, 0.0, ok[0], ok[1]]
+    return False
+
+
+def _pieper_tree(m, args, cols):
+    """`_pieper_core`'s candidates as a tree (its root's expand, see `_search`); args as `_pieper_core` takes them (without the outputs),
+    cols[i] the column of the core's joint i. Leaves hold (slot, V, C, S) of their candidate."""
+    w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots = args
+    rotcs, pk2cs, pk1cs, sub = m._rotcs, m._pk2cs, m._pk1cs, m._sub
+    pw = m._pt(P, c)
+    D2 = m._dot(sub(pw, s), sub(pw, s))
+    a, b = m._mv(P, w6), m._mv(P, x6)
+    if prism:
+        bb = m._dot(w3, sub(c, s))
+        disc = bb * bb - m._dot(sub(c, s), sub(c, s)) + D2
+        tolp = 1e-12 * scale * scale
+        root = math.sqrt(max(disc, 0.0)) if disc >= -tolp else math.nan
+        roots = ((-bb + root, 1.0, 0.0), (-bb - root, 1.0, 0.0))
+    else:
+        h = m._dot(w3, sub(c, s))
+        v3a, c3a, s3a, v3b, c3b, s3b, _ = m._pk3cs(w3, sub(c, r3), sub(s, r3), D2 - h * h)
+        roots = ((v3a, c3a, s3a), (v3b, c3b, s3b))
+    c0, c1, c2, c3, c4, c5 = cols
+
+    def wrist(data, bound, qs):      # node (q3 root e, shoulder root g): its two wrist candidates
+        e, g, v3, cs3, ss3, th1, cb1, sb1, th2, ca2, sa2 = data
+        aw = rotcs(w2, ca2, -sa2, rotcs(w1, cb1, -sb1, a))
+        bw = rotcs(w2, ca2, -sa2, rotcs(w1, cb1, -sb1, b))
+        if not prism:
+            aw, bw = rotcs(w3, cs3, -ss3, aw), rotcs(w3, cs3, -ss3, bw)
+        out = []
+        for f in range(2):
+            th4, c4_, s4_, th5, c5_, s5_, _ = pk2cs(w4, w5, w6, aw, d[3], d[4], 1.0 if f == 0 else -1.0)
+            y = rotcs(w5, c5_, -s5_, rotcs(w4, c4_, -s4_, bw))
+            th6, c6_, s6_, _ = pk1cs(w6, x6, y, d[5])
+            node = _child(bound, qs, ((th4, c3), (th5, c4), (th6, c5)))
+            if node is not None:
+                k = int(slots[2 * e + g]) * 2 + f
+                out.append((node[0], k, None, (k, (th1, th2, v3, th4, th5, th6), (cb1, ca2, cs3, c4_, c5_, c6_),
+                                               (sb1, sa2, ss3, s4_, s5_, s6_)), node[1]))
+        return out
+
+    def shoulder(data, bound, qs):   # node (q3 root e): its two shoulder roots
+        e, v3, cs3, ss3 = data
+        Y = m._add(c, m._mul(w3, v3)) if prism else m._add(r3, rotcs(w3, cs3, ss3, sub(c, r3)))
+        out = []
+        for g in range(2):
+            th1, cb1, sb1, th2, ca2, sa2, _ = pk2cs(w1, w2, sub(Y, s), sub(pw, s), d[0], d[1], 1.0 if g == 0 else -1.0)
+            node = _child(bound, qs, ((th1, c0), (th2, c1)))
+            if node is not None:
+                out.append((node[0], int(slots[2 * e + g]) * 2, wrist,
+                            (e, g, v3, cs3, ss3, th1, cb1, sb1, th2, ca2, sa2), node[1]))
+        return out
+
+    def elbow(data, bound, qs):      # the root: the two roots of q3
+        out = []
+        for e in range(2):
+            v3, cs3, ss3 = roots[e]
+            node = _child(bound, qs, ((v3, c2),))
+            if node is not None:
+                out.append((node[0], 2 * min(int(slots[2 * e]), int(slots[2 * e + 1])), shoulder, (e, v3, cs3, ss3),
+                            node[1]))
+        return out
+
+    return elbow
+
+
+def _ur_tree(m, G, P, cols):
+    """`_ur_core`'s candidates as a tree (its root's expand), as `_pieper_tree`; leaves hold (slot, V) (their cosines and
+    sines follow from V as `_ur_core` spells them: `_ur_cs`)."""
+    w1, wp, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
+        (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
+    r1, r2, r3, r4, r5, r6 = (G[22], G[23], G[24]), (G[25], G[26], G[27]), (G[28], G[29], G[30]), \
+        (G[31], G[32], G[33]), (G[34], G[35], G[36]), (G[37], G[38], G[39])
+    o, d, x4 = (G[64], G[65], G[66]), G[70:76], (G[97], G[98], G[99])
+    rot, sub, add, mtv, pk1, pk3 = m._rot, m._sub, m._add, m._mtv, m._pk1, m._pk3
+    pt_o = m._pt(P, o)
+    th_a, th_b, _ = m._pk4(w1, sub(pt_o, r1), wp, m._dot(wp, sub(o, r1)), -d[0])
+    g6 = m._mv(P, w6)
+    pP = (P[3], P[7], P[11])
+    c0, c1, c2, c3, c4, c5 = cols
+
+    def elbow(data, bound, qs):      # node (shoulder sh, wrist wr): its two elbow candidates
+        sh, wr, v1, v5, v6, x = data
+        x = add(r6, rot(w6, -v6, sub(x, r6)))
+        q4 = add(r1, rot(w1, -v1, sub(m._pt(P, x), r1)))
+        rad = m._perp(wp, sub(q4, r2))
+        v3a, v3b, _ = pk3(w3, sub(r4, r3), sub(r2, r3), m._dot(rad, rad), False)
+        yq = rot(w1, -v1, m._mv(P, rot(w6, -v6, rot(w5, -v5, x4))))
+        out = []
+        for el in range(2):
+            v3 = v3a if el == 0 else v3b
+            Y = add(r3, rot(w3, v3, sub(r4, r3)))
+            v2, _ = pk1(wp, sub(Y, r2), sub(q4, r2), d[1], m._TINY)
+            v4, _ = pk1(w4, x4, rot(w3, -v3, rot(wp, -v2, yq)), d[3], m._TINY)
+            node = _child(bound, qs, ((v3, c2), (v2, c1), (v4, c3)))
+            if node is not None:
+                k = sh * 4 + wr * 2 + el
+                out.append((node[0], k, None, (k, (v1, v2, v3, v4, v5, v6)), node[1]))
+        return out
+
+    def wrist(data, bound, qs):      # node (shoulder sh): its two wrist roots
+        sh, v1 = data
+        R1wp = rot(w1, v1, wp)
+        v5a, v5b, _ = m._pk4(w5, w6, wp, m._dot(R1wp, g6), d[4])
+        X = mtv(P, R1wp)
+        out = []
+        for wr in range(2):
+            v5 = v5a if wr == 0 else v5b
+            v6, f6 = pk1(w6, X, rot(w5, -v5, wp), d[5], m.TINY_Q6)
+            x = add(r5, rot(w5, -v5, sub(r4, r5)))
+            if f6:
+                e1r2 = add(r1, rot(w1, v1, sub(r2, r1)))
+                line = mtv(P, sub(e1r2, pP))
+                v6 = -pk3(w6, sub(x, r6), sub(line, r6), G[100], True)[0]
+            node = _child(bound, qs, ((v5, c4), (v6, c5)))
+            if node is not None:
+                out.append((node[0], sh * 4 + wr * 2, elbow, (sh, wr, v1, v5, v6, x), node[1]))
+        return out
+
+    def shoulder(data, bound, qs):   # the root: the two roots of q1
+        out = []
+        for sh in range(2):
+            v1 = -(th_a if sh == 0 else th_b)
+            node = _child(bound, qs, ((v1, c0),))
+            if node is not None:
+                out.append((node[0], sh * 4, wrist, (sh, v1), node[1]))
+        return out
+
+    return shoulder
+
+
+def _ur_cs(V):
+    """The cosines and sines of a UR candidate as `_ur_core` writes them."""
+    v1, v2, v3, v4, v5, v6 = V
+    return ((math.cos(v1), math.cos(-v2), math.cos(v3), math.cos(v4), math.cos(-v5), math.cos(-v6)),
+            (math.sin(v1), -math.sin(-v2), math.sin(v3), math.sin(v4), -math.sin(-v5), -math.sin(-v6)))
+
+
+def _target(Mi, T):
+    """The kernels' `_target_m` on T as 16 floats (row-major): (P = T @ inv(M) as 12 floats, status)."""
+    t00, t01, t02, t03, t10, t11, t12, t13, t20, t21, t22, t23, t30, t31, t32, t33 = T
+    P = [t00 * Mi[0] + t01 * Mi[4] + t02 * Mi[8] + 0.0, t00 * Mi[1] + t01 * Mi[5] + t02 * Mi[9] + 0.0,
+         t00 * Mi[2] + t01 * Mi[6] + t02 * Mi[10] + 0.0, t00 * Mi[3] + t01 * Mi[7] + t02 * Mi[11] + t03,
+         t10 * Mi[0] + t11 * Mi[4] + t12 * Mi[8] + 0.0, t10 * Mi[1] + t11 * Mi[5] + t12 * Mi[9] + 0.0,
+         t10 * Mi[2] + t11 * Mi[6] + t12 * Mi[10] + 0.0, t10 * Mi[3] + t11 * Mi[7] + t12 * Mi[11] + t13,
+         t20 * Mi[0] + t21 * Mi[4] + t22 * Mi[8] + 0.0, t20 * Mi[1] + t21 * Mi[5] + t22 * Mi[9] + 0.0,
+         t20 * Mi[2] + t21 * Mi[6] + t22 * Mi[10] + 0.0, t20 * Mi[3] + t21 * Mi[7] + t22 * Mi[11] + t23]
+    if not all(map(math.isfinite, T)) or not (t30 == 0.0 and t31 == 0.0 and t32 == 0.0 and t33 == 1.0):
+        return P, 1
+    rows = ((t00, t01, t02), (t10, t11, t12), (t20, t21, t22))
+    for i in range(3):
+        a = rows[i]
+        for j in range(3):
+            b = rows[j]
+            if not abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] - (1.0 if i == j else 0.0)) <= 1e-6:
+                return P, 1
+    det = t00 * (t11 * t22 - t12 * t21) - t01 * (t10 * t22 - t12 * t20) + t02 * (t10 * t21 - t11 * t20)
+    return P, (1 if det < 0 else 0)
+
+
+def _fk_error(compose, joints, C, S, V, T):
+    """The kernels' FK re-check (`_finish`, `_finish_n`) written out: (position error, rotation angle) of the
+    product of exponentials of `joints` ((w, r, prismatic) per joint, then the tool's 12 numbers) at the joint
+    cosines C, sines S and values V (prismatic joints) against T (16 floats)."""
+    A = None
+    for (w, r, prism), c, s, v in zip(joints[0], C, S, V):
+        x, y, z = w
+        if prism:
+            b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23 = \
+                1.0, 0.0, 0.0, x * v, 0.0, 1.0, 0.0, y * v, 0.0, 0.0, 1.0, z * v
+        else:
+            t = 1.0 - c
+            b00, b01, b02 = t * x * x + c, t * x * y - s * z, t * x * z + s * y
+            b10, b11, b12 = t * x * y + s * z, t * y * y + c, t * y * z - s * x
+            b20, b21, b22 = t * x * z - s * y, t * y * z + s * x, t * z * z + c
+            b03 = r[0] - (b00 * r[0] + b01 * r[1] + b02 * r[2])
+            b13 = r[1] - (b10 * r[0] + b11 * r[1] + b12 * r[2])
+            b23 = r[2] - (b20 * r[0] + b21 * r[1] + b22 * r[2])
+        if A is None:
+            A = (b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23)
+        else:
+            A = compose(A, (b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23))
+    A = compose(A, joints[1])
+    pos = math.sqrt((A[3] - T[3]) ** 2 + (A[7] - T[7]) ** 2 + (A[11] - T[11]) ** 2)
+    tr = A[0] * T[0] + A[4] * T[4] + A[8] * T[8]
+    tr += A[1] * T[1] + A[5] * T[5] + A[9] * T[9]
+    tr += A[2] * T[2] + A[6] * T[6] + A[10] * T[10]
+    e01, e10 = A[0] * T[1] + A[4] * T[5] + A[8] * T[9], A[1] * T[0] + A[5] * T[4] + A[9] * T[8]
+    e02, e20 = A[0] * T[2] + A[4] * T[6] + A[8] * T[10], A[2] * T[0] + A[6] * T[4] + A[10] * T[8]
+    e12, e21 = A[1] * T[2] + A[5] * T[6] + A[9] * T[10], A[2] * T[1] + A[6] * T[5] + A[10] * T[9]
+    vx, vy, vz = e21 - e12, e02 - e20, e10 - e01
+    return pos, math.atan2(0.5 * math.sqrt(vx * vx + vy * vy + vz * vz), 0.5 * (tr - 1.0))
+

@@ -114,3 +114,39 @@ def test_fresh_process_answers_from_the_scalar_path_without_numba():
             "print(ok, len(calls), 'numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["True", "19", "False"]    # the first call detects the family (general path)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_branch_search_equals_the_full_enumeration(name):
+    """robot.ik's NumPy tier searches only the branches that can hold the nearest candidate (`_scalar._nearest`);
+    the reference enumerates all 8 candidates, sorts them and FK-checks in that order (`_nearest_all`): the same
+    row (bit for bit), False or None, for near and far starts, several fixed-joint values and tight limits
+    (which prune branches and leave poses without an in-limit candidate)."""
+    robot = getattr(models, name)()
+    rng = np.random.default_rng(11)
+    q = robot.random_q(120, rng=rng)
+    q[:6, 4] = 0.0                                                   # wrist singularities
+    T = robot.fk(q)
+    starts = np.where(np.arange(120)[:, None] % 3 == 0, q + 0.01, robot.random_q(120, rng=rng))
+    starts[1::3] = q[1::3] + rng.normal(0.0, 0.3, starts[1::3].shape)
+    plan = _plan(robot.chain)
+    sub, code, j, offset = _scalar._sub_plan(plan)
+    m = _scalar._src()
+    tight = np.clip(robot.qlim * 0.6, -1.5, 1.5)
+    outcomes = set()
+    for qlim in (robot.qlim, tight):
+        G = _scalar._params(sub, qlim)
+        ctx = _scalar._context(sub, G, code, robot.n)
+        for t in range(len(T)):
+            Tl = np.ascontiguousarray(T[t]).ravel().tolist()
+            Td = dict(zip(_scalar._KEYS, Tl))
+            s = starts[t].tolist()
+            values = [0.0] if j is None else [s[j] + offset] + list(np.linspace(*qlim[j], 5) + offset)
+            for fval in values:
+                ref = _scalar._nearest_all(m, code, G, Td, fval, s, robot.n)
+                got = _scalar._nearest(ctx, code, G, _scalar._target(ctx[0], Tl), Tl, fval, s)
+                assert got == ref
+                outcomes.add("row" if ref else repr(ref))
+                if ref:                                              # an answer: FK of its q is the target
+                    assert np.abs(robot.fk(np.array(ref[:robot.n])) - T[t]).max() < 1e-8
+    assert {"row", "False"} <= outcomes                              # both answers and misses were compared

@@ -8,11 +8,14 @@ code to a second, never-compiled module (`_src`) and runs it on Python floats: l
 dicts keyed by index tuples stand in for the arrays (``V8[k, i]`` works on both). Same
 source, same subproblems, same root order: the answers are the kernels' to rounding.
 
-For ``robot.ik`` only the candidates nearest to q0 are re-checked by FK (in order of their
-distance, until one is valid), not all eight: the kernel's pick (`_pick`: the valid
-in-limit solution with the smallest largest joint difference, ties to the lower slot) is
-the first valid one in that order. Anything unusual (a near miss to polish, a target that
-is not rigid, no usable candidate, a 7-joint arm whose q0 value of the fixed joint gives
+For ``robot.ik`` not all eight candidates are made: the kernel's pick (`_pick`: the valid
+in-limit solution with the smallest largest joint difference to q0, ties to the lower slot)
+is found by a best-first search over the core's branches (`_nearest`, `_search`: a branch's
+bound is the largest difference of the joints it has fixed), which FK-checks candidates in
+the order of their distance until one is valid and computes only the branches that can
+still hold a nearer one; the same floats as the full enumeration (`_nearest_all`, kept as
+the tests' reference). Anything unusual (a near miss to polish, a target that is not
+rigid, no usable candidate, a 7-joint arm whose q0 value of the fixed joint and sweep give
 nothing) returns None, and the general path answers.
 """
 
@@ -251,9 +254,7 @@ def _nearest(ctx, code, G, target, T, fval, s):
             expand = _pieper_tree(m, args + (target[0], G[101:105]), cols)
 
         def check(leaf):             # `_finish`'s re-check; a near miss: the general path polishes it
-            V = leaf[1]
-            C, Sn = _ur_cs(V) if code == 2 else (leaf[2], leaf[3])
-            pos, rot = _fk_error(m._compose, fk, C, Sn, V, T)
+            pos, rot = _fk_error(m._compose, fk, leaf[2], leaf[3], leaf[1], T)
             res = max(pos / G[2], rot)
             if 1e-12 < res < POLISH_MAX:
                 return None
@@ -458,8 +459,8 @@ def _search(root, check):
 
 
 def _pieper_tree(m, args, cols):
-    """`_pieper_core`'s candidates as a tree (its root's expand, see `_search`); args as `_pieper_core` takes them (without the outputs),
-    cols[i] the column of the core's joint i. Leaves hold (slot, V, C, S) of their candidate."""
+    """`_pieper_core`'s candidates as a tree (its root's expand, see `_search`); args as `_pieper_core` takes
+    them (without the outputs), cols[i] the column of the core's joint i. Leaves hold (slot, V, C, S)."""
     w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots = args
     rotcs, pk2cs, pk1cs, sub = m._rotcs, m._pk2cs, m._pk1cs, m._sub
     pw = m._pt(P, c)
@@ -477,8 +478,20 @@ def _pieper_tree(m, args, cols):
         roots = ((v3a, c3a, s3a), (v3b, c3b, s3b))
     c0, c1, c2, c3, c4, c5 = cols
 
-    def wrist(data, bound, qs):      # node (q3 root e, shoulder root g): its two wrist candidates
-        e, g, v3, cs3, ss3, th1, cb1, sb1, th2, ca2, sa2 = data
+    def last(data, bound, qs):       # node (slot k with q1..q5): q6 makes it a candidate
+        k, arm, th4, c4_, s4_, th5, c5_, s5_, bw = data
+        y = rotcs(w5, c5_, -s5_, rotcs(w4, c4_, -s4_, bw))
+        th6, c6_, s6_, _ = pk1cs(w6, x6, y, d[5])
+        node = _child(bound, qs, ((th6, c5),))
+        if node is None:
+            return ()
+        th1, cb1, sb1, th2, ca2, sa2, v3, cs3, ss3 = arm
+        return ((node[0], k, None, (k, (th1, th2, v3, th4, th5, th6), (cb1, ca2, cs3, c4_, c5_, c6_),
+                                    (sb1, sa2, ss3, s4_, s5_, s6_)), node[1]),)
+
+    def wrist(data, bound, qs):      # node (q3 root e, shoulder root g): q4, q5 of its two wrist roots
+        e, g, arm = data
+        th1, cb1, sb1, th2, ca2, sa2, v3, cs3, ss3 = arm
         aw = rotcs(w2, ca2, -sa2, rotcs(w1, cb1, -sb1, a))
         bw = rotcs(w2, ca2, -sa2, rotcs(w1, cb1, -sb1, b))
         if not prism:
@@ -486,13 +499,10 @@ def _pieper_tree(m, args, cols):
         out = []
         for f in range(2):
             th4, c4_, s4_, th5, c5_, s5_, _ = pk2cs(w4, w5, w6, aw, d[3], d[4], 1.0 if f == 0 else -1.0)
-            y = rotcs(w5, c5_, -s5_, rotcs(w4, c4_, -s4_, bw))
-            th6, c6_, s6_, _ = pk1cs(w6, x6, y, d[5])
-            node = _child(bound, qs, ((th4, c3), (th5, c4), (th6, c5)))
+            node = _child(bound, qs, ((th4, c3), (th5, c4)))
             if node is not None:
                 k = int(slots[2 * e + g]) * 2 + f
-                out.append((node[0], k, None, (k, (th1, th2, v3, th4, th5, th6), (cb1, ca2, cs3, c4_, c5_, c6_),
-                                               (sb1, sa2, ss3, s4_, s5_, s6_)), node[1]))
+                out.append((node[0], k, last, (k, arm, th4, c4_, s4_, th5, c5_, s5_, bw), node[1]))
         return out
 
     def shoulder(data, bound, qs):   # node (q3 root e): its two shoulder roots
@@ -504,7 +514,7 @@ def _pieper_tree(m, args, cols):
             node = _child(bound, qs, ((th1, c0), (th2, c1)))
             if node is not None:
                 out.append((node[0], int(slots[2 * e + g]) * 2, wrist,
-                            (e, g, v3, cs3, ss3, th1, cb1, sb1, th2, ca2, sa2), node[1]))
+                            (e, g, (th1, cb1, sb1, th2, ca2, sa2, v3, cs3, ss3)), node[1]))
         return out
 
     def elbow(data, bound, qs):      # the root: the two roots of q3
@@ -521,56 +531,74 @@ def _pieper_tree(m, args, cols):
 
 
 def _ur_tree(m, G, P, cols):
-    """`_ur_core`'s candidates as a tree (its root's expand), as `_pieper_tree`; leaves hold (slot, V) (their cosines and
-    sines follow from V as `_ur_core` spells them: `_ur_cs`)."""
+    """`_ur_core`'s candidates as a tree (its root's expand), as `_pieper_tree`; leaves hold (slot, V, C, S), the
+    cosines and sines as `_ur_core` spells them (``_rot(w, th, u)`` is ``_rotcs(w, cos th, sin th, u)``: each
+    angle's cosine and sine taken once)."""
     w1, wp, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
         (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
     r1, r2, r3, r4, r5, r6 = (G[22], G[23], G[24]), (G[25], G[26], G[27]), (G[28], G[29], G[30]), \
         (G[31], G[32], G[33]), (G[34], G[35], G[36]), (G[37], G[38], G[39])
     o, d, x4 = (G[64], G[65], G[66]), G[70:76], (G[97], G[98], G[99])
-    rot, sub, add, mtv, pk1, pk3 = m._rot, m._sub, m._add, m._mtv, m._pk1, m._pk3
+    rotcs, sub, add, mtv, pk1, pk3 = m._rotcs, m._sub, m._add, m._mtv, m._pk1, m._pk3
+    cos, sin = math.cos, math.sin
     pt_o = m._pt(P, o)
     th_a, th_b, _ = m._pk4(w1, sub(pt_o, r1), wp, m._dot(wp, sub(o, r1)), -d[0])
     g6 = m._mv(P, w6)
     pP = (P[3], P[7], P[11])
     c0, c1, c2, c3, c4, c5 = cols
 
-    def elbow(data, bound, qs):      # node (shoulder sh, wrist wr): its two elbow candidates
-        sh, wr, v1, v5, v6, x = data
-        x = add(r6, rot(w6, -v6, sub(x, r6)))
-        q4 = add(r1, rot(w1, -v1, sub(m._pt(P, x), r1)))
+    def last(data, bound, qs):       # node (slot k with q1, q5, q6, q3): q2, q4 make it a candidate
+        k, v1, v5, v6, v3, cs, cm3, sm3, Y, q4, yq = data
+        v2, _ = pk1(wp, sub(Y, r2), sub(q4, r2), d[1], m._TINY)
+        cm2, sm2 = cos(-v2), sin(-v2)
+        v4, _ = pk1(w4, x4, rotcs(w3, cm3, sm3, rotcs(wp, cm2, sm2, yq)), d[3], m._TINY)
+        node = _child(bound, qs, ((v2, c1), (v4, c3)))
+        if node is None:
+            return ()
+        c1_, s1_, cm5, sm5, cm6, sm6, c3_, s3_ = cs
+        return ((node[0], k, None, (k, (v1, v2, v3, v4, v5, v6), (c1_, cm2, c3_, cos(v4), cm5, cm6),
+                                    (s1_, -sm2, s3_, sin(v4), -sm5, -sm6)), node[1]),)
+
+    def elbow(data, bound, qs):      # node (shoulder sh, wrist wr): q3 of its two elbow roots
+        sh, wr, v1, c1_, s1_, cm1, sm1, v5, cm5, sm5, v6, x = data
+        cm6, sm6 = cos(-v6), sin(-v6)
+        x = add(r6, rotcs(w6, cm6, sm6, sub(x, r6)))
+        q4 = add(r1, rotcs(w1, cm1, sm1, sub(m._pt(P, x), r1)))
         rad = m._perp(wp, sub(q4, r2))
         v3a, v3b, _ = pk3(w3, sub(r4, r3), sub(r2, r3), m._dot(rad, rad), False)
-        yq = rot(w1, -v1, m._mv(P, rot(w6, -v6, rot(w5, -v5, x4))))
+        yq = rotcs(w1, cm1, sm1, m._mv(P, rotcs(w6, cm6, sm6, rotcs(w5, cm5, sm5, x4))))
         out = []
         for el in range(2):
             v3 = v3a if el == 0 else v3b
-            Y = add(r3, rot(w3, v3, sub(r4, r3)))
-            v2, _ = pk1(wp, sub(Y, r2), sub(q4, r2), d[1], m._TINY)
-            v4, _ = pk1(w4, x4, rot(w3, -v3, rot(wp, -v2, yq)), d[3], m._TINY)
-            node = _child(bound, qs, ((v3, c2), (v2, c1), (v4, c3)))
+            node = _child(bound, qs, ((v3, c2),))
             if node is not None:
+                c3_, s3_ = cos(v3), sin(v3)
+                Y = add(r3, rotcs(w3, c3_, s3_, sub(r4, r3)))
                 k = sh * 4 + wr * 2 + el
-                out.append((node[0], k, None, (k, (v1, v2, v3, v4, v5, v6)), node[1]))
+                out.append((node[0], k, last, (k, v1, v5, v6, v3, (c1_, s1_, cm5, sm5, cm6, sm6, c3_, s3_),
+                                               cos(-v3), sin(-v3), Y, q4, yq), node[1]))
         return out
 
     def wrist(data, bound, qs):      # node (shoulder sh): its two wrist roots
         sh, v1 = data
-        R1wp = rot(w1, v1, wp)
+        c1_, s1_, cm1, sm1 = cos(v1), sin(v1), cos(-v1), sin(-v1)
+        R1wp = rotcs(w1, c1_, s1_, wp)
         v5a, v5b, _ = m._pk4(w5, w6, wp, m._dot(R1wp, g6), d[4])
         X = mtv(P, R1wp)
         out = []
         for wr in range(2):
             v5 = v5a if wr == 0 else v5b
-            v6, f6 = pk1(w6, X, rot(w5, -v5, wp), d[5], m.TINY_Q6)
-            x = add(r5, rot(w5, -v5, sub(r4, r5)))
+            cm5, sm5 = cos(-v5), sin(-v5)
+            v6, f6 = pk1(w6, X, rotcs(w5, cm5, sm5, wp), d[5], m.TINY_Q6)
+            x = add(r5, rotcs(w5, cm5, sm5, sub(r4, r5)))
             if f6:
-                e1r2 = add(r1, rot(w1, v1, sub(r2, r1)))
+                e1r2 = add(r1, rotcs(w1, c1_, s1_, sub(r2, r1)))
                 line = mtv(P, sub(e1r2, pP))
                 v6 = -pk3(w6, sub(x, r6), sub(line, r6), G[100], True)[0]
             node = _child(bound, qs, ((v5, c4), (v6, c5)))
             if node is not None:
-                out.append((node[0], sh * 4 + wr * 2, elbow, (sh, wr, v1, v5, v6, x), node[1]))
+                out.append((node[0], sh * 4 + wr * 2, elbow, (sh, wr, v1, c1_, s1_, cm1, sm1, v5, cm5, sm5, v6, x),
+                            node[1]))
         return out
 
     def shoulder(data, bound, qs):   # the root: the two roots of q1
@@ -583,13 +611,6 @@ def _ur_tree(m, G, P, cols):
         return out
 
     return shoulder
-
-
-def _ur_cs(V):
-    """The cosines and sines of a UR candidate as `_ur_core` writes them."""
-    v1, v2, v3, v4, v5, v6 = V
-    return ((math.cos(v1), math.cos(-v2), math.cos(v3), math.cos(v4), math.cos(-v5), math.cos(-v6)),
-            (math.sin(v1), -math.sin(-v2), math.sin(v3), math.sin(v4), -math.sin(-v5), -math.sin(-v6)))
 
 
 def _target(Mi, T):

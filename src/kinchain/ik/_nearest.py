@@ -12,7 +12,7 @@ from . import analytic as _an
 from ._families import _Plan, _plan
 from ._pick import _fill_missing, _pick_numpy
 from ._plans import _kernel_params
-from ._sweep import _nearest_free, _sweep_numpy
+from ._sweep import _free_one, _nearest_free, _sweep_numpy
 
 __all__ = ["nearest"]
 
@@ -134,9 +134,8 @@ def one_pose(robot, T, q0, tol_pos, tol_rot):
             return None
         return _scalar.one_pose(plan, robot, T, start, tol_pos, tol_rot)
     if plan.family == "seven":
-        if q0 is not None and not math.isfinite(float(q0.sum())):
+        if q0 is not None and not math.isfinite(float(q0 @ q0)):
             return None
-        fast = _nearest_free(plan, robot, T, start, tol_pos, tol_rot, True)
-        return fast[0] if fast is not None and not fast[2] else None
+        return _free_one(plan, robot, T, start, tol_pos, tol_rot)
     one = _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, True)
     return one[0] if one is not None and not one[2] else None

@@ -104,6 +104,33 @@ def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
     return out, batch, int(sum(counts)), seed
 
 
+def _free_one(plan, robot, T, start, tol_pos, tol_rot):
+    """`_nearest_free` for one float64 (4, 4) C-contiguous target and a finite start (n,), within the limits,
+    with the kernels loaded: ``out`` (1, n + 5) if the closed form solved it, else None (robot.ik's latency
+    path: the kernel's arguments cached per robot limits, no batch handling)."""
+    qlim = robot.qlim
+    one = plan.data.get("sweep_one")
+    if one is None or one[0] is not qlim:
+        j = plan.data["default_free"]
+        sub = plan.data["free"][j]
+        kernels = _an._KERNELS[0]
+        if sub.data.get("kernel") != 3 or kernels is None or qlim.flags.writeable:
+            fast = _nearest_free(plan, robot, T, start, tol_pos, tol_rot, True)
+            return fast[0] if fast is not None and not fast[2] else None
+        rev = plan.data.get("revolute")
+        if rev is None:
+            rev = plan.data["revolute"] = ~plan.geo.prismatic
+        one = plan.data["sweep_one"] = (qlim, _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j),
+                                        _sweep_grid(plan, qlim, j, True), rev, kernels["nearest_free"])
+    _, G, grid, fine, rev, kernel = one
+    n = robot.n
+    S = start.reshape(1, n) if start.flags.writeable and start.flags.c_contiguous else np.array(start).reshape(1, n)
+    out, seed = np.empty((1, n + 5)), np.empty((1, n))
+    m = kernel(G, writable(T).reshape(1, 4, 4), S, grid, _LEVEL, fine, qlim, rev, True, 1e-9, float(tol_pos),
+               float(tol_rot), out, seed)
+    return out if m == 0 else None
+
+
 def _sweep_numpy(plan, robot, T, S, out, batch, j, tol_pos, tol_rot, joint_limits):
     """The NumPy twin of the kernel's sweep for the targets `nearest` left without a solution (out updated)."""
     n, qlim = robot.n, robot.qlim

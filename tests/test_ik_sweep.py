@@ -77,3 +77,34 @@ def test_unreachable_target_still_goes_to_the_numerical_solver(case):
     assert not res.success
     res = robot.ik(far, q0=mid, rng=0)
     assert not res.success and res.iterations > 0
+
+
+def test_single_target_latency_path_equals_the_batched_kernel_call(case):
+    """robot.ik's one-target path on a 7-joint arm (`_sweep._free_one`: the kernel's arguments cached per robot)
+    answers as the batched call does, for starts that answer at q0's value, need the sweep, and are read-only
+    (robot.configs); FK of every answer is the target."""
+    robot, mid, plan, j, _, _ = case
+    rng = np.random.default_rng(4)
+    q = robot.random_q(60, rng=rng)
+    T = robot.fk(q)
+    starts = np.where(np.arange(60)[:, None] % 2 == 0, q + 0.01, mid)   # q0's value, or mid-limits (the sweep)
+    robot.ik(T[:2], q0=mid, method="analytic")                          # the kernels are loaded
+    batch = _sweep._nearest_free(plan, robot, T, starts, 1e-9, 1e-9, True)
+    assert batch is not None
+    out, _, _, _ = batch
+    swept = 0
+    for t in range(60):
+        got = _sweep._free_one(plan, robot, np.ascontiguousarray(T[t]), starts[t], 1e-9, 1e-9)
+        if got is None:                                                  # no in-limit solution: batch says so
+            assert not out[t, robot.n + 2]
+            continue
+        np.testing.assert_array_equal(got[0], out[t])
+        assert np.abs(robot.fk(got[0, :robot.n]) - T[t]).max() < 1e-9
+        swept += abs(got[0, j] - starts[t, j]) > 1e-12
+    assert swept >= 10
+    frozen = q[0] + np.where(np.arange(robot.n) == j, 0.0, 0.01)        # a read-only start: copied, same answer
+    frozen.setflags(write=False)
+    got = _sweep._free_one(plan, robot, np.ascontiguousarray(T[0]), frozen, 1e-9, 1e-9)
+    np.testing.assert_array_equal(got, _sweep._free_one(plan, robot, np.ascontiguousarray(T[0]), frozen.copy(),
+                                                        1e-9, 1e-9))
+    assert np.abs(got[0, :robot.n] - q[0]).max() < 1e-9                  # the generating configuration

@@ -61,7 +61,9 @@ def kernels():
             g = globals()
             for name in _FROM_JAC:
                 g[name] = getattr(jk, name)
-            jit_into(g, plain=_ENTRY, internal=_INTERNAL, depends=(_jk.__file__,))
+            # error_model="numpy": a division by zero gives inf/NaN (which the fk_ref check then rejects) instead of
+            # raising, so no exception-raising branch per division is compiled: ~1.2 s CPU less on a cold cache
+            jit_into(g, plain=_ENTRY, internal=_INTERNAL, depends=(_jk.__file__,), error_model="numpy")
             announce_compile("IK", g["solve_many"], "5-10 s")
         _STATE["k"] = sys.modules[__name__] if ok else None
     return _STATE["k"]

@@ -143,6 +143,7 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     >>> from kinchain.ik._families import _plan
     >>> puma = models.puma560()
     >>> q = np.array([0.1, -0.6, 0.2, 0.3, 0.5, 0.1])
+    >>> _an._SPENT[0] = 0.0           # (after 0.25 s spent on NumPy in this process it defers to the kernels)
     >>> out = one_pose(_plan(puma.chain), puma, puma.fk(q), q + 0.01, 1e-9, 1e-9)
     >>> bool(np.allclose(out[0, :6], q)), bool(out[0, 8])       # the branch q came from; success
     (True, True)

@@ -32,7 +32,10 @@ index  name        contents
 Numba-callable from other kernels (the planner's): ``config_free(model, q) -> bool`` and
 ``motion_free(model, q0, q1, step) -> bool`` (the straight segment q0 -> q1 in joint space, cut into
 pieces no longer than ``step`` (Euclidean joint-space norm); both ends first, then the midpoints in
-bisection order, so a collision anywhere is found early; early exit). ``q`` must be finite (the
+bisection order, so a collision anywhere is found early; early exit); for a caller that checks many
+states, ``ws = scratch(model)`` once and ``config_free_ws(model, ws, q)`` / ``motion_free_ws(model, ws,
+q0, q1, step)`` (the same verdicts without allocating per call, and the pair that collided last is
+tried first across calls). ``q`` must be finite (the
 Python layer checks it). Batched entries for Python: ``free_batch``, ``motion_batch``, ``hits_batch``
 (per-pair counts, no early exit, for ``allowed_collisions``) and ``hits_one`` (which pairs the spheres
 flag at one q: the exact tier's broad phase). Obstacle tests are exact distances from a sphere
@@ -71,7 +74,7 @@ def load():
         from ..robot._jit import announce_compile, jit_into
 
         ok = jit_into(globals(), internal=_BARE, **_bare()) and \
-            jit_into(globals(), plain=_ENTRY, internal=("_buffers",))
+            jit_into(globals(), plain=_ENTRY, internal=("_buffers", "scratch"))
         _STATE["k"] = sys.modules[__name__] if ok else None
         if ok:
             announce_compile("collision", globals()["free_batch"], "a few seconds")
@@ -384,6 +387,26 @@ def motion_free(model, q0, q1, step):
                          np.zeros(0, dtype=np.uint8))
 
 
+def scratch(model):
+    """One checking thread's buffers for `config_free_ws` / `motion_free_ws`: allocate once per kernel call.
+
+    ``config_free`` / ``motion_free`` allocate them on every call (five arrays) and forget which pair
+    collided last; a caller checking many states (the planner's search) keeps one and passes it on.
+    """
+    F, W, WB, done, st = _buffers(model)
+    return F, W, WB, done, st, np.zeros(0, dtype=np.uint8), np.empty(model[2].shape[1])
+
+
+def config_free_ws(model, ws, q):
+    """`config_free` on the buffers `ws` of `scratch` (same verdict)."""
+    return scan(model, q, ws[0], ws[1], ws[2], ws[3], ws[4], ws[5])
+
+
+def motion_free_ws(model, ws, q0, q1, step):
+    """`motion_free` on the buffers `ws` of `scratch` (same verdict; uses ``ws[6]``)."""
+    return _segment_free(model, q0, q1, step, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5])
+
+
 def free_batch(model, Q, out):
     """out[i] = config_free(model, Q[i]) for Q (N, n); buffers allocated once."""
     F, W, WB, done, st = _buffers(model)
@@ -432,4 +455,4 @@ def hits_batch(model, Q, counts):
 
 _ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "config_free", "motion_free")
 _BARE = ("_mul", "_motion", "_frames_to", "_odist", "_place", "_near_box", "_spheres", "_obstacle_hit",
-             "_spheres_hit", "table_hit", "scan", "_segment_free")
+             "_spheres_hit", "table_hit", "scan", "_segment_free", "config_free_ws", "motion_free_ws")

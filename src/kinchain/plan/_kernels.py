@@ -5,7 +5,10 @@ The checker is a pair of Numba functions ``cf(model, q) -> bool`` (the configura
 free) and ``mf(model, q0, q1, step) -> bool`` (the straight joint-space segment is free,
 states at most ``step`` apart), ``model`` one tuple of arrays (interface of
 ``collision/_kernels.py``). The search kernels (``rrt``, ``reduce``, ``shortcut``) call the
-checks by the global names ``state_free``, ``edge_free``, ``segment_free``: the loader binds
+checks by the global names ``state_free(model, ws, q)``, ``edge_free(model, ws, q0, q1, step)``,
+``segment_free(...)`` with ``ws = scratch(model)`` made once per kernel call (the collision
+kernels' buffers: no allocation per checked state, and the pair that collided last is tried
+first across states): the loader binds
 them to the collision kernels before compiling (disk-cached under a key that includes the
 collision kernels' source), and compiles copies of the same code with other checks in
 those names for the tests (joint-space boxes; never disk-cached). Passing the checks as
@@ -22,10 +25,11 @@ from __future__ import annotations
 
 import numpy as np
 
-config_free = None  # bound by the loader to collision/_kernels.py's config_free
-motion_free = None  # ... and motion_free
-# the checks the search calls, by global name: the loader binds them to config_free, interior_free (below)
-# and coarse_first (motion_free twice); `_loader.generic` compiles copies of the search with other functions
+config_free = None  # bound by the loader to collision/_kernels.py's config_free_ws
+motion_free = None  # ... and motion_free_ws
+scratch = None  # ... and scratch
+# the checks the search calls, by global name: the loader binds them to config_free_ws, interior_free (below)
+# and coarse_first (motion_free_ws twice); `_loader.generic` compiles copies of the search with other functions
 # in their place
 state_free = edge_free = segment_free = None
 
@@ -99,6 +103,7 @@ def rrt(model, nodes, cols, parent, count, lo, hi, rng, reach, step, budget, inf
     qr = np.empty(n)
     qn = np.empty(n)
     D = np.empty(cap)
+    ws = scratch(model)
     for _ in range(budget):
         if count[0] >= cap - 1 or count[1] >= cap - 1:
             return FULL
@@ -110,7 +115,7 @@ def rrt(model, nodes, cols, parent, count, lo, hi, rng, reach, step, budget, inf
             qr[j] = lo[j] + (hi[j] - lo[j]) * rand01(rng)
         ia = nearest_soa(cols[a], count[a], qr, D)
         steer(nodes[a, ia], qr, reach, qn)
-        if not state_free(model, qn) or not edge_free(model, nodes[a, ia], qn, step):
+        if not state_free(model, ws, qn) or not edge_free(model, ws, nodes[a, ia], qn, step):
             continue
         na = count[a]
         for j in range(n):
@@ -121,9 +126,9 @@ def rrt(model, nodes, cols, parent, count, lo, hi, rng, reach, step, budget, inf
         ib = nearest_soa(cols[b], count[b], qn, D)
         while count[b] < cap - 1:
             reached = steer(nodes[b, ib], qn, reach, qr)
-            if not reached and not state_free(model, qr):
+            if not reached and not state_free(model, ws, qr):
                 break
-            if not edge_free(model, nodes[b, ib], qr, step):
+            if not edge_free(model, ws, nodes[b, ib], qr, step):
                 break
             nb = count[b]
             for j in range(n):
@@ -139,7 +144,7 @@ def rrt(model, nodes, cols, parent, count, lo, hi, rng, reach, step, budget, inf
     return RUNNING
 
 
-def reduce(model, path, m, step):
+def reduce(model, ws, path, m, step):
     """Drop waypoints greedily in place: from each kept one, jump to the farthest reachable; new m.
 
     Compaction by original indices: row ``k`` is only written after every row ``< j`` was read.
@@ -149,7 +154,7 @@ def reduce(model, path, m, step):
     i = 0
     while i < m - 1:
         j = m - 1
-        while j > i + 1 and not segment_free(model, path[i], path[j], step):
+        while j > i + 1 and not segment_free(model, ws, path[i], path[j], step):
             j -= 1
         for c in range(n):
             path[k, c] = path[j, c]
@@ -167,7 +172,8 @@ def shortcut(model, path, m, step, rng, tries, patience):
     `mf` accepted or a piece of one.
     """
     n = path.shape[1]
-    m = reduce(model, path, m, step)
+    ws = scratch(model)
+    m = reduce(model, ws, path, m, step)
     a = np.empty(n)
     b = np.empty(n)
     fails = 0
@@ -193,7 +199,7 @@ def shortcut(model, path, m, step, rng, tries, patience):
         for c in range(n):
             a[c] = path[i, c] + fu * (path[i + 1, c] - path[i, c])
             b[c] = path[jv, c] + fv * (path[jv + 1, c] - path[jv, c])
-        if not segment_free(model, a, b, step):
+        if not segment_free(model, ws, a, b, step):
             fails += 1
             continue
         # new polygon: 0..i, a, b, jv+1..m-1  (rows i+1..jv are replaced by a, b)
@@ -213,10 +219,10 @@ def shortcut(model, path, m, step, rng, tries, patience):
             path[i + 2, c] = b[c]
         m += shift
         fails = 0
-    return reduce(model, path, m, step)
+    return reduce(model, ws, path, m, step)
 
 
-def interior_free(model, q0, q1, step):
+def interior_free(model, ws, q0, q1, step):
     """The states strictly between q0 and q1 (both known free) at most `step` apart, bisection order.
 
     The collision kernels' ``motion_free`` re-checks both ends; the planner's edges always start
@@ -228,7 +234,7 @@ def interior_free(model, q0, q1, step):
         d += (q1[j] - q0[j]) ** 2
     d = np.sqrt(d)
     pieces = max(1, int(np.ceil(d / step))) if d > 0.0 else 1
-    qs = np.empty(n)
+    qs = ws[6]
     stride = 1
     while stride * 2 < pieces:
         stride *= 2
@@ -237,45 +243,47 @@ def interior_free(model, q0, q1, step):
             t = i / pieces
             for j in range(n):
                 qs[j] = q0[j] + t * (q1[j] - q0[j])
-            if not config_free(model, qs):
+            if not config_free(model, ws, qs):
                 return False
         stride //= 2
     return True
 
 
-def coarse_first(model, q0, q1, step):
+def coarse_first(model, ws, q0, q1, step):
     """The collision kernels' `motion_free` at ``COARSE`` times `step` first, then at `step`.
 
     The shortcutting's candidate segments: most of those rejected are rejected at the coarse
     spacing already, for an eighth of the states; an accepted one is checked fully.
     """
-    return motion_free(model, q0, q1, step * COARSE) and motion_free(model, q0, q1, step)
+    return motion_free(model, ws, q0, q1, step * COARSE) and motion_free(model, ws, q0, q1, step)
 
 
 def edges_free(model, path, m, step):
     """True when every segment of ``path[:m]`` passes the collision kernels' motion check (`coarse_first`)."""
+    ws = scratch(model)
     for i in range(m - 1):
-        if not coarse_first(model, path[i], path[i + 1], step):
+        if not coarse_first(model, ws, path[i], path[i + 1], step):
             return False
     return True
 
 
 def interiors_free(model, path, m, step):
     """Index of the first segment of ``path[:m]`` whose interior collides (vertices known free), or -1."""
+    ws = scratch(model)
     for i in range(m - 1):
-        if not interior_free(model, path[i], path[i + 1], step):
+        if not interior_free(model, ws, path[i], path[i + 1], step):
             return i
     return -1
 
 
 def state_ok(model, q):
     """The collision kernels' `config_free` with a CPython entry (OMPL's per-state checker)."""
-    return config_free(model, q)
+    return config_free(model, scratch(model), q)
 
 
 def segment_ok(model, q0, q1, step):
     """The collision kernels' `motion_free` with a CPython entry (OMPL's batched motion validator)."""
-    return motion_free(model, q0, q1, step)
+    return motion_free(model, scratch(model), q0, q1, step)
 
 
 HELPERS = ("rand01", "nearest_soa", "steer")

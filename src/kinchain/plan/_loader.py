@@ -1,8 +1,9 @@
 """Compiling the planner kernels (`plan/_kernels.py`) against the collision kernels, or against any checks.
 
-``kernels()`` binds ``config_free`` / ``motion_free`` of ``collision/_kernels.py`` into the
-planner module's globals (``state_free`` = config_free, ``edge_free`` = interior_free,
-``segment_free`` = coarse_first), then compiles everything with Numba's disk cache.
+``kernels()`` binds ``scratch`` / ``config_free_ws`` / ``motion_free_ws`` of ``collision/_kernels.py``
+into the planner module's globals (``scratch``; ``config_free``, ``state_free`` = config_free_ws;
+``motion_free`` = motion_free_ws; ``edge_free`` = interior_free, ``segment_free`` = coarse_first), then
+compiles everything with Numba's disk cache.
 Numba keys a cached function on its own file only, so kernels compiled against an older
 ``collision/_kernels.py`` would otherwise be loaded after that file changed: the loader
 folds a hash of that file (and ``robot/_kernels.py``) into the cache stamp of every
@@ -55,7 +56,7 @@ def kernels():
     if ck.load() is None:
         raise ImportError("the planner needs numba (pip install kinchain[fast]).")
     g = vars(k)
-    g["config_free"], g["motion_free"] = ck.config_free, ck.motion_free
+    g["config_free"], g["motion_free"], g["scratch"] = ck.config_free_ws, ck.motion_free_ws, ck.scratch
     stamp = _callee_hash()
     for name in k.BOUND[:2] + k.SEARCH + k.BOUND[2:]:  # interior_free, coarse_first first: the search calls them
         d = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
@@ -66,7 +67,7 @@ def kernels():
             d = numba.njit(nogil=True, error_model="numpy")(d.py_func)
         g[name] = d
         if name == "interior_free":
-            g["state_free"], g["edge_free"] = ck.config_free, d
+            g["state_free"], g["edge_free"] = ck.config_free_ws, d
         if name == "coarse_first":
             g["segment_free"] = d
     _STATE["bound"] = k
@@ -74,15 +75,28 @@ def kernels():
 
 
 def generic(cf, mf) -> dict:
-    """``{"rrt", "reduce", "shortcut"}`` compiled with ``state_free = cf`` and ``edge_free = segment_free = mf``."""
+    """``{"rrt", "reduce", "shortcut"}`` compiled with ``state_free = cf`` and ``edge_free = segment_free = mf``
+    (their ``ws`` argument dropped: ``scratch`` is a dummy here)."""
     key = (id(cf), id(mf))
     if key in _STATE:
         return _STATE[key][0]
     import numba
+    import numpy as np
 
     k = _helpers()
     ns = dict(vars(k))
-    ns.update(state_free=cf, edge_free=mf, segment_free=mf)
+
+    def state(model, ws, q):
+        return cf(model, q)
+
+    def motion(model, ws, q0, q1, step):
+        return mf(model, q0, q1, step)
+
+    def scratch(model):
+        return np.zeros(1)
+
+    jit = numba.njit(nogil=True, error_model="numpy")
+    ns.update(state_free=jit(state), edge_free=jit(motion), segment_free=jit(motion), scratch=jit(scratch))
     out = {}
     for name in k.SEARCH:
         src = getattr(vars(k)[name], "py_func", vars(k)[name])

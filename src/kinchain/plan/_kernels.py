@@ -88,6 +88,30 @@ def steer(a, b, reach, out):
     return False
 
 
+def extract(nodes, parent, info, out):
+    """The path through the connected trees into `out` (start first, the meeting state once); its row count."""
+    n = nodes.shape[2]
+    k = 0
+    i = info[2]
+    while i >= 0:             # tree 0: meeting state back to the start
+        for j in range(n):
+            out[k, j] = nodes[0, i, j]
+        k += 1
+        i = parent[0, i]
+    for r in range(k // 2):   # reversed: start first
+        for j in range(n):
+            t = out[r, j]
+            out[r, j] = out[k - 1 - r, j]
+            out[k - 1 - r, j] = t
+    i = parent[1, info[3]]    # tree 1 after the meeting state, to its root (a goal)
+    while i >= 0:
+        for j in range(n):
+            out[k, j] = nodes[1, i, j]
+        k += 1
+        i = parent[1, i]
+    return k
+
+
 def rrt(model, nodes, cols, parent, count, lo, hi, rng, reach, step, budget, info):
     """Run RRT-Connect for at most `budget` more iterations; RUNNING, CONNECTED or FULL.
 
@@ -286,7 +310,8 @@ def segment_ok(model, q0, q1, step):
     return motion_free(model, scratch(model), q0, q1, step)
 
 
-HELPERS = ("rand01", "nearest_soa", "steer")
+HELPERS = ("rand01", "nearest_soa", "steer")  # internal: no CPython entry
+PLAIN = ("extract",)
 SEARCH = ("reduce", "rrt", "shortcut")  # call the checks through state_free / edge_free / segment_free
 BOUND = ("interior_free", "coarse_first", "edges_free", "interiors_free", "state_ok", "segment_ok")  # the
 # collision kernels

@@ -39,7 +39,7 @@ def _helpers():
         from ..robot._jit import jit_into
         from . import _kernels as k
 
-        jit_into(vars(k), internal=k.HELPERS, error_model="numpy")
+        jit_into(vars(k), internal=k.HELPERS, plain=k.PLAIN, error_model="numpy")
         _STATE["helpers"] = k
     return _STATE["helpers"]
 

@@ -310,7 +310,8 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     if not time_limit > 0:
         raise ValueError(f"`time_limit` must be positive; got {time_limit!r}.")
     lo, hi = sample_box(robot)
-    if not robot.within_limits(start):
+    qlim = np.asarray(robot.qlim, dtype=np.float64)
+    if not _inside(qlim, start[None])[0]:
         return _fail(t0, "start outside the joint limits", n, scene=scene)
     if pose is not None:
         from ._ik import goal_set
@@ -320,11 +321,11 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     if pose is not None:
         if goals.shape[0] == 0:
             return _fail(t0, "goal pose: no collision-free IK solution within the limits", n, scene=scene)
-    index = np.flatnonzero(np.asarray(robot.within_limits(goals), dtype=np.bool_).reshape(-1))
+    index = np.flatnonzero(_inside(qlim, goals))
     if index.size == 0:
         return _fail(t0, "goal outside the joint limits", n, scene=scene)
     # the sphere model is conservative: what it passes is free; only what it flags needs the exact check
-    hit = np.asarray(scene.in_collision(np.vstack([start[None], goals[index]])), dtype=np.bool_).reshape(-1)
+    hit = _sphere_hits(model, np.vstack([start[None], goals[index]]))
     if hit[0] and scene.in_collision(start, exact=True):
         return _fail(t0, f"start in collision: {_pairs(scene, start)}", n, scene=scene)
     ghit = hit[1:]
@@ -335,7 +336,7 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
             return _fail(t0, f"goal in collision: {_pairs(scene, goals[index[0]])}", n, scene=scene)
         index, ghit = index[keep], ghit[keep]
     chk = _search.Checker(model)
-    rng = np.random.default_rng(seed)
+    rng = _LazyRng(seed)  # a Generator only when a bridge needs one (~35 us to make)
     head = None  # the bridge from a start only the spheres flag, start first, without its last state
     s = start
     if hit[0]:  # only the spheres object: exactly checked states to the sphere-free space
@@ -378,6 +379,33 @@ def motion(scene, start, goal, *, time_limit: float = 1.0, seed: int = 0, simpli
     return MotionPlan(True, path, t1 - t0, iterations, "solved", simplify_time=t2 - t1,
                       initial_length=_search.length(raw), length=_search.length(path), raw_path=raw,
                       goal_index=rows[hit_root], nodes=nodes, resolution=step, scene=scene)
+
+
+def _inside(qlim: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """(k,) bool: rows of Q (k, n) within `qlim` (n, 2), limits included (``robot.within_limits``, tol 0)."""
+    return np.all((Q >= qlim[:, 0]) & (Q <= qlim[:, 1]), axis=1)
+
+
+def _sphere_hits(model: tuple, Q: np.ndarray) -> np.ndarray:
+    """(k,) bool: the sphere model flags row i of Q (finite, (k, n)); ``scene.in_collision`` on one thread,
+    without its argument checks (the rows are checked here already)."""
+    from ..collision import _kernels as ck
+
+    free = np.zeros(len(Q), dtype=np.bool_)
+    ck.load().free_batch(model, np.ascontiguousarray(Q, dtype=np.float64), free)
+    return ~free
+
+
+class _LazyRng:
+    """``np.random.default_rng(seed)``, made on first use."""
+
+    def __init__(self, seed: int):
+        self.seed, self.g = seed, None
+
+    def uniform(self, *args, **kwargs):
+        if self.g is None:
+            self.g = np.random.default_rng(self.seed)
+        return self.g.uniform(*args, **kwargs)
 
 
 def _pairs(scene, q) -> str:

@@ -40,6 +40,11 @@ class Checker:
             return _loader.kernels().shortcut(self.model, *args)
         return _loader.generic(self.cf, self.mf)["shortcut"](self.model, *args)
 
+    def extract(self, nodes, parent, info, out) -> int:
+        from . import _loader
+
+        return int(_loader._helpers().extract(nodes, parent, info, out))
+
     def state_free(self, q: np.ndarray) -> bool:
         from . import _loader
 
@@ -72,10 +77,26 @@ class Checker:
         return all(self.mf(self.model, path[i], path[i + 1], step) for i in range(len(path) - 1))
 
 
+_M64 = (1 << 64) - 1
+
+
+def _mix(x: int) -> int:
+    """SplitMix64's finaliser: a bijection of 64-bit integers that spreads every input bit."""
+    x = (x + 0x9E3779B97F4A7C15) & _M64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _M64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _M64
+    return x ^ (x >> 31)
+
+
 def seed_state(seed: int, stream: int) -> np.ndarray:
-    """Two nonzero int64 states of the kernels' generator from `seed` (one stream per use)."""
-    s = np.random.SeedSequence([int(seed), stream]).generate_state(2, dtype=np.uint64)
-    return np.array([1 + int(s[0]) % 2147483562, 1 + int(s[1]) % 2147483398], dtype=np.int64)
+    """Two nonzero int64 states of the kernels' generator from `seed` (one stream per use).
+
+    SplitMix64 on (seed, stream) in plain integers: a few microseconds, where ``SeedSequence``
+    took ~35 us a call, three calls per plan.
+    """
+    a = _mix((int(seed) & _M64) ^ _mix(int(stream)))
+    b = _mix(a)
+    return np.array([1 + a % 2147483562, 1 + b % 2147483398], dtype=np.int64)
 
 
 LAZY = 8  # the search checks edges LAZY times coarser; the path it returns is then checked at full resolution
@@ -179,14 +200,9 @@ def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndar
         budget = int(max(16, min(CHUNK_SECONDS, time_limit - elapsed) / max(per_iter, 1e-7)))
         if left is not None:
             budget = min(budget, left)
-    rows = []
-    for side in (0, 1):
-        i, chain = int(info[2 + side]), []
-        while i >= 0:
-            chain.append(nodes[side, i].copy())
-            i = int(parent[side, i])
-        rows.append(chain[::-1] if side == 0 else chain[1:])  # the meeting state once
-    return np.array(rows[0] + rows[1]), int(info[1]), int(count.sum())
+    out = np.empty((int(count.sum()), n))
+    m = chk.extract(nodes, parent, info, out)
+    return out[:m], int(info[1]), int(count.sum())
 
 
 SHORTCUT_TRIES, SHORTCUT_PATIENCE = 16, 8  # random shortcuts after the vertex reduction: on MBM's Panda the

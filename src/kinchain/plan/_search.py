@@ -221,4 +221,5 @@ def simplify(chk: Checker, path: np.ndarray, *, step: float, seed: int, tries: i
 
 def length(path: np.ndarray) -> float:
     """Joint-space length of the polygon `path` (Euclidean per segment)."""
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    d = path[1:] - path[:-1]
+    return float(np.sqrt((d * d).sum(axis=1)).sum())

@@ -9,6 +9,7 @@ or any pair of Numba functions ``cf(model, q)`` / ``mf(model, q0, q1, step)`` (t
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -77,26 +78,19 @@ class Checker:
         return all(self.mf(self.model, path[i], path[i + 1], step) for i in range(len(path) - 1))
 
 
-_M64 = (1 << 64) - 1
-
-
-def _mix(x: int) -> int:
-    """SplitMix64's finaliser: a bijection of 64-bit integers that spreads every input bit."""
-    x = (x + 0x9E3779B97F4A7C15) & _M64
-    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _M64
-    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _M64
-    return x ^ (x >> 31)
+@functools.lru_cache(maxsize=4096)
+def _seed_ints(seed: int, stream: int) -> tuple[int, int]:
+    s = np.random.SeedSequence([seed, stream]).generate_state(2, dtype=np.uint64)
+    return 1 + int(s[0]) % 2147483562, 1 + int(s[1]) % 2147483398
 
 
 def seed_state(seed: int, stream: int) -> np.ndarray:
     """Two nonzero int64 states of the kernels' generator from `seed` (one stream per use).
 
-    SplitMix64 on (seed, stream) in plain integers: a few microseconds, where ``SeedSequence``
-    took ~35 us a call, three calls per plan.
+    A fresh array each call (the kernels advance it in place); the two integers are memoised
+    (``SeedSequence`` costs ~35 us a call and a plan makes three).
     """
-    a = _mix((int(seed) & _M64) ^ _mix(int(stream)))
-    b = _mix(a)
-    return np.array([1 + a % 2147483562, 1 + b % 2147483398], dtype=np.int64)
+    return np.array(_seed_ints(int(seed), int(stream)), dtype=np.int64)
 
 
 LAZY = 8  # the search checks edges LAZY times coarser; the path it returns is then checked at full resolution

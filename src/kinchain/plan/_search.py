@@ -9,6 +9,7 @@ or any pair of Numba functions ``cf(model, q)`` / ``mf(model, q0, q1, step)`` (t
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +40,11 @@ class Checker:
         if self.cf is None:
             return _loader.kernels().shortcut(self.model, *args)
         return _loader.generic(self.cf, self.mf)["shortcut"](self.model, *args)
+
+    def extract(self, nodes, parent, info, out) -> int:
+        from . import _loader
+
+        return int(_loader._helpers().extract(nodes, parent, info, out))
 
     def state_free(self, q: np.ndarray) -> bool:
         from . import _loader
@@ -72,10 +78,19 @@ class Checker:
         return all(self.mf(self.model, path[i], path[i + 1], step) for i in range(len(path) - 1))
 
 
+@functools.lru_cache(maxsize=4096)
+def _seed_ints(seed: int, stream: int) -> tuple[int, int]:
+    s = np.random.SeedSequence([seed, stream]).generate_state(2, dtype=np.uint64)
+    return 1 + int(s[0]) % 2147483562, 1 + int(s[1]) % 2147483398
+
+
 def seed_state(seed: int, stream: int) -> np.ndarray:
-    """Two nonzero int64 states of the kernels' generator from `seed` (one stream per use)."""
-    s = np.random.SeedSequence([int(seed), stream]).generate_state(2, dtype=np.uint64)
-    return np.array([1 + int(s[0]) % 2147483562, 1 + int(s[1]) % 2147483398], dtype=np.int64)
+    """Two nonzero int64 states of the kernels' generator from `seed` (one stream per use).
+
+    A fresh array each call (the kernels advance it in place); the two integers are memoised
+    (``SeedSequence`` costs ~35 us a call and a plan makes three).
+    """
+    return np.array(_seed_ints(int(seed), int(stream)), dtype=np.int64)
 
 
 LAZY = 8  # the search checks edges LAZY times coarser; the path it returns is then checked at full resolution
@@ -179,14 +194,9 @@ def _rrt_connect(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndar
         budget = int(max(16, min(CHUNK_SECONDS, time_limit - elapsed) / max(per_iter, 1e-7)))
         if left is not None:
             budget = min(budget, left)
-    rows = []
-    for side in (0, 1):
-        i, chain = int(info[2 + side]), []
-        while i >= 0:
-            chain.append(nodes[side, i].copy())
-            i = int(parent[side, i])
-        rows.append(chain[::-1] if side == 0 else chain[1:])  # the meeting state once
-    return np.array(rows[0] + rows[1]), int(info[1]), int(count.sum())
+    out = np.empty((int(count.sum()), n))
+    m = chk.extract(nodes, parent, info, out)
+    return out[:m], int(info[1]), int(count.sum())
 
 
 SHORTCUT_TRIES, SHORTCUT_PATIENCE = 16, 8  # random shortcuts after the vertex reduction: on MBM's Panda the
@@ -205,4 +215,5 @@ def simplify(chk: Checker, path: np.ndarray, *, step: float, seed: int, tries: i
 
 def length(path: np.ndarray) -> float:
     """Joint-space length of the polygon `path` (Euclidean per segment)."""
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    d = path[1:] - path[:-1]
+    return float(np.sqrt((d * d).sum(axis=1)).sum())

@@ -301,22 +301,6 @@ def _target_m(Mi, T, P):
     return P, (1 if (bad or not (err <= 1e-6) or det < 0 or not finite) else 0)
 
 
-def _pieper(G, T, tol, Q, F, B, t, P, V8, C8, S8, Z8):
-    P, status = _target_m(G[40:52], T, P)
-    if status:
-        return status
-    w1, w2, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
-        (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
-    _pieper_core(w1, w2, w3, w4, w5, w6, (G[28], G[29], G[30]), (G[64], G[65], G[66]), (G[67], G[68], G[69]),
-                 (G[94], G[95], G[96]), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, C8, S8, Z8)
-    A3 = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
-    for k in range(8):
-        if k % 2 == 0:   # slots 2m and 2m + 1 differ in the wrist only: joints 1-3 (e_1 e_2 e_3) once per pair
-            A3 = _prefix3(G, V8[k], C8[k], S8[k])
-        status |= _finish(G, T, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, A3)
-    return status
-
-
 def _prefix3(G, V, C, S):
     """e_1 e_2 e_3 of a Pieper candidate (12 numbers), joint 3 prismatic when G[1] == 1."""
     A = _motion_cs((G[4], G[5], G[6]), (G[22], G[23], G[24]), C[0], S[0])
@@ -364,16 +348,6 @@ def _pieper_core(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots
                 C8[k, 0], C8[k, 1], C8[k, 2], C8[k, 3], C8[k, 4], C8[k, 5] = c1, c2, c3, c4, c5, c6
                 S8[k, 0], S8[k, 1], S8[k, 2], S8[k, 3], S8[k, 4], S8[k, 5] = s1, s2, s3, s4, s5, s6
                 Z8[k] = f3 or f12 or f45 or f6
-
-
-def _ur(G, T, tol, Q, F, B, t, P, V8, C8, S8, Z8):
-    P, status = _target_m(G[40:52], T, P)
-    if status:
-        return status
-    _ur_core(G, P, V8, C8, S8, Z8)
-    for k in range(8):
-        status |= _finish(G, T, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, None)
-    return status
 
 
 def _ur_core(G, P, V8, C8, S8, Z8):
@@ -442,23 +416,6 @@ def _unit_perp(w):
     return _mul(x, 1.0 / math.sqrt(_dot(x, x)))
 
 
-def _free(G, T, fval, tol, Q, F, B, t, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn, prune):
-    """Kernel 3: a 6- or 7-joint arm whose six (remaining) joints have a spherical wrist or shoulder.
-
-    G (analytic._pack_free): 0 code 3, 1 n, 2 length scale, 3 fixed joint j (-1: none), 4 side
-    (0: the axes after j move with joint j, 1: those before it), 5 inverse chain (spherical
-    shoulder), 6:10 label slots, 10:31 axes w, 31:52 points r (n x 3), 52:64 inv(M), 64:76 M,
-    76:83 joint values meaning q = 0, 83:97 qlim rows, 97:104 revolute. fval: joint value of j.
-    prune: candidates outside the limits skip the FK re-check (see `_finish_n`)."""
-    status = _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8)
-    if status:
-        return status
-    for k in range(8):
-        _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn)
-        status |= _finish_n(G, int(G[1]), T, V, C, Sn, Z8[k], tol, Q, F, B, t, k, prune)
-    return status
-
-
 def _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn):
     """Candidate k of `_free_core` as the arm's n joint values V, cosines C and sines Sn (the fixed joint's too)."""
     j, rev = int(G[3]), G[5] == 1.0
@@ -471,7 +428,12 @@ def _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn):
 
 
 def _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8):
-    """The 8 candidates of kernel 3 (six-joint ordering, see `_free_slot`); status bit 1: T not rigid."""
+    """The 8 candidates of kernel 3 (six-joint ordering, see `_free_slot`); status bit 1: T not rigid.
+
+    G (analytic._pack_free): 0 code 3, 1 n, 2 length scale, 3 fixed joint j (-1: none), 4 side
+    (0: the axes after j move with joint j, 1: those before it), 5 inverse chain (spherical
+    shoulder), 6:10 label slots, 10:31 axes w, 31:52 points r (n x 3), 52:64 inv(M), 64:76 M,
+    76:83 joint values meaning q = 0, 83:97 qlim rows, 97:104 revolute. fval: joint value of j."""
     P, status = _target_m(G[52:64], T, P)
     if status:
         return status
@@ -589,26 +551,27 @@ def _pose_error(A, T):
 
 
 def _solve_free(G, T, fv, tol, Q, F, B):
-    """Kernel 3 over targets T (N, 4, 4), fixed joint values fv (N,) or (1,); returns the OR of the status bits."""
+    """Kernel 3 over targets T (N, 4, 4), fixed joint values fv (N,) or (1,); returns the OR of the status bits.
+
+    A 6- or 7-joint arm whose six (remaining) joints have a spherical wrist or shoulder (G:
+    `_free_core`). The per-target work is written out here, as in `_solve_pieper`."""
     status = 0
     n = int(G[1])
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
     V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
+    prune = tol < 0.0     # False, spelled as a run-time bool: a literal would compile `_finish_n` once more
     for t in range(T.shape[0]):   # scratch arrays allocated once per call, not per target
-        status |= _free(G, T[t], fv[t] if fv.shape[0] > 1 else fv[0], tol, Q, F, B, t, P, W, R, D, idx,
-                        V8, C8, S8, Z8, V, C, Sn, tol < 0.0)
+        fval = fv[t] if fv.shape[0] > 1 else fv[0]
+        Tt = T[t]
+        bad = _free_core(G, Tt, fval, P, W, R, D, idx, V8, C8, S8, Z8)
+        if bad:
+            status |= bad
+            continue
+        for k in range(8):
+            _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn)
+            status |= _finish_n(G, n, Tt, V, C, Sn, Z8[k], tol, Q, F, B, t, k, prune)
     return status
-
-
-def _solve_free1(G, T, fval, tol, Q, F, B):
-    """Kernel 3 for one target T (4, 4) and the fixed joint's value fval (a float)."""
-    n = int(G[1])
-    P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
-    V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
-    # prune is False, spelled as a run-time bool: a literal False would compile _free a second time
-    return _free(G, T, fval, tol, Q, F, B, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn, tol < 0.0)
 
 
 def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
@@ -730,9 +693,12 @@ def _nearest_free(G, T, S, grid, level, fine, qlim, rev, limits, tol, tol_pos, t
                     if lev < nlev and level[hi - 1] != lev:
                         continue
                     f = g[hi - 1]
-                if _free(G, T[t], f + off, tol, Q1, F1, B1, 0, P, W, R, D, idx, V8, C8, S8, Z8, V, C, Sn,
-                         limits) & 1:
+                fval = f + off     # kernel 3 on this target and value (`_solve_free`'s loop body)
+                if _free_core(G, T[t], fval, P, W, R, D, idx, V8, C8, S8, Z8):
                     return -1 - t
+                for k in range(8):     # prune (limits): candidates outside the limits skip the FK re-check
+                    _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn)
+                    _finish_n(G, n, T[t], V, C, Sn, Z8[k], tol, Q1, F1, B1, 0, k, limits)
                 for k in range(8):
                     d = _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits)
                     if d < best:
@@ -767,31 +733,57 @@ def _nearest_free(G, T, S, grid, level, fine, qlim, rev, limits, tol, tol_pos, t
 
 
 def _solve_pieper(G, T, tol, Q, F, B):
+    """Kernel 1 over targets T (N, 4, 4); returns the OR of the status bits (1: a target not rigid).
+
+    One loop with the per-target work written out (no per-target helper: Numba links a callee's
+    optimised code into its caller and optimises it again there, so each level of calls costs a
+    first compile about as much as the code below it)."""
     status = 0
     P = np.empty(12)
     V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    w1, w2, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
+        (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
     for t in range(T.shape[0]):
-        status |= _pieper(G, T[t], tol, Q, F, B, t, P, V8, C8, S8, Z8)
+        Tt = T[t]
+        P, bad = _target_m(G[40:52], Tt, P)
+        if bad:
+            status |= bad
+            continue
+        _pieper_core(w1, w2, w3, w4, w5, w6, (G[28], G[29], G[30]), (G[64], G[65], G[66]), (G[67], G[68], G[69]),
+                     (G[94], G[95], G[96]), G[70:76], G[1] == 1.0, G[2], P, G[101:105], V8, C8, S8, Z8)
+        A3 = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+        for k in range(8):
+            if k % 2 == 0:   # slots 2m and 2m + 1 differ in the wrist only: joints 1-3 (e_1 e_2 e_3) once per pair
+                A3 = _prefix3(G, V8[k], C8[k], S8[k])
+            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, A3)
     return status
 
 
 def _solve_ur(G, T, tol, Q, F, B):
+    """Kernel 2 over targets T (N, 4, 4), written out as `_solve_pieper` is."""
     status = 0
     P = np.empty(12)
     V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
     for t in range(T.shape[0]):
-        status |= _ur(G, T[t], tol, Q, F, B, t, P, V8, C8, S8, Z8)
+        Tt = T[t]
+        P, bad = _target_m(G[40:52], Tt, P)
+        if bad:
+            status |= bad
+            continue
+        _ur_core(G, P, V8, C8, S8, Z8)
+        for k in range(8):
+            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, None)
     return status
 
 
 # No Numba IR inlining (inline="always" compiled each helper again into every caller) and no helper
 # called with literal offsets (``_v(G, 4)`` compiled once per literal): first compile ~1 s shorter.
 _INLINE: tuple = ()
-_ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
+_ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_pick", "_nearest_free")  # from Python
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
-           "_finish", "_target_m", "_target", "_pieper_core", "_pieper", "_ur", "_ur_core", "_inv12", "_closest",
-           "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free", "_free_core",
+           "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",
+           "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free_core",
            "_free_slot", "_near_slot", "_toward")
 
 
@@ -809,6 +801,6 @@ def load():
     if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"}):
         _state["kernels"] = False
         return None
-    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],
+    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"],
                         "pick": g["_pick"], "nearest_free": g["_nearest_free"]}
     return _state["kernels"]

@@ -318,7 +318,9 @@ def _one_pose(plan, chain, T, free, qlim, tol):
             return None
         if not math.isfinite(free):
             return None
-        status = kernels[4](G, T, free + offset, tol, Q, F, B)
+        fv = np.empty(1)
+        fv[0] = free + offset
+        status = kernels[3](G, T.reshape(1, 4, 4), fv, tol, Q, F, B)
     elif free is not None:
         return None
     else:

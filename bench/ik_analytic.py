@@ -188,6 +188,19 @@ def _six_r(name, number, quick):
     return rows, notes
 
 
+def _wrist_row(n=2000):
+    """UR5 near its wrist singularity: q5 = +-10^u, u uniform in [-7, -2] (2,000 configurations, all else random).
+
+    Returns the share of poses whose generating configuration is among the valid solutions (the same test as
+    the tables' "generating q found") and the number of valid solutions per pose."""
+    ur5 = models.ur5()
+    rng = np.random.default_rng(5)
+    q = ur5.random_q(n, rng=rng)
+    q[:, 4] = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-7.0, -2.0, n)
+    sol = ur5.ik_all(ur5.fk(q))
+    return float(np.mean(_found(ur5, sol.q, q))), float(np.mean(sol.count))
+
+
 def _panda(number, quick):
     """kinchain ik_all(T, free=q7) against frankik on the same poses and EE frame."""
     try:
@@ -238,6 +251,9 @@ def main(argv=None) -> int:
                                    "exact solutions per pose", "generating q found", "max residual"], rows)
     for nt in notes:
         print(f"- {nt}")
+    found, count = _wrist_row()
+    print(f"- ur5 near-singular wrist (|q5| = 10^u, u in [-7, -2], 2,000 poses): generating q found {found:.4f}, "
+          f"{count:.2f} valid solutions per pose")
     print_table("Franka Panda with q7 given (flange pose; 2,000 random in-limit configurations)",
                 ["what", "1 pose, median CPU us", "batch, CPU us per pose", "in-limit solutions per pose",
                  "generating q found (in limits)", "max residual", "poses with none"], _panda(number, args.quick))

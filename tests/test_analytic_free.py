@@ -104,6 +104,30 @@ def test_kernel_and_numpy_reference_agree(panda):
     assert a.branch == b.branch
 
 
+def test_single_pose_latency_path_agrees_with_numpy(panda, monkeypatch):
+    """One C-contiguous pose with a float `free` goes through `_one_pose` (kernel 3 on a one-value array),
+    also for a frozen pose and a NumPy scalar; same solutions and verdicts as the NumPy reference, FK-checked."""
+    analytic.ik_all(panda.chain, panda.fk(panda.random_q(2, rng=0)), qlim=panda.qlim, free=0.0, backend="numba")
+    calls = []
+    real = analytic._one_pose
+    monkeypatch.setattr(analytic, "_one_pose", lambda *a: calls.append(1) or real(*a))
+    rng = np.random.default_rng(11)
+    q = panda.random_q(20, rng=rng)
+    for i, (Ti, f) in enumerate(zip(panda.fk(q), q[:, 6] + rng.normal(0.0, 0.2, 20))):
+        Ti = np.ascontiguousarray(Ti)
+        if i % 2:
+            Ti.setflags(write=False)
+        one = panda.ik_all(Ti, free=float(f) if i % 3 else np.float64(f))
+        ref = analytic.ik_all(panda.chain, Ti[None], qlim=panda.qlim, free=float(f), backend="numpy")
+        assert one.q.shape == (8, 7) and one.free == f and one.free_joint == 6
+        np.testing.assert_array_equal(one.valid, ref.valid[0])
+        np.testing.assert_array_equal(one.within_limits, ref.within_limits[0])
+        np.testing.assert_allclose(one.q[one.valid], ref.q[0][ref.valid[0]], atol=1e-9)
+        _check(panda, q[i], one, T=Ti, generating=False)
+    assert len(calls) == 20 and analytic._one_pose(analytic._plan(panda.chain), panda.chain, Ti, 0.1, panda.qlim,
+                                                   TOL) is not None
+
+
 def test_panda_dh_and_urdf_agree(panda, panda_urdf):
     rng = np.random.default_rng(11)
     q = panda.random_q(100, rng=rng)

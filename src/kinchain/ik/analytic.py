@@ -299,18 +299,31 @@ def _check_options(degrees, tol, backend):
 
 
 def _one_pose(plan, chain, T, free, qlim, tol):
-    """One pose through the compiled kernel with no broadcasting; None if anything needs the general path."""
+    """One pose through the compiled kernel with no broadcasting; None if anything needs the general path.
+
+    The latency path (a few microseconds in all): what it needs from the plan is looked up once and
+    kept in ``plan.data["fast"]``, the kernel's packed parameters for the last limits array seen
+    (the robot's own, frozen) beside it, and each per-call step is the cheapest NumPy spelling
+    (``T[None]`` rather than a reshape, three bare ``np.empty``); the kernel's verdicts (FK re-check,
+    limits) are returned as they are, since this path only runs when none needs polishing."""
     fast = plan.data.get("fast")
-    if fast is None:                  # (sub-plan, kernel code, fixed joint, its joint value offset), once
+    if fast is None:                  # [sub-plan, kernel code, fixed joint, its joint value offset, limits, G]
         sub = plan.data["free"][plan.data["default_free"]] if plan.family == "seven" else plan
         j = sub.data.get("j")
-        fast = plan.data["fast"] = (sub, sub.data.get("kernel"), j, None if j is None else float(sub.geo.default[j]))
-    sub, code, j, offset = fast
+        fast = plan.data["fast"] = [sub, sub.data.get("kernel"), j, None if j is None else float(sub.geo.default[j]),
+                                    None, None]
+    sub, code, j, offset, lim, G = fast
     kernels = _KERNELS[0]
     if not code or kernels is None or type(tol) is not float or not tol > 0:
         return None
-    G, T = _kernel_params(sub, qlim, None), writable(T)      # a frozen pose: one kernel signature
-    Q, F, B = np.empty((1, 8, chain.n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
+    if lim is not qlim:
+        G = _kernel_params(sub, qlim, None)
+        if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:     # the robot's own (frozen) limits
+            fast[4], fast[5] = qlim, G
+    if not T.flags.writeable:         # a frozen pose: copied, so the kernel keeps one signature
+        T = T.copy()
+    n = chain.n
+    Q, F, B = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), np.bool_)
     if j is not None:
         if free is None:
             free = _middle(qlim[j])
@@ -320,11 +333,11 @@ def _one_pose(plan, chain, T, free, qlim, tol):
             return None
         fv = np.empty(1)
         fv[0] = free + offset
-        status = kernels[3](G, T.reshape(1, 4, 4), fv, tol, Q, F, B)
+        status = kernels[3](G, T[None], fv, tol, Q, F, B)
     elif free is not None:
         return None
     else:
-        status = kernels[code](G, T.reshape(1, 4, 4), tol, Q, F, B)
+        status = kernels[code](G, T[None], tol, Q, F, B)
     if status:
         return None
     return IKSolutions(Q, F, B, (8,), sub.branch, sub.family, plan.geo.scale, j, free)

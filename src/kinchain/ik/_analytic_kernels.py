@@ -536,7 +536,8 @@ def _wrap1(q, lo, hi, revolute):
 
 def _pose_error(A, T):
     """Position error and rotation angle of R_A^T R_T between A (12 numbers) and T (4, 4)."""
-    pos = math.sqrt((A[3] - T[0, 3]) ** 2 + (A[7] - T[1, 3]) ** 2 + (A[11] - T[2, 3]) ** 2)
+    dx, dy, dz = A[3] - T[0, 3], A[7] - T[1, 3], A[11] - T[2, 3]     # products, not ** 2: each power is
+    pos = math.sqrt(dx * dx + dy * dy + dz * dz)                      # an internal compile (~0.2 s for three)
     tr = 0.0
     for i in range(3):
         tr += A[i] * T[0, i] + A[4 + i] * T[1, i] + A[8 + i] * T[2, i]

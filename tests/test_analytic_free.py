@@ -105,7 +105,7 @@ def test_kernel_and_numpy_reference_agree(panda):
 
 
 def test_single_pose_latency_path_agrees_with_numpy(panda, monkeypatch):
-    """One C-contiguous pose with a float `free` goes through `_one_pose` (kernel 3 on a one-value array),
+    """One C-contiguous pose with a float `free` goes through `_one_pose` (kernel 4, one target),
     also for a frozen pose and a NumPy scalar; same solutions and verdicts as the NumPy reference, FK-checked."""
     analytic.ik_all(panda.chain, panda.fk(panda.random_q(2, rng=0)), qlim=panda.qlim, free=0.0, backend="numba")
     calls = []

@@ -575,6 +575,24 @@ def _solve_free(G, T, fv, tol, Q, F, B):
     return status
 
 
+def _solve_free1(G, T, fval, tol, Q, F, B):
+    """Kernel 3 for one target T (4, 4) and the fixed joint's value fval (a float): `_solve_free`'s loop body
+    for t = 0 (written out again rather than shared through a helper: a helper is one more level of calls,
+    which Numba optimises once more inside every caller), two arguments cheaper to pass than a (1,) array."""
+    n = int(G[1])
+    P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
+    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
+    prune = tol < 0.0     # False, spelled as a run-time bool: a literal would compile `_finish_n` once more
+    status = _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8)
+    if status:
+        return status
+    for k in range(8):
+        _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn)
+        status |= _finish_n(G, n, T, V, C, Sn, Z8[k], tol, Q, F, B, 0, k, prune)
+    return status
+
+
 def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
     """robot.ik's closed-form pick (analytic.nearest): per target the usable slot nearest to its start.
 
@@ -780,7 +798,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 # No Numba IR inlining (inline="always" compiled each helper again into every caller) and no helper
 # called with literal offsets (``_v(G, 4)`` compiled once per literal): first compile ~1 s shorter.
 _INLINE: tuple = ()
-_ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_pick", "_nearest_free")  # from Python
+_ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",
@@ -802,6 +820,6 @@ def load():
     if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"}):
         _state["kernels"] = False
         return None
-    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"],
+    _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],
                         "pick": g["_pick"], "nearest_free": g["_nearest_free"]}
     return _state["kernels"]

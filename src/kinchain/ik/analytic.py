@@ -304,8 +304,9 @@ def _one_pose(plan, chain, T, free, qlim, tol):
     The latency path (a few microseconds in all): what it needs from the plan is looked up once and
     kept in ``plan.data["fast"]``, the kernel's packed parameters for the last limits array seen
     (the robot's own, frozen) beside it, and each per-call step is the cheapest NumPy spelling
-    (``T[None]`` rather than a reshape, three bare ``np.empty``); the kernel's verdicts (FK re-check,
-    limits) are returned as they are, since this path only runs when none needs polishing."""
+    (``T[None]`` rather than a reshape, three bare ``np.empty``, the fixed joint's value as a float for
+    kernel 4, not a one-value array); the kernel's verdicts (FK re-check, limits) are returned as they
+    are, since this path only runs when no candidate needs polishing (status 0)."""
     fast = plan.data.get("fast")
     if fast is None:                  # [sub-plan, kernel code, fixed joint, its joint value offset, limits, G]
         sub = plan.data["free"][plan.data["default_free"]] if plan.family == "seven" else plan
@@ -331,9 +332,7 @@ def _one_pose(plan, chain, T, free, qlim, tol):
             return None
         if not math.isfinite(free):
             return None
-        fv = np.empty(1)
-        fv[0] = free + offset
-        status = kernels[3](G, T[None], fv, tol, Q, F, B)
+        status = kernels[4](G, T, free + offset, tol, Q, F, B)
     elif free is not None:
         return None
     else:

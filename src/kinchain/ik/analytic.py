@@ -231,6 +231,7 @@ def _check_targets(T):
 
 
 _ZERO = np.zeros(1)
+_F64 = np.dtype(np.float64)   # NumPy's float64 dtype is one object: `is` is the cheap test (others: general path)
 
 
 def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol, force=False):
@@ -384,7 +385,7 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray | None = N
     """
     plan = _plan(chain)
     if (free_joint is None and not position_only and degrees is False and backend == "auto"
-            and type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64 and T.flags.c_contiguous):
+            and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4) and T.flags.c_contiguous):
         out = _one_pose(plan, chain, T, free, qlim, tol)      # the latency path: one pose, compiled kernel
         if out is not None:
             return out

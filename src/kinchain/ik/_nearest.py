@@ -7,11 +7,12 @@ import math
 import numpy as np
 
 from .._checks import writable
+from . import _scalar
 from . import analytic as _an
 from ._families import _Plan, _plan
 from ._pick import _fill_missing, _pick_numpy
 from ._plans import _kernel_params
-from ._sweep import _nearest_free, _sweep_numpy
+from ._sweep import _free_one, _nearest_free, _sweep_numpy
 
 __all__ = ["nearest"]
 
@@ -131,13 +132,10 @@ def one_pose(robot, T, q0, tol_pos, tol_rot):
     if _an._KERNELS[0] is None:        # the NumPy tier: the kernels' source on plain floats (ik/_scalar.py)
         if not math.isfinite(float(start @ start)):
             return None
-        from . import _scalar
-
         return _scalar.one_pose(plan, robot, T, start, tol_pos, tol_rot)
     if plan.family == "seven":
-        if q0 is not None and not math.isfinite(float(q0.sum())):
+        if q0 is not None and not math.isfinite(float(q0 @ q0)):
             return None
-        fast = _nearest_free(plan, robot, T, start, tol_pos, tol_rot, True)
-        return fast[0] if fast is not None and not fast[2] else None
+        return _free_one(plan, robot, T, start, tol_pos, tol_rot)
     one = _one_pose_nearest(plan, robot, T, start, tol_pos, tol_rot, True)
     return one[0] if one is not None and not one[2] else None

@@ -231,6 +231,7 @@ def _check_targets(T):
 
 
 _ZERO = np.zeros(1)
+_F64 = np.dtype(np.float64)   # NumPy's float64 dtype is one object: `is` is the cheap test (others: general path)
 
 
 def _ik_all_kernel(plan, chain, Tf, fv, qlim, revolute, tol, force=False):
@@ -299,18 +300,32 @@ def _check_options(degrees, tol, backend):
 
 
 def _one_pose(plan, chain, T, free, qlim, tol):
-    """One pose through the compiled kernel with no broadcasting; None if anything needs the general path."""
+    """One pose through the compiled kernel with no broadcasting; None if anything needs the general path.
+
+    The latency path (a few microseconds in all): what it needs from the plan is looked up once and
+    kept in ``plan.data["fast"]``, the kernel's packed parameters for the last limits array seen
+    (the robot's own, frozen) beside it, and each per-call step is the cheapest NumPy spelling
+    (``T[None]`` rather than a reshape, three bare ``np.empty``, the fixed joint's value as a float for
+    kernel 4, not a one-value array); the kernel's verdicts (FK re-check, limits) are returned as they
+    are, since this path only runs when no candidate needs polishing (status 0)."""
     fast = plan.data.get("fast")
-    if fast is None:                  # (sub-plan, kernel code, fixed joint, its joint value offset), once
+    if fast is None:                  # [sub-plan, kernel code, fixed joint, its joint value offset, limits, G]
         sub = plan.data["free"][plan.data["default_free"]] if plan.family == "seven" else plan
         j = sub.data.get("j")
-        fast = plan.data["fast"] = (sub, sub.data.get("kernel"), j, None if j is None else float(sub.geo.default[j]))
-    sub, code, j, offset = fast
+        fast = plan.data["fast"] = [sub, sub.data.get("kernel"), j, None if j is None else float(sub.geo.default[j]),
+                                    None, None]
+    sub, code, j, offset, lim, G = fast
     kernels = _KERNELS[0]
     if not code or kernels is None or type(tol) is not float or not tol > 0:
         return None
-    G, T = _kernel_params(sub, qlim, None), writable(T)      # a frozen pose: one kernel signature
-    Q, F, B = np.empty((1, 8, chain.n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
+    if lim is not qlim:
+        G = _kernel_params(sub, qlim, None)
+        if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:     # the robot's own (frozen) limits
+            fast[4], fast[5] = qlim, G
+    if not T.flags.writeable:         # a frozen pose: copied, so the kernel keeps one signature
+        T = T.copy()
+    n = chain.n
+    Q, F, B = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), np.bool_)
     if j is not None:
         if free is None:
             free = _middle(qlim[j])
@@ -322,7 +337,7 @@ def _one_pose(plan, chain, T, free, qlim, tol):
     elif free is not None:
         return None
     else:
-        status = kernels[code](G, T.reshape(1, 4, 4), tol, Q, F, B)
+        status = kernels[code](G, T[None], tol, Q, F, B)
     if status:
         return None
     return IKSolutions(Q, F, B, (8,), sub.branch, sub.family, plan.geo.scale, j, free)
@@ -370,7 +385,7 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray | None = N
     """
     plan = _plan(chain)
     if (free_joint is None and not position_only and degrees is False and backend == "auto"
-            and type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64 and T.flags.c_contiguous):
+            and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4) and T.flags.c_contiguous):
         out = _one_pose(plan, chain, T, free, qlim, tol)      # the latency path: one pose, compiled kernel
         if out is not None:
             return out

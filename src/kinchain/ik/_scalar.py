@@ -306,21 +306,9 @@ def _nearest_all(m, code, G, Td, fval, s, n):
         dist = 0.0
         row = []
         for (d, lo, hi, rev), v, si in zip(joints, V, s):
-            q = v - d
-            if rev:
-                if not -_PI < q <= _PI:
-                    q = m._wrap_pi(q)
-                if not lo <= q <= hi:
-                    if lo <= q + _TWO_PI <= hi:
-                        q += _TWO_PI
-                    elif lo <= q - _TWO_PI <= hi:
-                        q -= _TWO_PI
-            if not lo <= q <= hi:    # (False for NaN too: an unreachable root)
+            q = _into_limits(v - d, lo, hi, si, rev, m)
+            if q is None:
                 break
-            if rev:
-                alt = q + _TWO_PI * math.floor((si - q) / _TWO_PI + 0.5)
-                if lo <= alt <= hi:
-                    q = alt
             row.append(q)
             e = abs(q - si)
             if e > dist:
@@ -403,26 +391,29 @@ def solve_all(plan, qlim, T, free=None):
 # (tests/test_ik_scalar.py compares both).
 
 
-def _turn(v, col):
-    """Joint value v of column col = (joint, sign, q = 0 value, lower, upper, revolute, start) as
-    `_nearest_all` turns it (wrap, whole turns into the limits, toward the start); None outside the limits."""
-    q = col[1] * v - col[2]
-    lo, hi, si = col[3], col[4], col[6]
-    if col[5]:
+def _into_limits(q, lo, hi, si, rev, m):
+    """Joint value q wrapped (revolute), turned by whole turns into [lo, hi] and toward the start si, as the
+    kernel's `_wrap1` and `_toward` do (the same operations in the same order; m: `_src()`); None outside the
+    limits (NaN too: an unreachable root)."""
+    if rev:
         if not -_PI < q <= _PI:
-            q = _src()._wrap_pi(q)
+            q = m._wrap_pi(q)
         if not lo <= q <= hi:
             if lo <= q + _TWO_PI <= hi:
                 q += _TWO_PI
             elif lo <= q - _TWO_PI <= hi:
                 q -= _TWO_PI
-        if not lo <= q <= hi:        # (False for NaN too: an unreachable root)
+        if not lo <= q <= hi:
             return None
         alt = q + _TWO_PI * math.floor((si - q) / _TWO_PI + 0.5)
-        if lo <= alt <= hi:
-            q = alt
-        return q
+        return alt if lo <= alt <= hi else q
     return q if lo <= q <= hi else None
+
+
+def _turn(v, col):
+    """Joint value v of column col = (joint, sign, q = 0 value, lower, upper, revolute, start) as
+    `_nearest_all` turns it (`_into_limits`); None outside the limits."""
+    return _into_limits(col[1] * v - col[2], col[3], col[4], col[6], col[5], _src())
 
 
 def _child(bound, qs, pairs):

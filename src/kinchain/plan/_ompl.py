@@ -356,35 +356,15 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
 
 def _zone_intervals(a: np.ndarray, b: np.ndarray, E: np.ndarray) -> list[tuple[float, float]]:
     """The parameter intervals (sorted, merged) where a + t (b - a), t in [0, 1], is within the zone of a row of E."""
-    d = b - a
-    A = float(d @ d)
-    out = []
-    for e in E:
-        w = a - e
-        B, C = 2.0 * float(w @ d), float(w @ w) - ENDPOINT_ZONE ** 2
-        if A == 0.0:
-            if C <= 0.0:
-                out.append((0.0, 1.0))
-            continue
-        disc = B * B - 4.0 * A * C
-        if disc < 0.0:
-            continue
-        r = np.sqrt(disc)
-        t0, t1 = max(0.0, (-B - r) / (2 * A)), min(1.0, (-B + r) / (2 * A))
-        if t0 <= t1:
-            out.append((t0, t1))
-    out.sort()
-    merged: list[tuple[float, float]] = []
-    for t0, t1 in out:
-        if merged and t0 <= merged[-1][1]:
-            merged[-1] = (merged[-1][0], max(merged[-1][1], t1))
-        else:
-            merged.append((t0, t1))
-    return merged
+    out = np.empty((len(E), 2))
+    m = _zone_cut(np.asarray(a, dtype=float), np.asarray(b, dtype=float), np.asarray(E, dtype=float),
+                  ENDPOINT_ZONE ** 2, out)
+    return [(float(t0), float(t1)) for t0, t1 in out[:m]]
 
 
 def _zone_cut(a, b, E, r2, out):
-    """`_zone_intervals` in plain loops for Numba: the merged intervals into ``out`` (k, 2), their count.
+    """The merged zone intervals of a -> b into ``out`` (k, 2), their count (`_zone_intervals`' one
+    implementation, in plain loops so that Numba compiles it).
 
     Compiled by `_compiled_zone_cut`: it runs on every edge the spheres reject once an endpoint is
     registered (~1 us, where the NumPy arithmetic per row took ~13 us).

@@ -34,6 +34,7 @@ LAYERS = {
     "kinchain.ik._families": 5,     # family detection from the chain's screw geometry,
     "kinchain.ik._plans": 5,        # plans packed for the kernels / solved on NumPy,
     "kinchain.ik._analytic_kernels": 5,
+    "kinchain.ik._sweep_kernels": 5,  # robot.ik's 7-joint sweep kernel, on _analytic_kernels' helpers
     "kinchain.ik.analytic": 5,      # ik_all and IKSolutions,
     "kinchain.ik._pick": 6,         # the nearest-solution pick, the 7-joint sweep and robot.ik's closed-form
     "kinchain.ik._sweep": 6,        # half (all three call ik_all)

@@ -23,21 +23,44 @@ FINE = 256   # then, if none of them has an in-limit solution, this many finer v
 # cold numerical start
 
 
+_KERNEL: list = [None]
 _LEVEL = np.array([0 if i % 8 == 4 else 1 if i % 8 == 0 else 2 if i % 4 == 2 else 3 for i in range(SWEEP)])
 
 
 def _sweep_grid(plan, qlim, j, fine=False):
     """The fixed joint's sweep values (sorted): the midpoints of SWEEP (``fine``: FINE) equal cells of its limits."""
+    return _sweep_values(plan, qlim, j)[2 if fine else 1]
+
+
+def _sweep_values(plan, qlim, j):
+    """(qlim, coarse values, fine values, the kernel's packed values ``H``: K, KF, coarse, levels, fine), cached
+    per read-only limits array."""
     last = plan.data.get("sweep_last")
     if last is not None and last[0] is qlim:          # the same robot calling again
-        return last[2 if fine else 1]
+        return last
     lo, hi = (float(x) for x in qlim[j])
     if not (math.isfinite(lo) and math.isfinite(hi)):
         lo, hi = max(lo, -math.pi), min(hi, math.pi)
     grid, fine_grid = (lo + (np.arange(k) + 0.5) * ((hi - lo) / k) for k in (SWEEP, FINE))
+    H = np.concatenate([[SWEEP, FINE], grid, _LEVEL, fine_grid])
+    H.setflags(write=False)
+    last = (qlim, grid, fine_grid, H)
     if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:
-        plan.data["sweep_last"] = (qlim, grid, fine_grid)
-    return fine_grid if fine else grid
+        plan.data["sweep_last"] = last
+    return last
+
+
+def _sweep_kernel():
+    """The compiled sweep (`_sweep_kernels.sweep`), loaded with the analytic kernels; None without them."""
+    kernel = _KERNEL[0]
+    if kernel is None:
+        from . import _sweep_kernels
+
+        got = _sweep_kernels.load()
+        if got is None:
+            return None
+        kernel = _KERNEL[0] = got["sweep"]
+    return kernel
 
 
 def _sweep_order(grid, f0, level=_LEVEL):
@@ -82,20 +105,19 @@ def _nearest_free(plan, robot, T, start, tol_pos, tol_rot, joint_limits):
     else:
         return None
     Tf, S = writable(np.ascontiguousarray(Tf)), writable(S)     # frozen poses / starts: one kernel signature
-    rev = plan.data.get("revolute")
-    if rev is None:
-        rev = plan.data["revolute"] = ~plan.geo.prismatic
-    G, grid, fine = _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j), _sweep_grid(plan, qlim, j, True)
+    kernel = _sweep_kernel()
+    if kernel is None:
+        return None
+    G, H = _kernel_params(sub, qlim, None), _sweep_values(plan, qlim, j)[3]
     N = Tf.shape[0]
     out, seed = np.empty((N, n + 5)), np.empty((N, n))
-    kernel, limits, tp, tr = kernels["nearest_free"], bool(joint_limits), float(tol_pos), float(tol_rot)
+    limits, tp, tr = bool(joint_limits), float(tol_pos), float(tol_rot)
     if N == 1:                       # one target: no thread split
-        m = kernel(G, Tf, S, grid, _LEVEL, fine, qlim, rev, limits, 1e-9, tp, tr, out, seed)
+        m = kernel(G, H, Tf, S, limits, tp, tr, out, seed)
         return None if m < 0 else (out, batch, m, seed)
 
     def block(a, b):
-        m = kernel(G, Tf[a:b], S if S.shape[0] == 1 else S[a:b], grid, _LEVEL, fine, qlim, rev, limits, 1e-9, tp,
-                   tr, out[a:b], seed[a:b])
+        m = kernel(G, H, Tf[a:b], S if S.shape[0] == 1 else S[a:b], limits, tp, tr, out[a:b], seed[a:b])
         return m if m >= 0 else m - a
 
     counts = run_split(block, N, 256, blocks_per_thread=4)
@@ -113,21 +135,17 @@ def _free_one(plan, robot, T, start, tol_pos, tol_rot):
     if one is None or one[0] is not qlim:
         j = plan.data["default_free"]
         sub = plan.data["free"][j]
-        kernels = _an._KERNELS[0]
-        if sub.data.get("kernel") != 3 or kernels is None or qlim.flags.writeable:
+        kernel = _KERNEL[0] if _an._KERNELS[0] is not None else None
+        if sub.data.get("kernel") != 3 or kernel is None or qlim.flags.writeable:
             fast = _nearest_free(plan, robot, T, start, tol_pos, tol_rot, True)
             return fast[0] if fast is not None and not fast[2] else None
-        rev = plan.data.get("revolute")
-        if rev is None:
-            rev = plan.data["revolute"] = ~plan.geo.prismatic
-        one = plan.data["sweep_one"] = (qlim, _kernel_params(sub, qlim, None), _sweep_grid(plan, qlim, j),
-                                        _sweep_grid(plan, qlim, j, True), rev, kernels["nearest_free"])
-    _, G, grid, fine, rev, kernel = one
+        one = plan.data["sweep_one"] = (qlim, _kernel_params(sub, qlim, None), _sweep_values(plan, qlim, j)[3],
+                                        kernel)
+    _, G, H, kernel = one
     n = robot.n
     S = start.reshape(1, n) if start.flags.writeable and start.flags.c_contiguous else np.array(start).reshape(1, n)
     out, seed = np.empty((1, n + 5)), np.empty((1, n))
-    m = kernel(G, writable(T).reshape(1, 4, 4), S, grid, _LEVEL, fine, qlim, rev, True, 1e-9, float(tol_pos),
-               float(tol_rot), out, seed)
+    m = kernel(G, H, writable(T).reshape(1, 4, 4), S, True, float(tol_pos), float(tol_rot), out, seed)
     return out if m == 0 else None
 
 

@@ -108,3 +108,62 @@ def test_single_target_latency_path_equals_the_batched_kernel_call(case):
     np.testing.assert_array_equal(got, _sweep._free_one(plan, robot, np.ascontiguousarray(T[0]), frozen.copy(),
                                                         1e-9, 1e-9))
     assert np.abs(got[0, :robot.n] - q[0]).max() < 1e-9                  # the generating configuration
+
+
+@pytest.mark.parametrize("arm", ["panda_urdf", "iiwa14"])
+def test_pruned_sweep_kernel_equals_the_enumeration(arm, case):
+    """`_sweep_kernels.sweep` (branches left at the first joint outside its limits) against the kernel that
+    enumerates all eight candidates at every value (`_analytic_kernels._nearest_free`): the same picks (to
+    FMA contraction compiled, bit for bit as plain Python), the same misses and seeds, with and without
+    joint limits, with tight limits and with unreachable targets; FK of every answer is its target."""
+    import types
+
+    from kinchain import models
+    from kinchain.ik import _analytic_kernels, _sweep_kernels
+    from kinchain.ik._plans import _kernel_params
+
+    robot = case[0] if arm == "panda_urdf" else models.iiwa14()
+    n, rng = robot.n, np.random.default_rng(8)
+    q = robot.random_q(300, rng=rng)
+    T = robot.fk(q)
+    T[:6, :3, 3] += 3.0                                       # unreachable at every value: seeds, then LM
+    mid = robot.qlim.mean(axis=1)
+    S = np.ascontiguousarray(np.where(np.arange(300)[:, None] % 3 == 0, q + 0.01,
+                                      np.where(np.arange(300)[:, None] % 3 == 1, mid, robot.random_q(300, rng=rng))))
+    robot.ik(T[:2], q0=mid, method="analytic")               # the kernels are loaded
+    plan = _plan(robot.chain)
+    j = plan.data["default_free"]
+    kernels, sweep = _analytic_kernels.load(), _sweep._sweep_kernel()
+    assert kernels is not None and sweep is not None
+    misses = 0
+    for qlim in (robot.qlim, np.clip(robot.qlim * 0.8, -2.5, 2.5)):
+        G = _kernel_params(plan.data["free"][j], qlim, None)
+        _, grid, fine, H = _sweep._sweep_values(plan, qlim, j)
+        for limits in (True, False):
+            ref, ref_seed, got, got_seed = (np.empty((300, k)) for k in (n + 5, n, n + 5, n))
+            m_ref = kernels["nearest_free"](G, T, S, grid, _sweep._LEVEL, fine, np.ascontiguousarray(qlim),
+                                            ~plan.geo.prismatic, limits, 1e-9, 1e-9, 1e-9, ref, ref_seed)
+            m_got = sweep(G, H, T, S, limits, 1e-9, 1e-9, got, got_seed)
+            assert m_got == m_ref
+            np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+            none = np.isnan(ref[:, 0])                        # seeds matter only where nothing was usable
+            np.testing.assert_allclose(got_seed[none], ref_seed[none], rtol=0, atol=1e-12)
+            assert np.all(np.isnan(got_seed[~none]))
+            ok = got[:, n + 2] > 0.5
+            assert np.abs(robot.fk(got[ok, :n]) - T[ok]).max() < 1e-9
+            if limits:
+                assert np.all((got[ok, :n] >= qlim[:, 0]) & (got[ok, :n] <= qlim[:, 1]))
+            misses += int(none.sum())
+    assert misses > 4 * 6                                     # unreachable and tightly limited targets compared
+    plain = (np.empty((40, n + 5)), np.empty((40, n)), np.empty((40, n + 5)), np.empty((40, n)))
+    G = _kernel_params(plan.data["free"][j], robot.qlim, None)
+    _, grid, fine, H = _sweep._sweep_values(plan, robot.qlim, j)
+    src = _scalar._src()                                      # both kernels' source on plain floats
+    src._nearest_free(G, T[:40], S[:40], grid, _sweep._LEVEL, fine, np.ascontiguousarray(robot.qlim),
+                      ~plan.geo.prismatic, True, 1e-9, 1e-9, 1e-9, plain[0], plain[1])
+    g = dict(vars(_sweep_kernels))
+    g.update({name: getattr(src, name) for name in _sweep_kernels._BOUND})
+    for name in _sweep_kernels._INTERNAL + ("sweep",):
+        g[name] = types.FunctionType(getattr(_sweep_kernels, name).py_func.__code__, g)
+    g["sweep"](G, H, T[:40], S[:40], True, 1e-9, 1e-9, plain[2], plain[3])
+    np.testing.assert_array_equal(plain[2], plain[0])

@@ -185,42 +185,74 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
 def _context(sub, G, code, n):
     """What `_nearest` needs of a plan besides the target, cached per packed parameters G: (inv(M) rows,
     FK joints and tool for `_fk_error`, per joint (q = 0 value, lower, upper, revolute), core arguments
-    (kernels 1, 2: `_pieper_core`'s constant ones), the source module, kernel 3's `_free_core` that returns
-    its `_pieper_core` arguments)."""
-    last = sub.data.get("scalar_ctx")
+    (kernels 1, 2: `_pieper_core`'s constant ones; kernel 3: `_arrange`'s arrangement if the fixed joint moves
+    no axis, else None), the source module)."""
+    last = sub.data.get("scalar_context")
     if last is not None and last[0] is G:
         return last[1]
     m = _src()
     if code == 3:
         fk = ([((G[10 + 3 * i], G[11 + 3 * i], G[12 + 3 * i]), (G[31 + 3 * i], G[32 + 3 * i], G[33 + 3 * i]), False)
                for i in range(n)], tuple(G[64:76]))
-        args = None
-        glob = dict(vars(m), _pieper_core=_capture, _target_m=lambda Mi, T, P: T)   # T: the target made already
-        free = types.FunctionType(m._free_core.__code__, glob, "_free_core_args")
+        j, side = int(G[3]), G[4]
+        moving = j >= 0 and any((side == 0.0 and i > j) or (side == 1.0 and i < j) for i in range(n) if i != j)
+        args = None if moving else _arrange(m, G, n, j, side, None)    # the fixed joint moves no axis: once
     else:
         fk = ([((G[4 + 3 * i], G[5 + 3 * i], G[6 + 3 * i]), (G[22 + 3 * i], G[23 + 3 * i], G[24 + 3 * i]),
                 G[1] == 1.0 and i == 2) for i in range(6)], tuple(G[52:64]))
         args = ((G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), (G[13], G[14], G[15]),
                 (G[16], G[17], G[18]), (G[19], G[20], G[21]), (G[28], G[29], G[30]), (G[64], G[65], G[66]),
                 (G[67], G[68], G[69]), (G[94], G[95], G[96]), G[70:76], G[1] == 1.0, G[2])
-        free = None
     d0, l0, r0 = _offsets(code)
     joints = [(G[d0 + i], G[l0 + 2 * i], G[l0 + 1 + 2 * i], G[r0 + i] == 1.0) for i in range(n)]
-    ctx = (G[52:64] if code == 3 else G[40:52], fk, joints, args, m, free)
-    sub.data["scalar_ctx"] = (G, ctx)
+    ctx = (G[52:64] if code == 3 else G[40:52], fk, joints, args, m)
+    sub.data["scalar_context"] = (G, ctx)
     return ctx
 
 
-def _capture(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, C8, S8, Z8):
-    """Kernel 3's `_pieper_core` in `_context`'s copy of `_free_core`: keeps its arguments (in V8)."""
-    V8["args"] = (w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots)
+def _arrange(m, G, n, j, side, E):
+    """`_free_core`'s arrangement of the six joints other than the fixed joint j (E: its motion as it applies to
+    the axes it moves): (axes w, points r, q = 0 values d, joint of each core slot, s, c, x6), the same floats."""
+    rev = G[5] == 1.0
+    W, R, D, idx = [None] * 6, [None] * 6, [0.0] * 6, [0] * 6
+    k = 0
+    for i in range(n):
+        if i == j:
+            continue
+        wi, ri = m._v(G, 10 + 3 * i), m._v(G, 31 + 3 * i)
+        if j >= 0 and ((side == 0.0 and i > j) or (side == 1.0 and i < j)):
+            wi, ri = m._mv(E, wi), m._pt(E, ri)
+        mm = 5 - k if rev else k
+        W[mm], R[mm], D[mm], idx[mm] = wi, ri, -G[76 + i] if rev else G[76 + i], i
+        k += 1
+    return W, R, D, idx, m._closest(W[0], R[0], W[1], R[1]), m._closest(W[3], R[3], W[4], R[4]), m._unit_perp(W[5])
+
+
+def _free_args(m, G, n, P, fval, fixed):
+    """`_free_core` up to its `_pieper_core` call: that call's arguments (without its outputs) and the joint of
+    each core slot, for P = T @ inv(M) (12 floats) and the fixed joint's value fval (`fixed`: the arrangement
+    when the fixed joint moves no axis, else None)."""
+    j, side = int(G[3]), G[4]
+    Pt = tuple(P)
+    E = None
+    if j >= 0:
+        E = m._motion(m._v(G, 10 + 3 * j), m._v(G, 31 + 3 * j), fval, False)
+        if side == 0.0:
+            Pt = m._compose(Pt, m._inv12(E))
+        else:
+            E = m._inv12(E)
+            Pt = m._compose(E, Pt)
+    W, R, D, idx, s, c, x6 = _arrange(m, G, n, j, side, E) if fixed is None else fixed
+    if G[5] == 1.0:
+        Pt = m._inv12(Pt)
+    return (W[0], W[1], W[2], W[3], W[4], W[5], R[2], c, s, x6, D, False, G[2], Pt, G[6:10]), idx
 
 
 def _nearest(ctx, code, G, target, T, fval, s):
     """`_nearest_all`'s row by the search of the branches (`_search`): the same row, False or None."""
     if not math.isfinite(fval):
         return None
-    Mi, fk, joints, args, m, free = ctx
+    Mi, fk, joints, args, m = ctx
     n = len(joints)
     qs = [0.0] * n
     if code == 3:
@@ -232,10 +264,9 @@ def _nearest(ctx, code, G, target, T, fval, s):
             if node is None:
                 return False
             bound, qs = node
-        V8, idx = {}, [0] * 6
-        if free(G, target, fval, [0.0] * 12, {}, {}, {}, idx, V8, None, None, None):
+        if target[1]:
             return None
-        args = V8["args"]
+        args, idx = _free_args(m, G, n, target[0], fval, args)
         cols = [(i, sign) + joints[i] + (s[i],) for i in idx]
         expand = _pieper_tree(m, args, cols)
         cf, sf = (math.cos(fval), math.sin(fval)) if j >= 0 else (0.0, 0.0)
@@ -417,14 +448,28 @@ def _turn(v, col):
 
 
 def _child(bound, qs, pairs):
-    """(bound, qs) of a node that fixes the (value, column) pairs below a node of (bound, qs); None if pruned."""
+    """(bound, qs) of a node that fixes the (value, column) pairs below a node of (bound, qs); None if pruned.
+    (`_turn` written out: the same operations in the same order, without two calls per joint.)"""
     qs = list(qs)
-    for v, col in pairs:
-        q = _turn(v, col)
-        if q is None:
+    for v, (i, sign, d, lo, hi, rev, si) in pairs:
+        q = sign * v - d
+        if rev:
+            if not -_PI < q <= _PI:
+                q = _src()._wrap_pi(q)
+            if not lo <= q <= hi:
+                if lo <= q + _TWO_PI <= hi:
+                    q += _TWO_PI
+                elif lo <= q - _TWO_PI <= hi:
+                    q -= _TWO_PI
+                if not lo <= q <= hi:
+                    return None
+            alt = q + _TWO_PI * math.floor((si - q) / _TWO_PI + 0.5)
+            if lo <= alt <= hi:
+                q = alt
+        elif not lo <= q <= hi:
             return None
-        qs[col[0]] = q
-        e = abs(q - col[6])
+        qs[i] = q
+        e = abs(q - si)
         if e > bound:
             bound = e
     return bound, qs
@@ -450,11 +495,35 @@ def _search(root, check):
     return False
 
 
+def _pk2_pair(m, w1, w2, u, v, d1, d2):
+    """`_pk2cs` for sign +1 and -1 in one call: ((th1, c1, s1, th2, c2, s2) of each; the flags left out), the
+    part the two signs share computed once (the same operations in the same order: the same floats)."""
+    ax, ay, az = w1
+    bx, by, bz = w2
+    c12 = ax * bx + ay * by + az * bz
+    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    s2 = nx * nx + ny * ny + nz * nz
+    w1v, w2u = ax * v[0] + ay * v[1] + az * v[2], bx * u[0] + by * u[1] + bz * u[2]
+    alpha = (w1v - c12 * w2u) / s2
+    beta = (w2u - c12 * w1v) / s2
+    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    g2 = (uu - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / s2
+    scale = max(uu, 1e-300)
+    gamma = math.sqrt(max(g2, 0.0)) if g2 >= -1e-9 * scale else math.nan
+    pk1cs, out = m._pk1cs, []
+    for sg in (gamma, -1.0 * gamma):
+        z = (ax * alpha + bx * beta + nx * sg, ay * alpha + by * beta + ny * sg, az * alpha + bz * beta + nz * sg)
+        th2, ca, sa, _ = pk1cs(w2, u, z, d2)
+        th1, cb, sb, _ = pk1cs(w1, z, v, d1)
+        out.append((th1, cb, sb, th2, ca, sa))
+    return out
+
+
 def _pieper_tree(m, args, cols):
     """`_pieper_core`'s candidates as a tree (its root's expand, see `_search`); args as `_pieper_core` takes
     them (without the outputs), cols[i] the column of the core's joint i. Leaves hold (slot, V, C, S)."""
     w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots = args
-    rotcs, pk2cs, pk1cs, sub = m._rotcs, m._pk2cs, m._pk1cs, m._sub
+    rotcs, pk1cs, sub = m._rotcs, m._pk1cs, m._sub
     pw = m._pt(P, c)
     D2 = m._dot(sub(pw, s), sub(pw, s))
     a, b = m._mv(P, w6), m._mv(P, x6)
@@ -489,8 +558,7 @@ def _pieper_tree(m, args, cols):
         if not prism:
             aw, bw = rotcs(w3, cs3, -ss3, aw), rotcs(w3, cs3, -ss3, bw)
         out = []
-        for f in range(2):
-            th4, c4_, s4_, th5, c5_, s5_, _ = pk2cs(w4, w5, w6, aw, d[3], d[4], 1.0 if f == 0 else -1.0)
+        for f, (th4, c4_, s4_, th5, c5_, s5_) in enumerate(_pk2_pair(m, w4, w5, w6, aw, d[3], d[4])):
             node = _child(bound, qs, ((th4, c3), (th5, c4)))
             if node is not None:
                 k = int(slots[2 * e + g]) * 2 + f
@@ -501,8 +569,7 @@ def _pieper_tree(m, args, cols):
         e, v3, cs3, ss3 = data
         Y = m._add(c, m._mul(w3, v3)) if prism else m._add(r3, rotcs(w3, cs3, ss3, sub(c, r3)))
         out = []
-        for g in range(2):
-            th1, cb1, sb1, th2, ca2, sa2, _ = pk2cs(w1, w2, sub(Y, s), sub(pw, s), d[0], d[1], 1.0 if g == 0 else -1.0)
+        for g, (th1, cb1, sb1, th2, ca2, sa2) in enumerate(_pk2_pair(m, w1, w2, sub(Y, s), sub(pw, s), d[0], d[1])):
             node = _child(bound, qs, ((th1, c0), (th2, c1)))
             if node is not None:
                 out.append((node[0], int(slots[2 * e + g]) * 2, wrist,

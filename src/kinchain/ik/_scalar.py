@@ -151,11 +151,17 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     if _an._SPENT[0] > _an.NUMBA_AFTER_SECONDS:
         return None                  # time to load the compiled kernels: the general path does
     t0 = time.perf_counter()
-    sub, code, j, offset = _sub_plan(plan)
-    if not code:
-        return None
-    G = _params(sub, robot.qlim)
-    ctx = _context(sub, G, code, robot.n)
+    qlim = robot.qlim
+    fast = plan.data.get("scalar_one")
+    if fast is None or fast[0] is not qlim:    # (cached per read-only limits array: the same robot again)
+        sub, code, j, offset = _sub_plan(plan)
+        if not code:
+            return None
+        G = _params(sub, qlim)
+        fast = (qlim, sub, code, j, offset, G, _context(sub, G, code, robot.n))
+        if not qlim.flags.writeable:
+            plan.data["scalar_one"] = fast
+    _, sub, code, j, offset, G, ctx = fast
     Tl = T.ravel().tolist()
     target = _target(ctx[0], Tl)
     if target[1]:
@@ -683,13 +689,13 @@ def _target(Mi, T):
          t20 * Mi[2] + t21 * Mi[6] + t22 * Mi[10] + 0.0, t20 * Mi[3] + t21 * Mi[7] + t22 * Mi[11] + t23]
     if not all(map(math.isfinite, T)) or not (t30 == 0.0 and t31 == 0.0 and t32 == 0.0 and t33 == 1.0):
         return P, 1
-    rows = ((t00, t01, t02), (t10, t11, t12), (t20, t21, t22))
-    for i in range(3):
-        a = rows[i]
-        for j in range(3):
-            b = rows[j]
-            if not abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] - (1.0 if i == j else 0.0)) <= 1e-6:
-                return P, 1
+    # rows orthonormal to 1e-6 (the six distinct products of the kernel's nine: a.b == b.a exactly)
+    if not (abs(t00 * t00 + t01 * t01 + t02 * t02 - 1.0) <= 1e-6
+            and abs(t10 * t10 + t11 * t11 + t12 * t12 - 1.0) <= 1e-6
+            and abs(t20 * t20 + t21 * t21 + t22 * t22 - 1.0) <= 1e-6
+            and abs(t00 * t10 + t01 * t11 + t02 * t12) <= 1e-6 and abs(t00 * t20 + t01 * t21 + t02 * t22) <= 1e-6
+            and abs(t10 * t20 + t11 * t21 + t12 * t22) <= 1e-6):
+        return P, 1
     det = t00 * (t11 * t22 - t12 * t21) - t01 * (t10 * t22 - t12 * t20) + t02 * (t10 * t21 - t11 * t20)
     return P, (1 if det < 0 else 0)
 
@@ -714,8 +720,14 @@ def _fk_error(compose, joints, C, S, V, T):
             b23 = r[2] - (b20 * r[0] + b21 * r[1] + b22 * r[2])
         if A is None:
             A = (b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23)
-        else:
-            A = compose(A, (b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23))
+        else:                        # `_compose` written out (the same products in the same order)
+            a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23 = A
+            A = (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+                 a00 * b02 + a01 * b12 + a02 * b22, a00 * b03 + a01 * b13 + a02 * b23 + a03,
+                 a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+                 a10 * b02 + a11 * b12 + a12 * b22, a10 * b03 + a11 * b13 + a12 * b23 + a13,
+                 a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+                 a20 * b02 + a21 * b12 + a22 * b22, a20 * b03 + a21 * b13 + a22 * b23 + a23)
     A = compose(A, joints[1])
     pos = math.sqrt((A[3] - T[3]) ** 2 + (A[7] - T[7]) ** 2 + (A[11] - T[11]) ** 2)
     tr = A[0] * T[0] + A[4] * T[4] + A[8] * T[8]

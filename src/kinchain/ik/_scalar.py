@@ -191,8 +191,8 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
 def _context(sub, G, code, n):
     """What `_nearest` needs of a plan besides the target, cached per packed parameters G: (inv(M) rows,
     FK joints and tool for `_fk_error`, per joint (q = 0 value, lower, upper, revolute), core arguments
-    (kernels 1, 2: `_pieper_core`'s constant ones; kernel 3: `_arrange`'s arrangement if the fixed joint moves
-    no axis, else None), the source module)."""
+    (kernels 1, 2: `_pieper_core`'s constant ones; kernel 3: `_arrange_base`'s constant part of the arrangement
+    and the whole arrangement if the fixed joint moves no axis, else None), the source module)."""
     last = sub.data.get("scalar_context")
     if last is not None and last[0] is G:
         return last[1]
@@ -202,7 +202,8 @@ def _context(sub, G, code, n):
                for i in range(n)], tuple(G[64:76]))
         j, side = int(G[3]), G[4]
         moving = j >= 0 and any((side == 0.0 and i > j) or (side == 1.0 and i < j) for i in range(n) if i != j)
-        args = None if moving else _arrange(m, G, n, j, side, None)    # the fixed joint moves no axis: once
+        base = _arrange_base(m, G, n, j, side)
+        args = (base, None if moving else _arrange(m, base, None))    # the fixed joint moves no axis: once
     else:
         fk = ([((G[4 + 3 * i], G[5 + 3 * i], G[6 + 3 * i]), (G[22 + 3 * i], G[23 + 3 * i], G[24 + 3 * i]),
                 G[1] == 1.0 and i == 2) for i in range(6)], tuple(G[52:64]))
@@ -216,28 +217,43 @@ def _context(sub, G, code, n):
     return ctx
 
 
-def _arrange(m, G, n, j, side, E):
-    """`_free_core`'s arrangement of the six joints other than the fixed joint j (E: its motion as it applies to
-    the axes it moves): (axes w, points r, q = 0 values d, joint of each core slot, s, c, x6), the same floats."""
+def _arrange_base(m, G, n, j, side):
+    """The constant part of `_free_core`'s arrangement of the six joints other than the fixed joint j: per
+    core slot (axis w, point r, whether joint j moves it), the q = 0 values d and the joint of each slot, and
+    s (the closest point of slots 0 and 1) where joint j moves neither (else None)."""
     rev = G[5] == 1.0
-    W, R, D, idx = [None] * 6, [None] * 6, [0.0] * 6, [0] * 6
+    slots, D, idx = [None] * 6, [0.0] * 6, [0] * 6
     k = 0
     for i in range(n):
         if i == j:
             continue
-        wi, ri = m._v(G, 10 + 3 * i), m._v(G, 31 + 3 * i)
-        if j >= 0 and ((side == 0.0 and i > j) or (side == 1.0 and i < j)):
-            wi, ri = m._mv(E, wi), m._pt(E, ri)
         mm = 5 - k if rev else k
-        W[mm], R[mm], D[mm], idx[mm] = wi, ri, -G[76 + i] if rev else G[76 + i], i
+        moves = j >= 0 and ((side == 0.0 and i > j) or (side == 1.0 and i < j))
+        slots[mm] = (m._v(G, 10 + 3 * i), m._v(G, 31 + 3 * i), moves)
+        D[mm], idx[mm] = -G[76 + i] if rev else G[76 + i], i
         k += 1
-    return W, R, D, idx, m._closest(W[0], R[0], W[1], R[1]), m._closest(W[3], R[3], W[4], R[4]), m._unit_perp(W[5])
+    s = None if slots[0][2] or slots[1][2] else m._closest(slots[0][0], slots[0][1], slots[1][0], slots[1][1])
+    return slots, D, idx, s
+
+
+def _arrange(m, base, E):
+    """`_free_core`'s arrangement (`_arrange_base`; E: the fixed joint's motion as it applies to the axes it
+    moves): (axes w, points r, q = 0 values d, joint of each core slot, s, c, x6), the same floats."""
+    slots, D, idx, s = base
+    W, R = [None] * 6, [None] * 6
+    for mm in range(6):
+        wi, ri, moves = slots[mm]
+        W[mm], R[mm] = (m._mv(E, wi), m._pt(E, ri)) if moves else (wi, ri)
+    if s is None:
+        s = m._closest(W[0], R[0], W[1], R[1])
+    return W, R, D, idx, s, m._closest(W[3], R[3], W[4], R[4]), m._unit_perp(W[5])
 
 
 def _free_args(m, G, n, P, fval, fixed):
     """`_free_core` up to its `_pieper_core` call: that call's arguments (without its outputs) and the joint of
-    each core slot, for P = T @ inv(M) (12 floats) and the fixed joint's value fval (`fixed`: the arrangement
-    when the fixed joint moves no axis, else None)."""
+    each core slot, for P = T @ inv(M) (12 floats) and the fixed joint's value fval (`fixed`: `_arrange_base`'s
+    constant part and the whole arrangement when the fixed joint moves no axis, else None, as `_context` keeps
+    them)."""
     j, side = int(G[3]), G[4]
     Pt = tuple(P)
     E = None
@@ -248,7 +264,7 @@ def _free_args(m, G, n, P, fval, fixed):
         else:
             E = m._inv12(E)
             Pt = m._compose(E, Pt)
-    W, R, D, idx, s, c, x6 = _arrange(m, G, n, j, side, E) if fixed is None else fixed
+    W, R, D, idx, s, c, x6 = _arrange(m, fixed[0], E) if fixed[1] is None else fixed[1]
     if G[5] == 1.0:
         Pt = m._inv12(Pt)
     return (W[0], W[1], W[2], W[3], W[4], W[5], R[2], c, s, x6, D, False, G[2], Pt, G[6:10]), idx

@@ -518,25 +518,53 @@ def _search(root, check):
 
 
 def _pk2_pair(m, w1, w2, u, v, d1, d2):
-    """`_pk2cs` for sign +1 and -1 in one call: ((th1, c1, s1, th2, c2, s2) of each; the flags left out), the
-    part the two signs share computed once (the same operations in the same order: the same floats)."""
+    """`_pk2cs` for sign +1 and -1 in one call: ((th1, c1, s1, th2, c2, s2) of each; the flags left out), with
+    its two `_pk1cs` calls written out and what the signs share computed once (the same operations in the same
+    order: the same floats)."""
     ax, ay, az = w1
     bx, by, bz = w2
+    ux, uy, uz = u
+    vx, vy, vz = v
     c12 = ax * bx + ay * by + az * bz
     nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     s2 = nx * nx + ny * ny + nz * nz
-    w1v, w2u = ax * v[0] + ay * v[1] + az * v[2], bx * u[0] + by * u[1] + bz * u[2]
+    w1v, w2u = ax * vx + ay * vy + az * vz, bx * ux + by * uy + bz * uz
     alpha = (w1v - c12 * w2u) / s2
     beta = (w2u - c12 * w1v) / s2
-    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    uu = ux * ux + uy * uy + uz * uz
     g2 = (uu - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / s2
     scale = max(uu, 1e-300)
     gamma = math.sqrt(max(g2, 0.0)) if g2 >= -1e-9 * scale else math.nan
-    pk1cs, out = m._pk1cs, []
+    tiny, atan2, sqrt = m._TINY, math.atan2, math.sqrt
+    # th2 = _pk1cs(w2, u, z, d2): u's part (its w2 component is w2u) and th1 = _pk1cs(w1, z, v, d1): v's part
+    px, py, pz = ux - bx * w2u, uy - by * w2u, uz - bz * w2u
+    pp = px * px + py * py + pz * pz
+    ox, oy, oz = vx - ax * w1v, vy - ay * w1v, vz - az * w1v
+    oo = ox * ox + oy * oy + oz * oz
+    vv = vx * vx + vy * vy + vz * vz
+    out = []
     for sg in (gamma, -1.0 * gamma):
-        z = (ax * alpha + bx * beta + nx * sg, ay * alpha + by * beta + ny * sg, az * alpha + bz * beta + nz * sg)
-        th2, ca, sa, _ = pk1cs(w2, u, z, d2)
-        th1, cb, sb, _ = pk1cs(w1, z, v, d1)
+        zx, zy = ax * alpha + bx * beta + nx * sg, ay * alpha + by * beta + ny * sg
+        zz = az * alpha + bz * beta + nz * sg
+        z2 = zx * zx + zy * zy + zz * zz
+        b = bx * zx + by * zy + bz * zz
+        qx, qy, qz = zx - bx * b, zy - by * b, zz - bz * b
+        if pp * (qx * qx + qy * qy + qz * qz) <= tiny * max(uu * z2, 1e-300):
+            th2, ca, sa = d2, math.cos(d2), math.sin(d2)
+        else:
+            x = px * qx + py * qy + pz * qz
+            y = (py * qz - pz * qy) * bx + (pz * qx - px * qz) * by + (px * qy - py * qx) * bz
+            h = sqrt(x * x + y * y)
+            th2, ca, sa = atan2(y, x), x / h, y / h
+        a = ax * zx + ay * zy + az * zz
+        rx, ry, rz = zx - ax * a, zy - ay * a, zz - az * a
+        if (rx * rx + ry * ry + rz * rz) * oo <= tiny * max(z2 * vv, 1e-300):
+            th1, cb, sb = d1, math.cos(d1), math.sin(d1)
+        else:
+            x = rx * ox + ry * oy + rz * oz
+            y = (ry * oz - rz * oy) * ax + (rz * ox - rx * oz) * ay + (rx * oy - ry * ox) * az
+            h = sqrt(x * x + y * y)
+            th1, cb, sb = atan2(y, x), x / h, y / h
         out.append((th1, cb, sb, th2, ca, sa))
     return out
 

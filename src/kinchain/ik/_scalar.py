@@ -243,7 +243,15 @@ def _arrange(m, base, E):
     W, R = [None] * 6, [None] * 6
     for mm in range(6):
         wi, ri, moves = slots[mm]
-        W[mm], R[mm] = (m._mv(E, wi), m._pt(E, ri)) if moves else (wi, ri)
+        if moves:                    # `_mv(E, wi)`, `_pt(E, ri)` written out
+            e0, e1, e2, e3, e4, e5, e6, e7, e8, e9, e10, e11 = E
+            x0, x1, x2 = wi
+            W[mm] = (e0 * x0 + e1 * x1 + e2 * x2, e4 * x0 + e5 * x1 + e6 * x2, e8 * x0 + e9 * x1 + e10 * x2)
+            x0, x1, x2 = ri
+            R[mm] = (e0 * x0 + e1 * x1 + e2 * x2 + e3, e4 * x0 + e5 * x1 + e6 * x2 + e7,
+                     e8 * x0 + e9 * x1 + e10 * x2 + e11)
+        else:
+            W[mm], R[mm] = wi, ri
     if s is None:
         s = m._closest(W[0], R[0], W[1], R[1])
     return W, R, D, idx, s, m._closest(W[3], R[3], W[4], R[4]), m._unit_perp(W[5])

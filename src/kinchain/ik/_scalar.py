@@ -151,11 +151,17 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
     if _an._SPENT[0] > _an.NUMBA_AFTER_SECONDS:
         return None                  # time to load the compiled kernels: the general path does
     t0 = time.perf_counter()
-    sub, code, j, offset = _sub_plan(plan)
-    if not code:
-        return None
-    G = _params(sub, robot.qlim)
-    ctx = _context(sub, G, code, robot.n)
+    qlim = robot.qlim
+    fast = plan.data.get("scalar_one")
+    if fast is None or fast[0] is not qlim:    # (cached per read-only limits array: the same robot again)
+        sub, code, j, offset = _sub_plan(plan)
+        if not code:
+            return None
+        G = _params(sub, qlim)
+        fast = (qlim, sub, code, j, offset, G, _context(sub, G, code, robot.n))
+        if not qlim.flags.writeable:
+            plan.data["scalar_one"] = fast
+    _, sub, code, j, offset, G, ctx = fast
     Tl = T.ravel().tolist()
     target = _target(ctx[0], Tl)
     if target[1]:
@@ -185,42 +191,98 @@ def one_pose(plan, robot, T, start, tol_pos, tol_rot):
 def _context(sub, G, code, n):
     """What `_nearest` needs of a plan besides the target, cached per packed parameters G: (inv(M) rows,
     FK joints and tool for `_fk_error`, per joint (q = 0 value, lower, upper, revolute), core arguments
-    (kernels 1, 2: `_pieper_core`'s constant ones), the source module, kernel 3's `_free_core` that returns
-    its `_pieper_core` arguments)."""
-    last = sub.data.get("scalar_ctx")
+    (kernels 1, 2: `_pieper_core`'s constant ones; kernel 3: `_arrange_base`'s constant part of the arrangement
+    and the whole arrangement if the fixed joint moves no axis, else None), the source module)."""
+    last = sub.data.get("scalar_context")
     if last is not None and last[0] is G:
         return last[1]
     m = _src()
     if code == 3:
         fk = ([((G[10 + 3 * i], G[11 + 3 * i], G[12 + 3 * i]), (G[31 + 3 * i], G[32 + 3 * i], G[33 + 3 * i]), False)
                for i in range(n)], tuple(G[64:76]))
-        args = None
-        glob = dict(vars(m), _pieper_core=_capture, _target_m=lambda Mi, T, P: T)   # T: the target made already
-        free = types.FunctionType(m._free_core.__code__, glob, "_free_core_args")
+        j, side = int(G[3]), G[4]
+        moving = j >= 0 and any((side == 0.0 and i > j) or (side == 1.0 and i < j) for i in range(n) if i != j)
+        base = _arrange_base(m, G, n, j, side)
+        args = (base, None if moving else _arrange(m, base, None))    # the fixed joint moves no axis: once
     else:
         fk = ([((G[4 + 3 * i], G[5 + 3 * i], G[6 + 3 * i]), (G[22 + 3 * i], G[23 + 3 * i], G[24 + 3 * i]),
                 G[1] == 1.0 and i == 2) for i in range(6)], tuple(G[52:64]))
         args = ((G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), (G[13], G[14], G[15]),
                 (G[16], G[17], G[18]), (G[19], G[20], G[21]), (G[28], G[29], G[30]), (G[64], G[65], G[66]),
                 (G[67], G[68], G[69]), (G[94], G[95], G[96]), G[70:76], G[1] == 1.0, G[2])
-        free = None
     d0, l0, r0 = _offsets(code)
     joints = [(G[d0 + i], G[l0 + 2 * i], G[l0 + 1 + 2 * i], G[r0 + i] == 1.0) for i in range(n)]
-    ctx = (G[52:64] if code == 3 else G[40:52], fk, joints, args, m, free)
-    sub.data["scalar_ctx"] = (G, ctx)
+    ctx = (G[52:64] if code == 3 else G[40:52], fk, joints, args, m)
+    sub.data["scalar_context"] = (G, ctx)
     return ctx
 
 
-def _capture(w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots, V8, C8, S8, Z8):
-    """Kernel 3's `_pieper_core` in `_context`'s copy of `_free_core`: keeps its arguments (in V8)."""
-    V8["args"] = (w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots)
+def _arrange_base(m, G, n, j, side):
+    """The constant part of `_free_core`'s arrangement of the six joints other than the fixed joint j: per
+    core slot (axis w, point r, whether joint j moves it), the q = 0 values d and the joint of each slot, and
+    s (the closest point of slots 0 and 1) where joint j moves neither (else None)."""
+    rev = G[5] == 1.0
+    slots, D, idx = [None] * 6, [0.0] * 6, [0] * 6
+    k = 0
+    for i in range(n):
+        if i == j:
+            continue
+        mm = 5 - k if rev else k
+        moves = j >= 0 and ((side == 0.0 and i > j) or (side == 1.0 and i < j))
+        slots[mm] = (m._v(G, 10 + 3 * i), m._v(G, 31 + 3 * i), moves)
+        D[mm], idx[mm] = -G[76 + i] if rev else G[76 + i], i
+        k += 1
+    s = None if slots[0][2] or slots[1][2] else m._closest(slots[0][0], slots[0][1], slots[1][0], slots[1][1])
+    return slots, D, idx, s
+
+
+def _arrange(m, base, E):
+    """`_free_core`'s arrangement (`_arrange_base`; E: the fixed joint's motion as it applies to the axes it
+    moves): (axes w, points r, q = 0 values d, joint of each core slot, s, c, x6), the same floats."""
+    slots, D, idx, s = base
+    W, R = [None] * 6, [None] * 6
+    for mm in range(6):
+        wi, ri, moves = slots[mm]
+        if moves:                    # `_mv(E, wi)`, `_pt(E, ri)` written out
+            e0, e1, e2, e3, e4, e5, e6, e7, e8, e9, e10, e11 = E
+            x0, x1, x2 = wi
+            W[mm] = (e0 * x0 + e1 * x1 + e2 * x2, e4 * x0 + e5 * x1 + e6 * x2, e8 * x0 + e9 * x1 + e10 * x2)
+            x0, x1, x2 = ri
+            R[mm] = (e0 * x0 + e1 * x1 + e2 * x2 + e3, e4 * x0 + e5 * x1 + e6 * x2 + e7,
+                     e8 * x0 + e9 * x1 + e10 * x2 + e11)
+        else:
+            W[mm], R[mm] = wi, ri
+    if s is None:
+        s = m._closest(W[0], R[0], W[1], R[1])
+    return W, R, D, idx, s, m._closest(W[3], R[3], W[4], R[4]), m._unit_perp(W[5])
+
+
+def _free_args(m, G, n, P, fval, fixed):
+    """`_free_core` up to its `_pieper_core` call: that call's arguments (without its outputs) and the joint of
+    each core slot, for P = T @ inv(M) (12 floats) and the fixed joint's value fval (`fixed`: `_arrange_base`'s
+    constant part and the whole arrangement when the fixed joint moves no axis, else None, as `_context` keeps
+    them)."""
+    j, side = int(G[3]), G[4]
+    Pt = tuple(P)
+    E = None
+    if j >= 0:
+        E = m._motion(m._v(G, 10 + 3 * j), m._v(G, 31 + 3 * j), fval, False)
+        if side == 0.0:
+            Pt = m._compose(Pt, m._inv12(E))
+        else:
+            E = m._inv12(E)
+            Pt = m._compose(E, Pt)
+    W, R, D, idx, s, c, x6 = _arrange(m, fixed[0], E) if fixed[1] is None else fixed[1]
+    if G[5] == 1.0:
+        Pt = m._inv12(Pt)
+    return (W[0], W[1], W[2], W[3], W[4], W[5], R[2], c, s, x6, D, False, G[2], Pt, G[6:10]), idx
 
 
 def _nearest(ctx, code, G, target, T, fval, s):
     """`_nearest_all`'s row by the search of the branches (`_search`): the same row, False or None."""
     if not math.isfinite(fval):
         return None
-    Mi, fk, joints, args, m, free = ctx
+    Mi, fk, joints, args, m = ctx
     n = len(joints)
     qs = [0.0] * n
     if code == 3:
@@ -232,10 +294,9 @@ def _nearest(ctx, code, G, target, T, fval, s):
             if node is None:
                 return False
             bound, qs = node
-        V8, idx = {}, [0] * 6
-        if free(G, target, fval, [0.0] * 12, {}, {}, {}, idx, V8, None, None, None):
+        if target[1]:
             return None
-        args = V8["args"]
+        args, idx = _free_args(m, G, n, target[0], fval, args)
         cols = [(i, sign) + joints[i] + (s[i],) for i in idx]
         expand = _pieper_tree(m, args, cols)
         cf, sf = (math.cos(fval), math.sin(fval)) if j >= 0 else (0.0, 0.0)
@@ -417,14 +478,28 @@ def _turn(v, col):
 
 
 def _child(bound, qs, pairs):
-    """(bound, qs) of a node that fixes the (value, column) pairs below a node of (bound, qs); None if pruned."""
+    """(bound, qs) of a node that fixes the (value, column) pairs below a node of (bound, qs); None if pruned.
+    (`_turn` written out: the same operations in the same order, without two calls per joint.)"""
     qs = list(qs)
-    for v, col in pairs:
-        q = _turn(v, col)
-        if q is None:
+    for v, (i, sign, d, lo, hi, rev, si) in pairs:
+        q = sign * v - d
+        if rev:
+            if not -_PI < q <= _PI:
+                q = _src()._wrap_pi(q)
+            if not lo <= q <= hi:
+                if lo <= q + _TWO_PI <= hi:
+                    q += _TWO_PI
+                elif lo <= q - _TWO_PI <= hi:
+                    q -= _TWO_PI
+                if not lo <= q <= hi:
+                    return None
+            alt = q + _TWO_PI * math.floor((si - q) / _TWO_PI + 0.5)
+            if lo <= alt <= hi:
+                q = alt
+        elif not lo <= q <= hi:
             return None
-        qs[col[0]] = q
-        e = abs(q - col[6])
+        qs[i] = q
+        e = abs(q - si)
         if e > bound:
             bound = e
     return bound, qs
@@ -450,11 +525,63 @@ def _search(root, check):
     return False
 
 
+def _pk2_pair(m, w1, w2, u, v, d1, d2):
+    """`_pk2cs` for sign +1 and -1 in one call: ((th1, c1, s1, th2, c2, s2) of each; the flags left out), with
+    its two `_pk1cs` calls written out and what the signs share computed once (the same operations in the same
+    order: the same floats)."""
+    ax, ay, az = w1
+    bx, by, bz = w2
+    ux, uy, uz = u
+    vx, vy, vz = v
+    c12 = ax * bx + ay * by + az * bz
+    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    s2 = nx * nx + ny * ny + nz * nz
+    w1v, w2u = ax * vx + ay * vy + az * vz, bx * ux + by * uy + bz * uz
+    alpha = (w1v - c12 * w2u) / s2
+    beta = (w2u - c12 * w1v) / s2
+    uu = ux * ux + uy * uy + uz * uz
+    g2 = (uu - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / s2
+    scale = max(uu, 1e-300)
+    gamma = math.sqrt(max(g2, 0.0)) if g2 >= -1e-9 * scale else math.nan
+    tiny, atan2, sqrt = m._TINY, math.atan2, math.sqrt
+    # th2 = _pk1cs(w2, u, z, d2): u's part (its w2 component is w2u) and th1 = _pk1cs(w1, z, v, d1): v's part
+    px, py, pz = ux - bx * w2u, uy - by * w2u, uz - bz * w2u
+    pp = px * px + py * py + pz * pz
+    ox, oy, oz = vx - ax * w1v, vy - ay * w1v, vz - az * w1v
+    oo = ox * ox + oy * oy + oz * oz
+    vv = vx * vx + vy * vy + vz * vz
+    out = []
+    for sg in (gamma, -1.0 * gamma):
+        zx, zy = ax * alpha + bx * beta + nx * sg, ay * alpha + by * beta + ny * sg
+        zz = az * alpha + bz * beta + nz * sg
+        z2 = zx * zx + zy * zy + zz * zz
+        b = bx * zx + by * zy + bz * zz
+        qx, qy, qz = zx - bx * b, zy - by * b, zz - bz * b
+        if pp * (qx * qx + qy * qy + qz * qz) <= tiny * max(uu * z2, 1e-300):
+            th2, ca, sa = d2, math.cos(d2), math.sin(d2)
+        else:
+            x = px * qx + py * qy + pz * qz
+            y = (py * qz - pz * qy) * bx + (pz * qx - px * qz) * by + (px * qy - py * qx) * bz
+            h = sqrt(x * x + y * y)
+            th2, ca, sa = atan2(y, x), x / h, y / h
+        a = ax * zx + ay * zy + az * zz
+        rx, ry, rz = zx - ax * a, zy - ay * a, zz - az * a
+        if (rx * rx + ry * ry + rz * rz) * oo <= tiny * max(z2 * vv, 1e-300):
+            th1, cb, sb = d1, math.cos(d1), math.sin(d1)
+        else:
+            x = rx * ox + ry * oy + rz * oz
+            y = (ry * oz - rz * oy) * ax + (rz * ox - rx * oz) * ay + (rx * oy - ry * ox) * az
+            h = sqrt(x * x + y * y)
+            th1, cb, sb = atan2(y, x), x / h, y / h
+        out.append((th1, cb, sb, th2, ca, sa))
+    return out
+
+
 def _pieper_tree(m, args, cols):
     """`_pieper_core`'s candidates as a tree (its root's expand, see `_search`); args as `_pieper_core` takes
     them (without the outputs), cols[i] the column of the core's joint i. Leaves hold (slot, V, C, S)."""
     w1, w2, w3, w4, w5, w6, r3, c, s, x6, d, prism, scale, P, slots = args
-    rotcs, pk2cs, pk1cs, sub = m._rotcs, m._pk2cs, m._pk1cs, m._sub
+    rotcs, pk1cs, sub = m._rotcs, m._pk1cs, m._sub
     pw = m._pt(P, c)
     D2 = m._dot(sub(pw, s), sub(pw, s))
     a, b = m._mv(P, w6), m._mv(P, x6)
@@ -489,8 +616,7 @@ def _pieper_tree(m, args, cols):
         if not prism:
             aw, bw = rotcs(w3, cs3, -ss3, aw), rotcs(w3, cs3, -ss3, bw)
         out = []
-        for f in range(2):
-            th4, c4_, s4_, th5, c5_, s5_, _ = pk2cs(w4, w5, w6, aw, d[3], d[4], 1.0 if f == 0 else -1.0)
+        for f, (th4, c4_, s4_, th5, c5_, s5_) in enumerate(_pk2_pair(m, w4, w5, w6, aw, d[3], d[4])):
             node = _child(bound, qs, ((th4, c3), (th5, c4)))
             if node is not None:
                 k = int(slots[2 * e + g]) * 2 + f
@@ -501,8 +627,7 @@ def _pieper_tree(m, args, cols):
         e, v3, cs3, ss3 = data
         Y = m._add(c, m._mul(w3, v3)) if prism else m._add(r3, rotcs(w3, cs3, ss3, sub(c, r3)))
         out = []
-        for g in range(2):
-            th1, cb1, sb1, th2, ca2, sa2, _ = pk2cs(w1, w2, sub(Y, s), sub(pw, s), d[0], d[1], 1.0 if g == 0 else -1.0)
+        for g, (th1, cb1, sb1, th2, ca2, sa2) in enumerate(_pk2_pair(m, w1, w2, sub(Y, s), sub(pw, s), d[0], d[1])):
             node = _child(bound, qs, ((th1, c0), (th2, c1)))
             if node is not None:
                 out.append((node[0], int(slots[2 * e + g]) * 2, wrist,
@@ -616,13 +741,13 @@ def _target(Mi, T):
          t20 * Mi[2] + t21 * Mi[6] + t22 * Mi[10] + 0.0, t20 * Mi[3] + t21 * Mi[7] + t22 * Mi[11] + t23]
     if not all(map(math.isfinite, T)) or not (t30 == 0.0 and t31 == 0.0 and t32 == 0.0 and t33 == 1.0):
         return P, 1
-    rows = ((t00, t01, t02), (t10, t11, t12), (t20, t21, t22))
-    for i in range(3):
-        a = rows[i]
-        for j in range(3):
-            b = rows[j]
-            if not abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] - (1.0 if i == j else 0.0)) <= 1e-6:
-                return P, 1
+    # rows orthonormal to 1e-6 (the six distinct products of the kernel's nine: a.b == b.a exactly)
+    if not (abs(t00 * t00 + t01 * t01 + t02 * t02 - 1.0) <= 1e-6
+            and abs(t10 * t10 + t11 * t11 + t12 * t12 - 1.0) <= 1e-6
+            and abs(t20 * t20 + t21 * t21 + t22 * t22 - 1.0) <= 1e-6
+            and abs(t00 * t10 + t01 * t11 + t02 * t12) <= 1e-6 and abs(t00 * t20 + t01 * t21 + t02 * t22) <= 1e-6
+            and abs(t10 * t20 + t11 * t21 + t12 * t22) <= 1e-6):
+        return P, 1
     det = t00 * (t11 * t22 - t12 * t21) - t01 * (t10 * t22 - t12 * t20) + t02 * (t10 * t21 - t11 * t20)
     return P, (1 if det < 0 else 0)
 
@@ -647,8 +772,14 @@ def _fk_error(compose, joints, C, S, V, T):
             b23 = r[2] - (b20 * r[0] + b21 * r[1] + b22 * r[2])
         if A is None:
             A = (b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23)
-        else:
-            A = compose(A, (b00, b01, b02, b03, b10, b11, b12, b13, b20, b21, b22, b23))
+        else:                        # `_compose` written out (the same products in the same order)
+            a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23 = A
+            A = (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+                 a00 * b02 + a01 * b12 + a02 * b22, a00 * b03 + a01 * b13 + a02 * b23 + a03,
+                 a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+                 a10 * b02 + a11 * b12 + a12 * b22, a10 * b03 + a11 * b13 + a12 * b23 + a13,
+                 a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+                 a20 * b02 + a21 * b12 + a22 * b22, a20 * b03 + a21 * b13 + a22 * b23 + a23)
     A = compose(A, joints[1])
     pos = math.sqrt((A[3] - T[3]) ** 2 + (A[7] - T[7]) ** 2 + (A[11] - T[11]) ** 2)
     tr = A[0] * T[0] + A[4] * T[4] + A[8] * T[8]

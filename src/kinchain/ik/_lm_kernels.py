@@ -40,9 +40,8 @@ NEAR_E, NEAR_FAC, NEAR_ITER = 1e-8, 0.9, 4  # an attempt this close (E) only sta
 # (linear) convergence next to a singularity is kept going instead of restarted
 _STATE: dict = {}
 # compiled from robot/_jac_kernels.py, called here by global name
-_FROM_JAC = ('compose', 'rodrigues', 'joint_value', 'fk_jac', 'jac_columns', 'to_tool')
-compose, rodrigues, joint_value = _jk.compose, _jk.rodrigues, _jk.joint_value  # kernels() binds the
-fk_jac, jac_columns, to_tool = _jk.fk_jac, _jk.jac_columns, _jk.to_tool          # compiled ones
+_FROM_JAC = ('fk_jac', 'jac_columns', 'to_tool')
+fk_jac, jac_columns, to_tool = _jk.fk_jac, _jk.jac_columns, _jk.to_tool  # kernels() binds the compiled ones
 
 
 def kernels():
@@ -70,56 +69,77 @@ def kernels():
 
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
-_ENTRY = ('solve_many', 'first_bad_target')   # called from Python
-_INTERNAL = ('to_tool_error', 'task_errors', 'splitmix', 'normal_equations', 'fk_ref', 'pose_error',
-             'cholesky_solve')
+_ENTRY = ('solve_many',)   # called from Python
+_INTERNAL = ('to_tool_error', 'task_errors', 'normal_equations', 'fk_ref', 'pose_error', 'cholesky_solve',
+             'first_bad_target')
 
 
 def fk_ref(P, q, c):
     """Verifier: c (3x4 row-major) <- base @ prod(pre @ M(v) @ post) @ tool, every product done.
 
-    No shortcut flags (identity pre/post, +z axes) and Rodrigues for every revolute motion,
-    so it shares none of `fk_jac`'s fast paths; `compose` is the plain 3x4 product.
+    No shortcut flags (identity pre/post, +z axes) and Rodrigues for every revolute motion, so it
+    shares none of `fk_jac`'s fast paths. A leaf, like `fk_jac`: the fixed transforms (pre of motion
+    i at s = 2 i, post at s = 2 i + 1, the tool at s = 2 m) go through one written-out product.
     """
-    m = int(P[0])
+    m, n = int(P[0]), int(P[1])
+    coupled = P[2] != 0.0
+    oc = HEAD + REC * m
     for k in range(12):
         c[k] = P[3 + k]
-    for i in range(m):
+    for s in range(2 * m + 1):
+        o = TOOL if s == 2 * m else HEAD + REC * (s >> 1) + 12 * (s & 1)
+        for k in range(0, 12, 4):               # c <- c @ P[o:o+12]
+            a, b, d = c[k], c[k + 1], c[k + 2]
+            for j in range(4):
+                x = a * P[o + j] + b * P[o + 4 + j] + d * P[o + 8 + j]
+                c[k + j] = x + c[k + 3] if j == 3 else x
+        if s & 1 or s == 2 * m:
+            continue
+        i = s >> 1                              # c <- c @ M(v_i), after the pre of motion i
         o = HEAD + REC * i
-        compose(c, P, o)
         ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
-        v = joint_value(P, q, i)
-        # c <- c @ M(v), written out (a `compose` with a writable M would be a second compiled
-        # specialisation of it); prismatic M = [I | v a], revolute M = [Rodrigues | 0]
+        if coupled:
+            v = 0.0
+            for j in range(n):
+                v += P[oc + i * n + j] * q[j]
+        else:
+            v = q[i]
+        v += P[o + 27]
+        # prismatic M = [I | v a], revolute M = [Rodrigues | 0]
         if int(P[o + 28]) & 1:
             tx, ty, tz = v * ax, v * ay, v * az
             for k in range(3):
                 a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
                 c[4 * k + 3] = a * tx + b * ty + d * tz + c[4 * k + 3]
         else:
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = rodrigues(ax, ay, az, v)
+            cv, sv = np.cos(v), np.sin(v)
+            tv = 1.0 - cv
+            r0, r1, r2 = tv * ax * ax + cv, tv * ax * ay - sv * az, tv * ax * az + sv * ay
+            r3, r4, r5 = tv * ax * ay + sv * az, tv * ay * ay + cv, tv * ay * az - sv * ax
+            r6, r7, r8 = tv * ax * az - sv * ay, tv * ay * az + sv * ax, tv * az * az + cv
             for k in range(3):
                 a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
                 c[4 * k] = a * r0 + b * r3 + d * r6
                 c[4 * k + 1] = a * r1 + b * r4 + d * r7
                 c[4 * k + 2] = a * r2 + b * r5 + d * r8
-        compose(c, P, o + 12)
-    compose(c, P, int(TOOL))
 
 
 def pose_error(Tt, c, e):
     """e[:3] = p_t - p, e[3:] = log(R_t R^T) (base frame), robust near pi; returns angle."""
     e[0], e[1], e[2] = Tt[0, 3] - c[3], Tt[1, 3] - c[7], Tt[2, 3] - c[11]
-    # R = R_t R^T, only what the log needs on the fast path
-    r01 = Tt[0, 0] * c[4] + Tt[0, 1] * c[5] + Tt[0, 2] * c[6]
-    r02 = Tt[0, 0] * c[8] + Tt[0, 1] * c[9] + Tt[0, 2] * c[10]
-    r10 = Tt[1, 0] * c[0] + Tt[1, 1] * c[1] + Tt[1, 2] * c[2]
-    r12 = Tt[1, 0] * c[8] + Tt[1, 1] * c[9] + Tt[1, 2] * c[10]
-    r20 = Tt[2, 0] * c[0] + Tt[2, 1] * c[1] + Tt[2, 2] * c[2]
-    r21 = Tt[2, 0] * c[4] + Tt[2, 1] * c[5] + Tt[2, 2] * c[6]
-    r00 = Tt[0, 0] * c[0] + Tt[0, 1] * c[1] + Tt[0, 2] * c[2]
-    r11 = Tt[1, 0] * c[4] + Tt[1, 1] * c[5] + Tt[1, 2] * c[6]
-    r22 = Tt[2, 0] * c[8] + Tt[2, 1] * c[9] + Tt[2, 2] * c[10]
+    # R = R_t R^T; every entry read once (each indexing is code for Numba to type and lower)
+    t00, t01, t02, t10, t11, t12 = Tt[0, 0], Tt[0, 1], Tt[0, 2], Tt[1, 0], Tt[1, 1], Tt[1, 2]
+    t20, t21, t22 = Tt[2, 0], Tt[2, 1], Tt[2, 2]
+    c0, c1, c2, c4, c5, c6, c8, c9, c10 = c[0], c[1], c[2], c[4], c[5], c[6], c[8], c[9], c[10]
+    r01 = t00 * c4 + t01 * c5 + t02 * c6
+    r02 = t00 * c8 + t01 * c9 + t02 * c10
+    r10 = t10 * c0 + t11 * c1 + t12 * c2
+    r12 = t10 * c8 + t11 * c9 + t12 * c10
+    r20 = t20 * c0 + t21 * c1 + t22 * c2
+    r21 = t20 * c4 + t21 * c5 + t22 * c6
+    r00 = t00 * c0 + t01 * c1 + t02 * c2
+    r11 = t10 * c4 + t11 * c5 + t12 * c6
+    r22 = t20 * c8 + t21 * c9 + t22 * c10
     lx, ly, lz = r21 - r12, r02 - r20, r10 - r01
     tr = r00 + r11 + r22
     s = np.sqrt(lx * lx + ly * ly + lz * lz)
@@ -162,15 +182,6 @@ def task_errors(e, W):
         if W[k + 3] > 0.0:
             sr += e[k + 3] * e[k + 3]
     return np.sqrt(sp), np.sqrt(sr)
-
-
-def splitmix(state):
-    state[0] += np.uint64(0x9E3779B97F4A7C15)
-    z = state[0]
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    z = z ^ (z >> np.uint64(31))
-    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 def normal_equations(J, Wl, e, lam, A, g, fr):
@@ -233,9 +244,14 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
     S = [lo, hi, slo, shi, wrap (n each), W (6), Wl (6), tolp, tolr, vtolp, vtolr, max_iter,
     restarts, wn, stall window, stall factor, task in the tool frame (0/1)];
     Out[t] <- [q (n), iterations, restarts_used, success, pos_error, rot_error].
-    The LM attempts run inline here (one function, not a per-attempt kernel: every level of
-    compiled calls re-optimizes its callees when Numba links them, which cost compile time).
     With ``tool`` the task (error, Jacobian rows, mask) is expressed in the tool frame.
+
+    Per target one loop over the points it evaluates, with one call site of each callee: a
+    random draw of a restart (`mode` 0), the start of an attempt (1), an LM trial step (2) and
+    the check of the returned q by `fk_ref` (3) all go through the same pose / error / Jacobian
+    code, then each mode does its own bookkeeping. (Every call site of a linked callee is one
+    more copy for LLVM to optimise: the attempts written out with three FK call sites and four of
+    the error compiled about a second longer.)
     """
     bad = first_bad_target(Ts)
     if bad >= 0:
@@ -253,140 +269,129 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
     tolp, tolr, vtolp, vtolr = S[o], S[o + 1], S[o + 2], S[o + 3]
     max_iter, restarts, wn = int(S[o + 4]), int(S[o + 5]), S[o + 6]
     win, fac, tool = int(S[o + 7]), S[o + 8], S[o + 9] != 0.0
-    # one buffer for every vector (slices are views, no allocation), three for the matrices
-    w = np.empty(8 * n + 2 * (12 + 6 + 6 * m))
-    q, qbest, qn, dq, g, fr = w[0:n], w[n:2 * n], w[2 * n:3 * n], w[3 * n:4 * n], w[4 * n:5 * n], w[5 * n:6 * n]
-    b = 8 * n
-    c, cn, e, en = w[b:b + 12], w[b + 12:b + 24], w[b + 24:b + 30], w[b + 30:b + 36]
-    b += 36
-    Z, O, Zn, On = w[b:b + 3 * m], w[b + 3 * m:b + 6 * m], w[b + 6 * m:b + 9 * m], w[b + 9 * m:b + 12 * m]
+    # the current point (q, e, J) and the evaluated one (qn, en, Jn, with pose cn) swap on acceptance
+    q, qn, qbest = np.empty(n), np.empty(n), np.empty(n)
+    dq, g, fr = np.empty(n), np.empty(n), np.empty(n)
+    cn, e, en = np.empty(12), np.empty(6), np.empty(6)
+    Zn, On = np.empty(3 * m), np.empty(3 * m)
     J, Jn, A = np.empty((6, n)), np.empty((6, n)), np.empty((n, n))
-    cv, ev = np.empty(12), np.empty(6)
-    state = np.empty(1, dtype=np.uint64)
     qs = np.empty(n)  # the start shared by every target: Q0[0] (a path: the last successful q)
     for a in range(n if Q0.shape[0] > 0 else 0):
         qs[a] = Q0[0, a]
     one = path or Q0.shape[0] == 1
     for t in range(Ts.shape[0]):
         Tt, out = Ts[t], Out[t]
-        state[0] = np.uint64(base) + np.uint64(k0 + t) * np.uint64(0x9E3779B97F4A7C15)
+        state = np.uint64(base) + np.uint64(k0 + t) * np.uint64(0x9E3779B97F4A7C15)   # splitmix64's state
         for a in range(n):
-            q[a] = min(max(qs[a] if one else Q0[t, a], lo[a]), hi[a])
+            qn[a] = min(max(qs[a] if one else Q0[t, a], lo[a]), hi[a])
         total, used, Ebest, ok = 0, 0, np.inf, False
-        for attempt in range(restarts + 1):
-            if attempt > 0:
-                used += 1
-                # restart: the best of SEEDS random in-limit draws by the (cheap, FK-only) task error
-                Eseed = np.inf
-                for _ in range(SEEDS):
-                    for a in range(n):
-                        qn[a] = slo[a] + (shi[a] - slo[a]) * splitmix(state)
-                    fk_jac(P, qn, cn, Zn, On)
-                    pose_error(Tt, cn, en)
-                    if tool:
-                        to_tool_error(cn, en)
-                    Ec = 0.0
-                    for k in range(6):
-                        Ec += Wl[k] * en[k] * en[k]
-                    if Ec < Eseed:
-                        Eseed = Ec
-                        for a in range(n):
-                            q[a] = qn[a]
-            # pose, Jacobian and error at q (tool frame with `tool`), E = e^T W e / 2; written out at
-            # both places instead of a task_setup kernel: one compiled level fewer
-            fk_jac(P, q, c, Z, O)
-            jac_columns(P, c, Z, O, J)
-            pose_error(Tt, c, e)
-            if tool:
-                to_tool(c, J)
-                to_tool_error(c, e)
-            E = 0.0
-            for k in range(6):
-                E += 0.5 * Wl[k] * e[k] * e[k]
-            mu = MU0
-            E_ref = E
-            it = 0
-            ok = False
-            while it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter):
-                ep, er = task_errors(e, W)
-                if ep < tolp and er < tolr:
-                    ok = True
-                    break
-                it += 1
+        attempt, mode, draws, Eseed = 0, 1, 0, np.inf
+        E, E_ref, mu, it, theta, perr = np.inf, np.inf, MU0, 0, 0.0, 0.0
+        while True:
+            if mode == 0:      # a restart's random in-limit draw: splitmix64, uniform in [0, 1) from 53 bits
                 for a in range(n):
-                    fr[a] = 1.0
-                normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
-                if not cholesky_solve(A, g, dq):
-                    mu *= 10.0
-                    continue
-                # active set: a joint at a limit that the step pushes further out is held, and the
-                # step recomputed for the others (instead of only clipping it, which stalls the attempt)
-                held = False
-                for a in range(n):
-                    if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
-                        fr[a] = 0.0
-                        held = True
-                if held:
-                    normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
-                    if not cholesky_solve(A, g, dq):
-                        mu *= 10.0
-                        continue
-                for a in range(n):
-                    x = q[a] + dq[a]
-                    qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
+                    state += np.uint64(0x9E3779B97F4A7C15)
+                    z = (state ^ (state >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+                    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+                    z = z ^ (z >> np.uint64(31))
+                    qn[a] = slo[a] + (shi[a] - slo[a]) * (float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0))
+            # the one evaluation: pose cn at qn, error en (tool frame with `tool`), Ec = en^T W en
+            if mode == 3:
+                fk_ref(P, qn, cn)
+            else:
                 fk_jac(P, qn, cn, Zn, On)
-                jac_columns(P, cn, Zn, On, Jn)
-                pose_error(Tt, cn, en)
-                if tool:
-                    to_tool(cn, Jn)
-                    to_tool_error(cn, en)
-                En = 0.0
-                for k in range(6):
-                    En += 0.5 * Wl[k] * en[k] * en[k]
+            theta = pose_error(Tt, cn, en)
+            if mode == 3:
+                perr = np.sqrt(en[0] * en[0] + en[1] * en[1] + en[2] * en[2])
+            if tool:
+                to_tool_error(cn, en)
+            Ec = 0.0
+            for k in range(6):
+                Ec += Wl[k] * en[k] * en[k]
+            if mode == 3:
+                break
+            if mode == 0:
+                # restart: the best of SEEDS draws by the (cheap, FK-only) task error starts the attempt
+                if Ec < Eseed:
+                    Eseed = Ec
+                    q, qn = qn, q
+                draws += 1
+                if draws < SEEDS:
+                    continue
+                q, qn = qn, q
+                mode = 1
+                continue
+            jac_columns(P, cn, Zn, On, Jn)
+            if tool:
+                to_tool(cn, Jn)
+            En = 0.5 * Ec
+            go = True            # False: this attempt is over (mu exploded or it stalled)
+            if mode == 1:        # an attempt starts at qn; E = e^T W e / 2
+                q, qn, e, en, J, Jn = qn, q, en, e, Jn, J
+                E, mu, E_ref, it = En, MU0, En, 0
+            else:                # the trial step: accepted only if it lowers E
                 if En < E:
-                    # element loops, not slice assignment: Numba's slice setitem drags in ~6 s of
-                    # error-message (string) compilation per kernel
-                    for a in range(n):
-                        q[a] = qn[a]
-                    for k in range(12):
-                        c[k] = cn[k]
-                    for k in range(6):
-                        e[k] = en[k]
-                        for a in range(n):
-                            J[k, a] = Jn[k, a]
+                    q, qn, e, en, J, Jn = qn, q, en, e, Jn, J
                     E = En
                     mu = max(mu * 0.3, MU0)
                 else:
                     mu *= 10.0
-                    if mu > 1e10:
-                        break
-                if it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
-                    if E > (NEAR_FAC if E < NEAR_E else fac) * E_ref:
-                        break
+                    go = not mu > 1e10
+                if go and it % win == 0:  # stalled (local minimum or blocked by a limit): give up this start
+                    go = not E > (NEAR_FAC if E < NEAR_E else fac) * E_ref
                     E_ref = E
-            if not ok:
+            step = False
+            while True:          # the next LM step from q, or the end of the attempt
                 ep, er = task_errors(e, W)
                 ok = ep < tolp and er < tolr
+                if ok or not go or not (it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter)):
+                    break
+                it += 1
+                for a in range(n):
+                    fr[a] = 1.0
+                # active set: a joint at a limit that the step pushes further out is held, and the
+                # step recomputed for the others (instead of only clipping it, which stalls the attempt)
+                for rnd in range(2):
+                    normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
+                    step = cholesky_solve(A, g, dq)
+                    if not step or rnd == 1:
+                        break
+                    held = False
+                    for a in range(n):
+                        if (q[a] <= lo[a] and dq[a] < 0.0) or (q[a] >= hi[a] and dq[a] > 0.0):
+                            fr[a] = 0.0
+                            held = True
+                    if not held:
+                        break
+                if step:
+                    break
+                mu *= 10.0
+            if step:
+                for a in range(n):
+                    x = q[a] + dq[a]
+                    qn[a] = lo[a] if x < lo[a] else (hi[a] if x > hi[a] else x)
+                mode = 2
+                continue
             total += it
             if ok or E < Ebest:
                 Ebest = E
                 for a in range(n):
                     qbest[a] = q[a]
-            if ok:
-                break
-        for a in range(n):
-            x = qbest[a]
-            if wrap[a] != 0.0:
-                x = x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
-            out[a] = x
-        # verify: [success, position_error, rotation_error] from a fresh fk_ref of the returned q
-        # (written here, not a kernel of its own: one compiled level fewer)
-        fk_ref(P, out, cv)
-        theta = pose_error(Tt, cv, ev)
-        perr = np.sqrt(ev[0] * ev[0] + ev[1] * ev[1] + ev[2] * ev[2])
-        if tool:
-            to_tool_error(cv, ev)
-        ep, er = task_errors(ev, W)
+            if ok or attempt == restarts:
+                # the answer: qbest (unlimited revolute joints wrapped), checked by a fresh fk_ref
+                for a in range(n):
+                    x = qbest[a]
+                    if wrap[a] != 0.0:
+                        x = x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
+                    out[a] = x
+                    qn[a] = x
+                mode = 3
+                continue
+            attempt += 1
+            used += 1
+            mode, draws, Eseed = 0, 0, np.inf
+        # verify: [success, position_error, rotation_error] from the fk_ref evaluation of the returned q
+        ep, er = task_errors(en, W)
         inside = True
         for a in range(n):
             if not (lo[a] <= out[a] <= hi[a]):

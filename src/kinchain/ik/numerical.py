@@ -461,13 +461,15 @@ def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
         b = min(N, a + step)
         Qa = Q0 if Q0.shape[0] == 1 else Q0[a:b]
         if K is not None:
-            _check_targets_kernel(K, Tf[a:b], batch, a)
             S = s["S"]
 
             def block(i, j, a=a, Qa=Qa, S=S):
-                return K.ik_batch(P, S, Tf[a + i:a + j], Qa if Qa.shape[0] == 1 else Qa[i:j], base, a + i,
-                                  Out[a + i:a + j])
-            run_split(block, b - a, THREAD_MIN, blocks_per_thread=4)
+                bad = K.ik_batch(P, S, Tf[a + i:a + j], Qa if Qa.shape[0] == 1 else Qa[i:j], base, a + i,
+                                 Out[a + i:a + j])
+                return bad + i if bad >= 0 else bad     # the kernel checks the targets (its first_bad_target)
+            bad = [r for r in run_split(block, b - a, THREAD_MIN, blocks_per_thread=4) if r >= 0]
+            if bad:
+                _raise_bad_target(Tf, a + bad[0], batch)
         else:
             _check_targets(Tf[a:b], batch, a)
             _solve_numpy(robot, Tf[a:b], np.broadcast_to(Qa, (b - a, n)), s, base + a, Out[a:b])
@@ -476,12 +478,6 @@ def _solve(robot, s, Tf, batch, Q0, rng, progress, backend) -> IKResult:
     if bar is not None:
         bar.close()
     return _result(Out, batch, n)
-
-
-def _check_targets_kernel(K, Tf, batch, offset):
-    bad = K.first_bad_target(Tf)
-    if bad >= 0:
-        _raise_bad_target(Tf, offset + bad, batch)
 
 
 

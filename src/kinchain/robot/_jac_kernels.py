@@ -35,8 +35,7 @@ __all__ = ["pack_chain", "kernels"]
 
 HEAD = 27
 REC = 29
-TOOL = 15  # offset of the tool (3x4) in P; kernels pass int(TOOL): a bare constant is a Literal type to Numba,
-# i.e. one more compiled specialisation of `compose` next to its int64 one
+TOOL = 15  # offset of the tool (3x4) in P
 _STATE: dict = {}
 
 
@@ -77,72 +76,53 @@ def kernels():
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
 _ENTRY = ('jac_one', 'jac_batch')   # called from Python
 # called only from kernels (here and in ik/_lm_kernels.py): no CPython wrapper
-_INTERNAL = ('compose', 'rodrigues', 'joint_value', 'joint_values', 'fk_jac', 'jac_columns', 'to_tool')
-
-
-def compose(c, A, o):
-    # c (3x4 row-major) <- c @ A[o:o+12]
-    for k in range(3):
-        a, b, d, t = c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]
-        c[4 * k] = a * A[o] + b * A[o + 4] + d * A[o + 8]
-        c[4 * k + 1] = a * A[o + 1] + b * A[o + 5] + d * A[o + 9]
-        c[4 * k + 2] = a * A[o + 2] + b * A[o + 6] + d * A[o + 10]
-        c[4 * k + 3] = a * A[o + 3] + b * A[o + 7] + d * A[o + 11] + t
-
-
-def rodrigues(x, y, z, v):
-    c, s = np.cos(v), np.sin(v)
-    t = 1.0 - c
-    return (t * x * x + c, t * x * y - s * z, t * x * z + s * y,
-            t * x * y + s * z, t * y * y + c, t * y * z - s * x,
-            t * x * z - s * y, t * y * z + s * x, t * z * z + c)
-
-
-def joint_value(P, q, i):
-    m, n = int(P[0]), int(P[1])
-    if P[2] != 0.0:
-        oc = HEAD + REC * m
-        acc = 0.0
-        for j in range(n):
-            acc += P[oc + i * n + j] * q[j]
-    else:
-        acc = q[i]
-    return acc + P[HEAD + REC * i + 27]
-
-
-def joint_values(P, q, v):
-    m, n = int(P[0]), int(P[1])
-    oc = HEAD + REC * m
-    for i in range(m):
-        if P[2] != 0.0:
-            acc = 0.0
-            for j in range(n):
-                acc += P[oc + i * n + j] * q[j]
-        else:
-            acc = q[i]
-        v[i] = acc + P[HEAD + REC * i + 27]
+_INTERNAL = ('fk_jac', 'jac_columns', 'to_tool')
 
 
 def fk_jac(P, q, c, Z, O):
     """Tool pose c (12,) and the motion axes Z / pivots O for `jac_columns` (the base-frame Jacobian).
 
-    No ``want_j`` flag: a constant flag made Numba compile one specialisation per value.
+    A leaf (no compiled helper below it: Numba re-optimises every linked callee inside each caller,
+    so each level of calls costs a cold compile about as much as the code under it): the fixed
+    transforms in chain order, pre of motion i (s = 2 i), post of motion i (s = 2 i + 1) and the
+    tool (s = 2 m), go through one written-out product, the motion after its pre. No ``want_j``
+    flag: a constant flag made Numba compile one specialisation per value.
     """
-    m = int(P[0])
+    m, n = int(P[0]), int(P[1])
+    coupled = P[2] != 0.0
+    oc = HEAD + REC * m
     for k in range(12):
         c[k] = P[3 + k]
-    for i in range(m):
-        o = HEAD + REC * i
-        f = int(P[o + 28])
-        if not f & 2:
-            compose(c, P, o)
+    for s in range(2 * m + 1):
+        i = s >> 1
+        if s == 2 * m:
+            o, f, skip = TOOL, 0, 0
+        else:
+            f = int(P[HEAD + REC * i + 28])
+            o = HEAD + REC * i + 12 * (s & 1)
+            skip = f & (4 if s & 1 else 2)      # flags: 2 pre is identity, 4 post is identity
+        if skip == 0:                           # c <- c @ P[o:o+12] (3x4 row-major)
+            for k in range(0, 12, 4):           # a loop: a third of the code of 12 written-out sums
+                a, b, d = c[k], c[k + 1], c[k + 2]
+                for j in range(4):
+                    x = a * P[o + j] + b * P[o + 4 + j] + d * P[o + 8 + j]
+                    c[k + j] = x + c[k + 3] if j == 3 else x
+        if s & 1 or s == 2 * m:
+            continue
+        o = HEAD + REC * i                      # motion i, after its pre
         ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
         zx = c[0] * ax + c[1] * ay + c[2] * az
         zy = c[4] * ax + c[5] * ay + c[6] * az
         zz = c[8] * ax + c[9] * ay + c[10] * az
         Z[3 * i], Z[3 * i + 1], Z[3 * i + 2] = zx, zy, zz
         O[3 * i], O[3 * i + 1], O[3 * i + 2] = c[3], c[7], c[11]
-        vi = joint_value(P, q, i)
+        if coupled:                             # the joint value v_i = (C q)_i + qoffset_i
+            vi = 0.0
+            for j in range(n):
+                vi += P[oc + i * n + j] * q[j]
+        else:
+            vi = q[i]
+        vi += P[o + 27]
         if f & 1:
             c[3] += vi * zx
             c[7] += vi * zy
@@ -153,16 +133,17 @@ def fk_jac(P, q, c, Z, O):
                 a, b = c[4 * k], c[4 * k + 1]
                 c[4 * k] = cv * a + sv * b
                 c[4 * k + 1] = cv * b - sv * a
-        else:
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = rodrigues(ax, ay, az, vi)
+        else:                                   # Rodrigues about the unit axis
+            cv, sv = np.cos(vi), np.sin(vi)
+            tv = 1.0 - cv
+            r0, r1, r2 = tv * ax * ax + cv, tv * ax * ay - sv * az, tv * ax * az + sv * ay
+            r3, r4, r5 = tv * ax * ay + sv * az, tv * ay * ay + cv, tv * ay * az - sv * ax
+            r6, r7, r8 = tv * ax * az - sv * ay, tv * ay * az + sv * ax, tv * az * az + cv
             for k in range(3):
                 a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
                 c[4 * k] = a * r0 + b * r3 + d * r6
                 c[4 * k + 1] = a * r1 + b * r4 + d * r7
                 c[4 * k + 2] = a * r2 + b * r5 + d * r8
-        if not f & 4:
-            compose(c, P, o + 12)
-    compose(c, P, int(TOOL))
 
 
 def jac_columns(P, c, Z, O, J):

@@ -70,7 +70,7 @@ def kernels():
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
 _ENTRY = ('solve_many',)   # called from Python
-_INTERNAL = ('to_tool_error', 'task_errors', 'normal_equations', 'fk_ref', 'pose_error', 'cholesky_solve',
+_INTERNAL = ('normal_equations', 'fk_ref', 'pose_error', 'cholesky_solve',
              'first_bad_target')
 
 
@@ -163,25 +163,6 @@ def pose_error(Tt, c, e):
     sign = -theta if ux * lx + uy * ly + uz * lz < 0.0 else theta
     e[3], e[4], e[5] = sign * ux, sign * uy, sign * uz
     return theta
-
-
-def to_tool_error(c, e):
-    """Rotate both blocks of a base-frame error (or twist) into the tool frame: R^T e."""
-    for b in range(0, 6, 3):
-        x, y, z = e[b], e[b + 1], e[b + 2]
-        e[b] = c[0] * x + c[4] * y + c[8] * z
-        e[b + 1] = c[1] * x + c[5] * y + c[9] * z
-        e[b + 2] = c[2] * x + c[6] * y + c[10] * z
-
-
-def task_errors(e, W):
-    sp, sr = 0.0, 0.0
-    for k in range(3):
-        if W[k] > 0.0:
-            sp += e[k] * e[k]
-        if W[k + 3] > 0.0:
-            sr += e[k + 3] * e[k + 3]
-    return np.sqrt(sp), np.sqrt(sr)
 
 
 def normal_equations(J, Wl, e, lam, A, g, fr):
@@ -286,7 +267,7 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
             qn[a] = min(max(qs[a] if one else Q0[t, a], lo[a]), hi[a])
         total, used, Ebest, ok = 0, 0, np.inf, False
         attempt, mode, draws, Eseed = 0, 1, 0, np.inf
-        E, E_ref, mu, it, theta, perr = np.inf, np.inf, MU0, 0, 0.0, 0.0
+        E, E_ref, mu, it, theta, perr, ep, er = np.inf, np.inf, MU0, 0, 0.0, 0.0, np.inf, np.inf
         while True:
             if mode == 0:      # a restart's random in-limit draw: splitmix64, uniform in [0, 1) from 53 bits
                 for a in range(n):
@@ -303,11 +284,22 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
             theta = pose_error(Tt, cn, en)
             if mode == 3:
                 perr = np.sqrt(en[0] * en[0] + en[1] * en[1] + en[2] * en[2])
-            if tool:
-                to_tool_error(cn, en)
-            Ec = 0.0
+            if tool:             # both blocks of the error into the tool frame: R^T e
+                for b in range(0, 6, 3):
+                    ex, ey, ez = en[b], en[b + 1], en[b + 2]
+                    en[b] = cn[0] * ex + cn[4] * ey + cn[8] * ez
+                    en[b + 1] = cn[1] * ex + cn[5] * ey + cn[9] * ez
+                    en[b + 2] = cn[2] * ex + cn[6] * ey + cn[10] * ez
+            # the masked position / rotation errors (what the tolerances test) and Ec
+            Ec, sp, sr = 0.0, 0.0, 0.0
             for k in range(6):
                 Ec += Wl[k] * en[k] * en[k]
+            for k in range(3):
+                if W[k] > 0.0:
+                    sp += en[k] * en[k]
+                if W[k + 3] > 0.0:
+                    sr += en[k + 3] * en[k + 3]
+            epn, ern = np.sqrt(sp), np.sqrt(sr)
             if mode == 3:
                 break
             if mode == 0:
@@ -328,11 +320,11 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
             go = True            # False: this attempt is over (mu exploded or it stalled)
             if mode == 1:        # an attempt starts at qn; E = e^T W e / 2
                 q, qn, e, en, J, Jn = qn, q, en, e, Jn, J
-                E, mu, E_ref, it = En, MU0, En, 0
+                E, ep, er, mu, E_ref, it = En, epn, ern, MU0, En, 0
             else:                # the trial step: accepted only if it lowers E
                 if En < E:
                     q, qn, e, en, J, Jn = qn, q, en, e, Jn, J
-                    E = En
+                    E, ep, er = En, epn, ern
                     mu = max(mu * 0.3, MU0)
                 else:
                     mu *= 10.0
@@ -342,7 +334,6 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
                     E_ref = E
             step = False
             while True:          # the next LM step from q, or the end of the attempt
-                ep, er = task_errors(e, W)
                 ok = ep < tolp and er < tolr
                 if ok or not go or not (it < max_iter or (E < NEAR_E and it < NEAR_ITER * max_iter)):
                     break
@@ -391,12 +382,11 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
             used += 1
             mode, draws, Eseed = 0, 0, np.inf
         # verify: [success, position_error, rotation_error] from the fk_ref evaluation of the returned q
-        ep, er = task_errors(en, W)
         inside = True
         for a in range(n):
             if not (lo[a] <= out[a] <= hi[a]):
                 inside = False
-        out[n + 2] = 1.0 if (inside and ep < vtolp and er < vtolr) else 0.0
+        out[n + 2] = 1.0 if (inside and epn < vtolp and ern < vtolr) else 0.0
         out[n + 3] = perr
         out[n + 4] = theta
         out[n], out[n + 1] = total, used

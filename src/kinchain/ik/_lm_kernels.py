@@ -3,7 +3,7 @@
 Nothing here imports numba at module level. The functions are plain Python
 until `kernels()` imports numba, loads the Jacobian kernels
 (``kinchain/robot/_jac_kernels.py``: the chain packing ``P``, ``fk_jac``,
-``jac_columns``, ``to_tool``, ``compose``, ``rodrigues``, ``joint_value``) and
+``jac_columns``, ``to_tool``) and
 replaces each function here by its ``numba.njit(cache=True, nogil=True)``
 dispatcher; it returns this module, or None when numba is missing (``numerical.py``
 then uses its NumPy path). Numba's disk cache keys a kernel on its own file
@@ -14,7 +14,9 @@ these kernels on the next run; nothing runs against a stale copy.
 
 Kernels: ``fk_ref(P, q, c)`` (every product done, no shortcuts: the verifier),
 ``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per target one LM solve with
-restarts, then the check by `fk_ref`), called through the plain-Python
+restarts, then the check by `fk_ref`; its callees `fk_jac`, `jac_columns`, `to_tool`,
+`pose_error`, `damped_step`, `fk_ref`, `first_bad_target` are leaves, each called at one
+site: the compile-time rules of docs/architecture.md), called through the plain-Python
 ``ik_batch(P, S, T, Q0, base, k0, Out)`` (run on row blocks in threads by
 ``numerical.py``, ``k0`` = the block's first index, so the seeds do not depend on
 the split) / ``ik_path`` (sequential, warm started); these two return the index
@@ -70,8 +72,7 @@ def kernels():
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
 _ENTRY = ('solve_many',)   # called from Python
-_INTERNAL = ('normal_equations', 'fk_ref', 'pose_error', 'cholesky_solve',
-             'first_bad_target')
+_INTERNAL = ('damped_step', 'fk_ref', 'pose_error', 'first_bad_target')
 
 
 def fk_ref(P, q, c):
@@ -165,8 +166,12 @@ def pose_error(Tt, c, e):
     return theta
 
 
-def normal_equations(J, Wl, e, lam, A, g, fr):
-    """A = F J^T W J F + lam I, g = F J^T W e with F = diag(fr) (fr[a] = 0 holds joint a still)."""
+def damped_step(J, Wl, e, lam, fr, A, g, x):
+    """The LM step x = (F J^T W J F + lam I)^-1 F J^T W e with F = diag(fr) (fr[a] = 0 holds joint a still).
+
+    The normal equations into A, g, then Cholesky in place (A overwritten); False if A is not
+    positive definite. One compiled helper, not two: each is one more function to compile cold.
+    """
     n = J.shape[1]
     for a in range(n):
         s = 0.0
@@ -181,11 +186,6 @@ def normal_equations(J, Wl, e, lam, A, g, fr):
             A[a, b] = s
             A[b, a] = s
         A[a, a] += lam
-
-
-def cholesky_solve(A, g, x):
-    """Solve A x = g in place (A symmetric positive definite, overwritten); False if not SPD."""
-    n = A.shape[0]
     for j in range(n):
         d = A[j, j]
         for k in range(j):
@@ -343,8 +343,7 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
                 # active set: a joint at a limit that the step pushes further out is held, and the
                 # step recomputed for the others (instead of only clipping it, which stalls the attempt)
                 for rnd in range(2):
-                    normal_equations(J, Wl, e, mu * (E + wn), A, g, fr)
-                    step = cholesky_solve(A, g, dq)
+                    step = damped_step(J, Wl, e, mu * (E + wn), fr, A, g, dq)
                     if not step or rnd == 1:
                         break
                     held = False

@@ -12,11 +12,12 @@ so the loader passes ``depends=`` (that file) to ``jit_into``, which folds a has
 of it into the cache stamp of every kernel here. Editing either file recompiles
 these kernels on the next run; nothing runs against a stale copy.
 
-Kernels: ``fk_ref(P, q, c)`` (every product done, no shortcuts: the verifier),
-``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per target one LM solve with
-restarts, then the check by `fk_ref`; its callees `fk_jac`, `jac_columns`, `to_tool`,
-`pose_error`, `damped_step`, `fk_ref`, `first_bad_target` are leaves, each called at one
-site: the compile-time rules of docs/architecture.md), called through the plain-Python
+Kernels: ``solve_many(P, S, T, Q0, base, k0, Out, path)`` (per target one LM solve with
+restarts, then the check of the returned q by a fresh FK with every product done and no
+shortcut, ``fk_jac(..., fast=False)``, so the check shares none of the fast paths the solver
+ran on; its callees `fk_jac`, `jac_columns`, `to_tool`, `pose_error`, `damped_step`,
+`first_bad_target` are leaves, each called at one site: the compile-time rules of
+docs/architecture.md), called through the plain-Python
 ``ik_batch(P, S, T, Q0, base, k0, Out)`` (run on row blocks in threads by
 ``numerical.py``, ``k0`` = the block's first index, so the seeds do not depend on
 the split) / ``ik_path`` (sequential, warm started); these two return the index
@@ -62,7 +63,7 @@ def kernels():
             g = globals()
             for name in _FROM_JAC:
                 g[name] = getattr(jk, name)
-            # error_model="numpy": a division by zero gives inf/NaN (which the fk_ref check then rejects) instead of
+            # error_model="numpy": a division by zero gives inf/NaN (which the FK check then rejects) instead of
             # raising, so no exception-raising branch per division is compiled: ~1.2 s CPU less on a cold cache
             jit_into(g, plain=_ENTRY, internal=_INTERNAL, depends=(_jk.__file__,), error_model="numpy")
             announce_compile("IK", g["solve_many"], "5-10 s")
@@ -72,57 +73,7 @@ def kernels():
 
 # no inline="always" and no parallel=True twins: both multiplied the compile time (see robot/_jit.py)
 _ENTRY = ('solve_many',)   # called from Python
-_INTERNAL = ('damped_step', 'fk_ref', 'pose_error', 'first_bad_target')
-
-
-def fk_ref(P, q, c):
-    """Verifier: c (3x4 row-major) <- base @ prod(pre @ M(v) @ post) @ tool, every product done.
-
-    No shortcut flags (identity pre/post, +z axes) and Rodrigues for every revolute motion, so it
-    shares none of `fk_jac`'s fast paths. A leaf, like `fk_jac`: the fixed transforms (pre of motion
-    i at s = 2 i, post at s = 2 i + 1, the tool at s = 2 m) go through one written-out product.
-    """
-    m, n = int(P[0]), int(P[1])
-    coupled = P[2] != 0.0
-    oc = HEAD + REC * m
-    for k in range(12):
-        c[k] = P[3 + k]
-    for s in range(2 * m + 1):
-        o = TOOL if s == 2 * m else HEAD + REC * (s >> 1) + 12 * (s & 1)
-        for k in range(0, 12, 4):               # c <- c @ P[o:o+12]
-            a, b, d = c[k], c[k + 1], c[k + 2]
-            for j in range(4):
-                x = a * P[o + j] + b * P[o + 4 + j] + d * P[o + 8 + j]
-                c[k + j] = x + c[k + 3] if j == 3 else x
-        if s & 1 or s == 2 * m:
-            continue
-        i = s >> 1                              # c <- c @ M(v_i), after the pre of motion i
-        o = HEAD + REC * i
-        ax, ay, az = P[o + 24], P[o + 25], P[o + 26]
-        if coupled:
-            v = 0.0
-            for j in range(n):
-                v += P[oc + i * n + j] * q[j]
-        else:
-            v = q[i]
-        v += P[o + 27]
-        # prismatic M = [I | v a], revolute M = [Rodrigues | 0]
-        if int(P[o + 28]) & 1:
-            tx, ty, tz = v * ax, v * ay, v * az
-            for k in range(3):
-                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
-                c[4 * k + 3] = a * tx + b * ty + d * tz + c[4 * k + 3]
-        else:
-            cv, sv = np.cos(v), np.sin(v)
-            tv = 1.0 - cv
-            r0, r1, r2 = tv * ax * ax + cv, tv * ax * ay - sv * az, tv * ax * az + sv * ay
-            r3, r4, r5 = tv * ax * ay + sv * az, tv * ay * ay + cv, tv * ay * az - sv * ax
-            r6, r7, r8 = tv * ax * az - sv * ay, tv * ay * az + sv * ax, tv * az * az + cv
-            for k in range(3):
-                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
-                c[4 * k] = a * r0 + b * r3 + d * r6
-                c[4 * k + 1] = a * r1 + b * r4 + d * r7
-                c[4 * k + 2] = a * r2 + b * r5 + d * r8
+_INTERNAL = ('damped_step', 'pose_error', 'first_bad_target')
 
 
 def pose_error(Tt, c, e):
@@ -229,7 +180,7 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
 
     Per target one loop over the points it evaluates, with one call site of each callee: a
     random draw of a restart (`mode` 0), the start of an attempt (1), an LM trial step (2) and
-    the check of the returned q by `fk_ref` (3) all go through the same pose / error / Jacobian
+    the check of the returned q by a no-shortcut FK (3) all go through the same pose / error / Jacobian
     code, then each mode does its own bookkeeping. (Every call site of a linked callee is one
     more copy for LLVM to optimise: the attempts written out with three FK call sites and four of
     the error compiled about a second longer.)
@@ -277,10 +228,7 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
                     z = z ^ (z >> np.uint64(31))
                     qn[a] = slo[a] + (shi[a] - slo[a]) * (float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0))
             # the one evaluation: pose cn at qn, error en (tool frame with `tool`), Ec = en^T W en
-            if mode == 3:
-                fk_ref(P, qn, cn)
-            else:
-                fk_jac(P, qn, cn, Zn, On)
+            fk_jac(P, qn, cn, Zn, On, mode != 3)   # the check (3): every product done, no shortcut
             theta = pose_error(Tt, cn, en)
             if mode == 3:
                 perr = np.sqrt(en[0] * en[0] + en[1] * en[1] + en[2] * en[2])
@@ -368,7 +316,7 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
                 for a in range(n):
                     qbest[a] = q[a]
             if ok or attempt == restarts:
-                # the answer: qbest (unlimited revolute joints wrapped), checked by a fresh fk_ref
+                # the answer: qbest (unlimited revolute joints wrapped), checked by a fresh FK, no shortcuts
                 for a in range(n):
                     x = qbest[a]
                     if wrap[a] != 0.0:
@@ -380,7 +328,7 @@ def solve_many(P, S, Ts, Q0, base, k0, Out, path):
             attempt += 1
             used += 1
             mode, draws, Eseed = 0, 0, np.inf
-        # verify: [success, position_error, rotation_error] from the fk_ref evaluation of the returned q
+        # verify: [success, position_error, rotation_error] from the no-shortcut FK of the returned q
         inside = True
         for a in range(n):
             if not (lo[a] <= out[a] <= hi[a]):

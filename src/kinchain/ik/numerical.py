@@ -34,7 +34,7 @@ in 10,000 that 250 restarts of 60 iterations missed).
 
 Success is decided afterwards and independently of the solver's residual: the
 returned q (within limits, unlimited revolute joints wrapped to [-pi, pi)) is
-put through a fresh FK (every product done, no shortcuts: ``_lm_kernels.fk_ref`` or, without
+put through a fresh FK (every product done, no shortcuts: ``fk_jac(..., fast=False)`` or, without
 numba, `robot.fk.fk`), and ``success`` is True only if the position error is
 below `tol_pos` and the rotation error below `tol_rot` on the masked
 components and q is within limits. Unreachable targets return the best effort

@@ -20,8 +20,9 @@ motion ``i``   at ``o = 27 + 29 i``: pre (12), post (12), axis (3), qoffset, fla
 coupling       at ``27 + 29 m``: (m, n) row-major
 =============  ==========================================================
 
-Kernels: ``fk_jac(P, q, c, Z, O)`` (tool pose ``c`` 3x4 plus the axes and pivots
-that ``jac_columns`` turns into the geometric Jacobian in the base frame), ``to_tool(c, J)``,
+Kernels: ``fk_jac(P, q, c, Z, O, fast)`` (tool pose ``c`` 3x4 plus the axes and pivots
+that ``jac_columns`` turns into the geometric Jacobian in the base frame; ``fast`` False:
+every product done, the IK verifier), ``to_tool(c, J)``,
 ``jac_one(P, q, tool)``, ``jac_batch(P, Q, tool, out)`` (Python splits big batches over threads).
 """
 
@@ -79,14 +80,17 @@ _ENTRY = ('jac_one', 'jac_batch')   # called from Python
 _INTERNAL = ('fk_jac', 'jac_columns', 'to_tool')
 
 
-def fk_jac(P, q, c, Z, O):
+def fk_jac(P, q, c, Z, O, fast):
     """Tool pose c (12,) and the motion axes Z / pivots O for `jac_columns` (the base-frame Jacobian).
 
-    A leaf (no compiled helper below it: Numba re-optimises every linked callee inside each caller,
-    so each level of calls costs a cold compile about as much as the code under it): the fixed
-    transforms in chain order, pre of motion i (s = 2 i), post of motion i (s = 2 i + 1) and the
-    tool (s = 2 m), go through one written-out product, the motion after its pre. No ``want_j``
-    flag: a constant flag made Numba compile one specialisation per value.
+    ``fast`` False: every product done, no shortcuts (identity pre/post, +z axes, the prismatic
+    offset along the axis column): the numerical IK's verifier of a returned q, which so shares
+    none of the fast paths it checks. Callers pass a run-time bool, never a literal (a literal
+    makes Numba compile one specialisation per value; the same for a ``want_j`` flag, so there is
+    none). A leaf (no compiled helper below it: Numba re-optimises every linked callee inside each
+    caller, so each level of calls costs a cold compile about as much as the code under it): the
+    fixed transforms in chain order, pre of motion i (s = 2 i), post of motion i (s = 2 i + 1) and
+    the tool (s = 2 m), go through one written-out product, the motion after its pre.
     """
     m, n = int(P[0]), int(P[1])
     coupled = P[2] != 0.0
@@ -100,7 +104,7 @@ def fk_jac(P, q, c, Z, O):
         else:
             f = int(P[HEAD + REC * i + 28])
             o = HEAD + REC * i + 12 * (s & 1)
-            skip = f & (4 if s & 1 else 2)      # flags: 2 pre is identity, 4 post is identity
+            skip = f & (4 if s & 1 else 2) if fast else 0   # flags: 2 pre is identity, 4 post is identity
         if skip == 0:                           # c <- c @ P[o:o+12] (3x4 row-major)
             for k in range(0, 12, 4):           # a loop: a third of the code of 12 written-out sums
                 a, b, d = c[k], c[k + 1], c[k + 2]
@@ -123,11 +127,16 @@ def fk_jac(P, q, c, Z, O):
         else:
             vi = q[i]
         vi += P[o + 27]
-        if f & 1:
+        if f & 1 and fast:
             c[3] += vi * zx
             c[7] += vi * zy
             c[11] += vi * zz
-        elif f & 8:
+        elif f & 1:                             # c <- c @ [I | v a]
+            tx, ty, tz = vi * ax, vi * ay, vi * az
+            for k in range(3):
+                a, b, d = c[4 * k], c[4 * k + 1], c[4 * k + 2]
+                c[4 * k + 3] = a * tx + b * ty + d * tz + c[4 * k + 3]
+        elif f & 8 and fast:
             cv, sv = np.cos(vi), np.sin(vi)
             for k in range(3):
                 a, b = c[4 * k], c[4 * k + 1]
@@ -195,7 +204,7 @@ def jac_one(P, q, tool):
             raise ValueError("`q` must be finite; got NaN or inf value(s).")
     c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
     J = np.empty((6, n))
-    fk_jac(P, q, c, Z, O)
+    fk_jac(P, q, c, Z, O, m >= 0)         # (a run-time True: a literal would be a second specialisation)
     jac_columns(P, c, Z, O, J)
     if tool:
         to_tool(c, J)
@@ -206,7 +215,7 @@ def jac_batch(P, Q, tool, out):
     m = int(P[0])
     for k in range(Q.shape[0]):
         c, Z, O = np.empty(12), np.empty(3 * m), np.empty(3 * m)
-        fk_jac(P, Q[k], c, Z, O)
+        fk_jac(P, Q[k], c, Z, O, m >= 0)  # (a run-time True, as in jac_one)
         jac_columns(P, c, Z, O, out[k])
         if tool:
             to_tool(c, out[k])

@@ -817,7 +817,11 @@ def load():
     from ..robot._jit import jit_into
 
     g = globals()
-    if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"}):
+    # no_cfunc_wrapper: no C-callable wrapper per function (kernels call each other natively and Python
+    # calls the entries through their CPython wrapper; nothing takes their address): less to build and
+    # link on a first compile
+    if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"},
+                    no_cfunc_wrapper=True):
         _state["kernels"] = False
         return None
     _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],

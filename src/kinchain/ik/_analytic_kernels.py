@@ -228,7 +228,7 @@ def _pk3cs(w, u, v, delta2):
             abs(cphi) >= 1.0 - 1e-12)
 
 
-def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
+def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3, Z=None):
     """FK re-check (product of exponentials), wrap, limits; returns 4 for a near miss, else 0.
 
     V are the joint values, C and S the cosines and sines of the revolute ones as the
@@ -236,7 +236,8 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
     them so that it needs no further trigonometric calls). Q gets the wrapped candidate (NaN
     if not valid, except for a near miss, which the caller polishes), B the flags valid,
     valid-and-inside-limits, singular. A3: e_1 e_2 e_3 (Pieper: shared by the two wrist roots), or
-    None to start from the base."""
+    None to start from the base. Z: e_5 e_6 M (UR family: shared by the two elbow roots), or None
+    (joints 5, 6 here, then M)."""
     for j in range(6):
         if math.isnan(V[j]):          # no candidate in this slot (an unreachable root)
             for m in range(6):
@@ -244,16 +245,19 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
             F[t, k, 0], F[t, k, 1], F[t, k, 2] = math.nan, math.nan, math.nan
             B[t, k, 0], B[t, k, 1], B[t, k, 2] = False, False, False
             return 0
-    A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
-    j0 = 0
-    if A3 is not None:
+    if A3 is None:                    # joint 1 is revolute in both layouts: its motion starts the product
+        A, j0 = _motion_cs((G[4], G[5], G[6]), (G[22], G[23], G[24]), C[0], S[0]), 1
+    else:
         A, j0 = A3, 3
-    for j in range(j0, 6):
+    for j in range(j0, 6 if Z is None else 4):
         if G[1] == 1.0 and j == 2:
             A = _compose(A, _motion(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), V[j], True))
         else:
             A = _compose(A, _motion_cs(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), C[j], S[j]))
-    A = _compose(A, (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61], G[62], G[63]))
+    if Z is None:
+        A = _compose(A, (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61], G[62], G[63]))
+    else:
+        A = _compose(A, Z)
     pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
     valid = res <= tol
@@ -559,7 +563,8 @@ def _solve_free(G, T, fv, tol, Q, F, B):
     status = 0
     n = int(G[1])
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     prune = tol < 0.0     # False, spelled as a run-time bool: a literal would compile `_finish_n` once more
     for t in range(T.shape[0]):   # scratch arrays allocated once per call, not per target
@@ -581,7 +586,8 @@ def _solve_free1(G, T, fval, tol, Q, F, B):
     which Numba optimises once more inside every caller), two arguments cheaper to pass than a (1,) array."""
     n = int(G[1])
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     prune = tol < 0.0     # False, spelled as a run-time bool: a literal would compile `_finish_n` once more
     status = _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8)
@@ -679,7 +685,8 @@ def _nearest_free(G, T, S, grid, level, fine, qlim, rev, limits, tol, tol_pos, t
         nlev = max(nlev, level[i] + 1)
     off = G[76 + j]
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     Q1, F1, B1 = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
     missing = 0
@@ -759,7 +766,8 @@ def _solve_pieper(G, T, tol, Q, F, B):
     first compile about as much as the code below it)."""
     status = 0
     P = np.empty(12)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     w1, w2, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
         (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
     for t in range(T.shape[0]):
@@ -774,7 +782,7 @@ def _solve_pieper(G, T, tol, Q, F, B):
         for k in range(8):
             if k % 2 == 0:   # slots 2m and 2m + 1 differ in the wrist only: joints 1-3 (e_1 e_2 e_3) once per pair
                 A3 = _prefix3(G, V8[k], C8[k], S8[k])
-            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, A3)
+            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, A3, None)
     return status
 
 
@@ -782,7 +790,8 @@ def _solve_ur(G, T, tol, Q, F, B):
     """Kernel 2 over targets T (N, 4, 4), written out as `_solve_pieper` is."""
     status = 0
     P = np.empty(12)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     for t in range(T.shape[0]):
         Tt = T[t]
         P, bad = _target_m(G[40:52], Tt, P)
@@ -790,8 +799,14 @@ def _solve_ur(G, T, tol, Q, F, B):
             status |= bad
             continue
         _ur_core(G, P, V8, C8, S8, Z8)
+        Z = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
         for k in range(8):
-            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, None)
+            if k % 2 == 0:   # slots 2m and 2m + 1 differ in the elbow only: e_5 e_6 M once per pair
+                Z = _compose(_motion_cs((G[16], G[17], G[18]), (G[34], G[35], G[36]), C8[k, 4], S8[k, 4]),
+                             _compose(_motion_cs((G[19], G[20], G[21]), (G[37], G[38], G[39]), C8[k, 5], S8[k, 5]),
+                                      (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61],
+                                       G[62], G[63])))
+            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, None, Z)
     return status
 
 
@@ -799,6 +814,8 @@ def _solve_ur(G, T, tol, Q, F, B):
 # called with literal offsets (``_v(G, 4)`` compiled once per literal): first compile ~1 s shorter.
 _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
+_FORCEINLINE = ("_finish", "_pieper_core", "_ur_core", "_target_m", "_prefix3", "_free_core", "_finish_n",
+                "_free_slot")
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",
@@ -817,6 +834,13 @@ def load():
     from ..robot._jit import jit_into
 
     g = globals()
+    # the per-target parts (one call site per kernel, or one per loop) are inlined by LLVM (forceinline: the
+    # machine code, not Numba's IR, so no re-typing per caller): their array arguments were passed field by
+    # field and reference-counted on every call, about 10 % of a 6R pose; first compile not longer
+    if not jit_into(g, internal=_FORCEINLINE, forceinline=True, error_model="numpy", fastmath={"contract"},
+                    no_cfunc_wrapper=True):
+        _state["kernels"] = False
+        return None
     # no_cfunc_wrapper: no C-callable wrapper per function (kernels call each other natively and Python
     # calls the entries through their CPython wrapper; nothing takes their address): less to build and
     # link on a first compile

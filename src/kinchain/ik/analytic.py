@@ -60,7 +60,7 @@ from .._checks import as_batch, as_float_array, check_finite, writable
 from ..robot import fk as _fk
 from ..robot.chain import Chain
 from ._analytic_kernels import POLISH_MAX
-from ._families import _plan, _seven_plan, default_free_joint, family, supported
+from ._families import _Plan, _plan, _seven_plan, default_free_joint, family, supported
 from ._plans import _kernel_params, _solve_plan, _solve_seven
 
 __all__ = ["IKSolutions", "default_free_joint", "family", "ik_all", "supported"]
@@ -302,45 +302,53 @@ def _check_options(degrees, tol, backend):
 def _one_pose(plan, chain, T, free, qlim, tol):
     """One pose through the compiled kernel with no broadcasting; None if anything needs the general path.
 
-    The latency path (a few microseconds in all): what it needs from the plan is looked up once and
-    kept in ``plan.data["fast"]``, the kernel's packed parameters for the last limits array seen
-    (the robot's own, frozen) beside it, and each per-call step is the cheapest NumPy spelling
+    The latency path (a few microseconds in all): everything it needs from the plan (the kernel,
+    its packed parameters for the robot's own, frozen limits array, the result's labels) is looked
+    up once and kept in ``plan.data["fast"]``, and each per-call step is the cheapest NumPy spelling
     (``T[None]`` rather than a reshape, three bare ``np.empty``, the fixed joint's value as a float for
     kernel 4, not a one-value array); the kernel's verdicts (FK re-check, limits) are returned as they
     are, since this path only runs when no candidate needs polishing (status 0)."""
     fast = plan.data.get("fast")
-    if fast is None:                  # [sub-plan, kernel code, fixed joint, its joint value offset, limits, G]
-        sub = plan.data["free"][plan.data["default_free"]] if plan.family == "seven" else plan
-        j = sub.data.get("j")
-        fast = plan.data["fast"] = [sub, sub.data.get("kernel"), j, None if j is None else float(sub.geo.default[j]),
-                                    None, None]
-    sub, code, j, offset, lim, G = fast
-    kernels = _KERNELS[0]
-    if not code or kernels is None or type(tol) is not float or not tol > 0:
+    if fast is None or fast[0] is not qlim or _KERNELS[0] is None:
+        fast = _fast_entry(plan, chain, qlim)
+        if fast is None:
+            return None
+    _, kernel, G, shape_q, j, offset, branch, fam, scale = fast
+    if type(tol) is not float or not tol > 0:
         return None
-    if lim is not qlim:
-        G = _kernel_params(sub, qlim, None)
-        if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:     # the robot's own (frozen) limits
-            fast[4], fast[5] = qlim, G
     if not T.flags.writeable:         # a frozen pose: copied, so the kernel keeps one signature
         T = T.copy()
-    n = chain.n
-    Q, F, B = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), np.bool_)
-    if j is not None:
-        if free is None:
-            free = _middle(qlim[j])
-        elif type(free) is not float and not isinstance(free, np.floating):
+    Q, F, B = np.empty(shape_q), np.empty(_SHAPE_F), np.empty(_SHAPE_F, np.bool_)
+    if j is None:
+        if free is not None or kernel(G, T[None], tol, Q, F, B):
             return None
-        if not math.isfinite(free):
-            return None
-        status = kernels[4](G, T, free + offset, tol, Q, F, B)
-    elif free is not None:
+        return IKSolutions(Q, F, B, _SHAPE_K, branch, fam, scale, None, None)
+    if free is None:
+        free = _middle(qlim[j])
+    elif type(free) is not float and not isinstance(free, np.floating):
         return None
-    else:
-        status = kernels[code](G, T[None], tol, Q, F, B)
-    if status:
+    if not math.isfinite(free) or kernel(G, T, free + offset, tol, Q, F, B):
         return None
-    return IKSolutions(Q, F, B, (8,), sub.branch, sub.family, plan.geo.scale, j, free)
+    return IKSolutions(Q, F, B, _SHAPE_K, branch, fam, scale, j, free)
+
+
+_SHAPE_F, _SHAPE_K = (1, 8, 3), (8,)
+
+
+def _fast_entry(plan, chain, qlim):
+    """`_one_pose`'s per-plan tuple (limits, kernel, G, Q's shape, fixed joint, its joint value offset, labels),
+    kept on the plan for the robot's own (frozen) limits array; None while the kernels are not loaded."""
+    kernels = _KERNELS[0]
+    sub = plan.data["free"][plan.data["default_free"]] if plan.family == "seven" else plan
+    code = sub.data.get("kernel")
+    if kernels is None or not code:
+        return None
+    j = sub.data.get("j")
+    fast = (qlim, kernels[code] if j is None else kernels[4], _kernel_params(sub, qlim, None), (1, 8, chain.n), j,
+            None if j is None else float(sub.geo.default[j]), sub.branch, sub.family, plan.geo.scale)
+    if isinstance(qlim, np.ndarray) and not qlim.flags.writeable:     # the robot's own (frozen) limits
+        plan.data["fast"] = fast
+    return fast
 
 
 def _middle(lim):
@@ -383,9 +391,11 @@ def ik_all(chain: Chain, T, *, qlim: np.ndarray, revolute: np.ndarray | None = N
     >>> bool(np.allclose(_fk.fk(puma.chain, sols.q[sols.valid]), T))   # each one reaches T (limits aside)
     True
     """
-    plan = _plan(chain)
-    if (free_joint is None and not position_only and degrees is False and backend == "auto"
-            and type(T) is np.ndarray and T.dtype is _F64 and T.shape == (4, 4) and T.flags.c_contiguous):
+    plan = chain._cache.get("ik_all")         # _plan's own first step, spelled out for the latency path
+    if type(plan) is not _Plan:
+        plan = _plan(chain)
+    if (type(T) is np.ndarray and T.shape == (4, 4) and T.dtype is _F64 and T.flags.c_contiguous
+            and free_joint is None and not position_only and degrees is False and backend == "auto"):
         out = _one_pose(plan, chain, T, free, qlim, tol)      # the latency path: one pose, compiled kernel
         if out is not None:
             return out

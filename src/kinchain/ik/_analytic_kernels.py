@@ -286,23 +286,30 @@ def _target(G, T):
 
 
 def _target_m(Mi, T, P):
-    """P (12, written) = T @ Mi (Mi: the top 3x4 rows of inv(M)) and the status bits of `_target`."""
-    for i in range(3):
-        for j in range(4):
-            P[4 * i + j] = T[i, 0] * Mi[j] + T[i, 1] * Mi[4 + j] + T[i, 2] * Mi[8 + j] + (T[i, 3] if j == 3 else 0.0)
-    bad = not (T[3, 0] == 0.0 and T[3, 1] == 0.0 and T[3, 2] == 0.0 and T[3, 3] == 1.0)
-    err = 0.0
-    for i in range(3):
-        for j in range(3):
-            d = T[i, 0] * T[j, 0] + T[i, 1] * T[j, 1] + T[i, 2] * T[j, 2] - (1.0 if i == j else 0.0)
-            err = max(err, abs(d))
-    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
-           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
-    finite = True
-    for i in range(4):
-        for j in range(4):
-            finite = finite and math.isfinite(T[i, j])
-    return P, (1 if (bad or not (err <= 1e-6) or det < 0 or not finite) else 0)
+    """P (12, written) = T @ Mi (Mi: the top 3x4 rows of inv(M)) and the status bits of `_target`.
+
+    Straight-line code (the entries read once, no loops or short-circuit chains): a quarter of its
+    former first compile, which unrolled the loops and typed every branch of them."""
+    t00, t01, t02, t03, t10, t11, t12, t13 = T[0, 0], T[0, 1], T[0, 2], T[0, 3], T[1, 0], T[1, 1], T[1, 2], T[1, 3]
+    t20, t21, t22, t23, t30, t31, t32, t33 = T[2, 0], T[2, 1], T[2, 2], T[2, 3], T[3, 0], T[3, 1], T[3, 2], T[3, 3]
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11 = (Mi[0], Mi[1], Mi[2], Mi[3], Mi[4], Mi[5], Mi[6], Mi[7],
+                                                        Mi[8], Mi[9], Mi[10], Mi[11])
+    P[0], P[1] = t00 * m0 + t01 * m4 + t02 * m8 + 0.0, t00 * m1 + t01 * m5 + t02 * m9 + 0.0
+    P[2], P[3] = t00 * m2 + t01 * m6 + t02 * m10 + 0.0, t00 * m3 + t01 * m7 + t02 * m11 + t03
+    P[4], P[5] = t10 * m0 + t11 * m4 + t12 * m8 + 0.0, t10 * m1 + t11 * m5 + t12 * m9 + 0.0
+    P[6], P[7] = t10 * m2 + t11 * m6 + t12 * m10 + 0.0, t10 * m3 + t11 * m7 + t12 * m11 + t13
+    P[8], P[9] = t20 * m0 + t21 * m4 + t22 * m8 + 0.0, t20 * m1 + t21 * m5 + t22 * m9 + 0.0
+    P[10], P[11] = t20 * m2 + t21 * m6 + t22 * m10 + 0.0, t20 * m3 + t21 * m7 + t22 * m11 + t23
+    # rows' dot products (each pair once: the products commute, so d_ij == d_ji bit for bit)
+    e = max(max(max(abs(t00 * t00 + t01 * t01 + t02 * t02 - 1.0), abs(t10 * t10 + t11 * t11 + t12 * t12 - 1.0)),
+                max(abs(t20 * t20 + t21 * t21 + t22 * t22 - 1.0), abs(t00 * t10 + t01 * t11 + t02 * t12))),
+            max(abs(t00 * t20 + t01 * t21 + t02 * t22), abs(t10 * t20 + t11 * t21 + t12 * t22)))
+    det = t00 * (t11 * t22 - t12 * t21) - t01 * (t10 * t22 - t12 * t20) + t02 * (t10 * t21 - t11 * t20)
+    # x * 0 is 0 for every finite x and NaN for inf / NaN: one test for all 16 entries
+    z = ((t00 * 0.0 + t01 * 0.0 + t02 * 0.0 + t03 * 0.0) + (t10 * 0.0 + t11 * 0.0 + t12 * 0.0 + t13 * 0.0)
+         + (t20 * 0.0 + t21 * 0.0 + t22 * 0.0 + t23 * 0.0) + (t30 * 0.0 + t31 * 0.0 + t32 * 0.0 + t33 * 0.0))
+    ok = (t30 == 0.0) & (t31 == 0.0) & (t32 == 0.0) & (t33 == 1.0) & (e <= 1e-6) & (det >= 0.0) & (z == 0.0)
+    return P, 0 if ok else 1
 
 
 def _prefix3(G, V, C, S):

@@ -549,9 +549,9 @@ def _pose_error(A, T):
     """Position error and rotation angle of R_A^T R_T between A (12 numbers) and T (4, 4)."""
     dx, dy, dz = A[3] - T[0, 3], A[7] - T[1, 3], A[11] - T[2, 3]     # products, not ** 2: each power is
     pos = math.sqrt(dx * dx + dy * dy + dz * dz)                      # an internal compile (~0.2 s for three)
-    tr = 0.0
-    for i in range(3):
-        tr += A[i] * T[0, i] + A[4 + i] * T[1, i] + A[8 + i] * T[2, i]
+    tr = 0.0 + (A[0] * T[0, 0] + A[4] * T[1, 0] + A[8] * T[2, 0])     # written out: no loop to unroll
+    tr = tr + (A[1] * T[0, 1] + A[5] * T[1, 1] + A[9] * T[2, 1])
+    tr = tr + (A[2] * T[0, 2] + A[6] * T[1, 2] + A[10] * T[2, 2])
     e01 = A[0] * T[0, 1] + A[4] * T[1, 1] + A[8] * T[2, 1]
     e10 = A[1] * T[0, 0] + A[5] * T[1, 0] + A[9] * T[2, 0]
     e02 = A[0] * T[0, 2] + A[4] * T[1, 2] + A[8] * T[2, 2]

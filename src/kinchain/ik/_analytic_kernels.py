@@ -822,7 +822,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
 _FORCEINLINE = ("_finish", "_pieper_core", "_ur_core", "_target_m", "_prefix3", "_free_core", "_finish_n",
-                "_free_slot")
+                "_free_slot", "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error")
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",
@@ -841,9 +841,10 @@ def load():
     from ..robot._jit import jit_into
 
     g = globals()
-    # the per-target parts (one call site per kernel, or one per loop) are inlined by LLVM (forceinline: the
-    # machine code, not Numba's IR, so no re-typing per caller): their array arguments were passed field by
-    # field and reference-counted on every call, about 10 % of a 6R pose; first compile not longer
+    # the per-target parts (one call site per kernel, or one per loop) and the subproblems they call are
+    # inlined by LLVM (forceinline: LLVM IR, not Numba's IR, so no re-typing per caller): array arguments
+    # were passed field by field and reference-counted on every call, tuples of floats through memory;
+    # 10-20 % of a 6R pose, first compile not longer in interleaved runs
     if not jit_into(g, internal=_FORCEINLINE, forceinline=True, error_model="numpy", fastmath={"contract"},
                     no_cfunc_wrapper=True):
         _state["kernels"] = False

@@ -228,7 +228,7 @@ def _pk3cs(w, u, v, delta2):
             abs(cphi) >= 1.0 - 1e-12)
 
 
-def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
+def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3, Z=None):
     """FK re-check (product of exponentials), wrap, limits; returns 4 for a near miss, else 0.
 
     V are the joint values, C and S the cosines and sines of the revolute ones as the
@@ -236,7 +236,8 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
     them so that it needs no further trigonometric calls). Q gets the wrapped candidate (NaN
     if not valid, except for a near miss, which the caller polishes), B the flags valid,
     valid-and-inside-limits, singular. A3: e_1 e_2 e_3 (Pieper: shared by the two wrist roots), or
-    None to start from the base."""
+    None to start from the base. Z: e_5 e_6 M (UR family: shared by the two elbow roots), or None
+    (joints 5, 6 here, then M)."""
     for j in range(6):
         if math.isnan(V[j]):          # no candidate in this slot (an unreachable root)
             for m in range(6):
@@ -244,16 +245,19 @@ def _finish(G, T, V, C, S, sing, tol, Q, F, B, t, k, A3):
             F[t, k, 0], F[t, k, 1], F[t, k, 2] = math.nan, math.nan, math.nan
             B[t, k, 0], B[t, k, 1], B[t, k, 2] = False, False, False
             return 0
-    A = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
-    j0 = 0
-    if A3 is not None:
+    if A3 is None:                    # joint 1 is revolute in both layouts: its motion starts the product
+        A, j0 = _motion_cs((G[4], G[5], G[6]), (G[22], G[23], G[24]), C[0], S[0]), 1
+    else:
         A, j0 = A3, 3
-    for j in range(j0, 6):
+    for j in range(j0, 6 if Z is None else 4):
         if G[1] == 1.0 and j == 2:
             A = _compose(A, _motion(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), V[j], True))
         else:
             A = _compose(A, _motion_cs(_v(G, 4 + 3 * j), _v(G, 22 + 3 * j), C[j], S[j]))
-    A = _compose(A, (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61], G[62], G[63]))
+    if Z is None:
+        A = _compose(A, (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61], G[62], G[63]))
+    else:
+        A = _compose(A, Z)
     pos, rot = _pose_error(A, T)
     res = max(pos / G[2], rot)
     valid = res <= tol
@@ -282,23 +286,30 @@ def _target(G, T):
 
 
 def _target_m(Mi, T, P):
-    """P (12, written) = T @ Mi (Mi: the top 3x4 rows of inv(M)) and the status bits of `_target`."""
-    for i in range(3):
-        for j in range(4):
-            P[4 * i + j] = T[i, 0] * Mi[j] + T[i, 1] * Mi[4 + j] + T[i, 2] * Mi[8 + j] + (T[i, 3] if j == 3 else 0.0)
-    bad = not (T[3, 0] == 0.0 and T[3, 1] == 0.0 and T[3, 2] == 0.0 and T[3, 3] == 1.0)
-    err = 0.0
-    for i in range(3):
-        for j in range(3):
-            d = T[i, 0] * T[j, 0] + T[i, 1] * T[j, 1] + T[i, 2] * T[j, 2] - (1.0 if i == j else 0.0)
-            err = max(err, abs(d))
-    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
-           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
-    finite = True
-    for i in range(4):
-        for j in range(4):
-            finite = finite and math.isfinite(T[i, j])
-    return P, (1 if (bad or not (err <= 1e-6) or det < 0 or not finite) else 0)
+    """P (12, written) = T @ Mi (Mi: the top 3x4 rows of inv(M)) and the status bits of `_target`.
+
+    Straight-line code (the entries read once, no loops or short-circuit chains): a quarter of its
+    former first compile, which unrolled the loops and typed every branch of them."""
+    t00, t01, t02, t03, t10, t11, t12, t13 = T[0, 0], T[0, 1], T[0, 2], T[0, 3], T[1, 0], T[1, 1], T[1, 2], T[1, 3]
+    t20, t21, t22, t23, t30, t31, t32, t33 = T[2, 0], T[2, 1], T[2, 2], T[2, 3], T[3, 0], T[3, 1], T[3, 2], T[3, 3]
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11 = (Mi[0], Mi[1], Mi[2], Mi[3], Mi[4], Mi[5], Mi[6], Mi[7],
+                                                        Mi[8], Mi[9], Mi[10], Mi[11])
+    P[0], P[1] = t00 * m0 + t01 * m4 + t02 * m8 + 0.0, t00 * m1 + t01 * m5 + t02 * m9 + 0.0
+    P[2], P[3] = t00 * m2 + t01 * m6 + t02 * m10 + 0.0, t00 * m3 + t01 * m7 + t02 * m11 + t03
+    P[4], P[5] = t10 * m0 + t11 * m4 + t12 * m8 + 0.0, t10 * m1 + t11 * m5 + t12 * m9 + 0.0
+    P[6], P[7] = t10 * m2 + t11 * m6 + t12 * m10 + 0.0, t10 * m3 + t11 * m7 + t12 * m11 + t13
+    P[8], P[9] = t20 * m0 + t21 * m4 + t22 * m8 + 0.0, t20 * m1 + t21 * m5 + t22 * m9 + 0.0
+    P[10], P[11] = t20 * m2 + t21 * m6 + t22 * m10 + 0.0, t20 * m3 + t21 * m7 + t22 * m11 + t23
+    # rows' dot products (each pair once: the products commute, so d_ij == d_ji bit for bit)
+    e = max(max(max(abs(t00 * t00 + t01 * t01 + t02 * t02 - 1.0), abs(t10 * t10 + t11 * t11 + t12 * t12 - 1.0)),
+                max(abs(t20 * t20 + t21 * t21 + t22 * t22 - 1.0), abs(t00 * t10 + t01 * t11 + t02 * t12))),
+            max(abs(t00 * t20 + t01 * t21 + t02 * t22), abs(t10 * t20 + t11 * t21 + t12 * t22)))
+    det = t00 * (t11 * t22 - t12 * t21) - t01 * (t10 * t22 - t12 * t20) + t02 * (t10 * t21 - t11 * t20)
+    # x * 0 is 0 for every finite x and NaN for inf / NaN: one test for all 16 entries
+    z = ((t00 * 0.0 + t01 * 0.0 + t02 * 0.0 + t03 * 0.0) + (t10 * 0.0 + t11 * 0.0 + t12 * 0.0 + t13 * 0.0)
+         + (t20 * 0.0 + t21 * 0.0 + t22 * 0.0 + t23 * 0.0) + (t30 * 0.0 + t31 * 0.0 + t32 * 0.0 + t33 * 0.0))
+    ok = (t30 == 0.0) & (t31 == 0.0) & (t32 == 0.0) & (t33 == 1.0) & (e <= 1e-6) & (det >= 0.0) & (z == 0.0)
+    return P, 0 if ok else 1
 
 
 def _prefix3(G, V, C, S):
@@ -538,9 +549,9 @@ def _pose_error(A, T):
     """Position error and rotation angle of R_A^T R_T between A (12 numbers) and T (4, 4)."""
     dx, dy, dz = A[3] - T[0, 3], A[7] - T[1, 3], A[11] - T[2, 3]     # products, not ** 2: each power is
     pos = math.sqrt(dx * dx + dy * dy + dz * dz)                      # an internal compile (~0.2 s for three)
-    tr = 0.0
-    for i in range(3):
-        tr += A[i] * T[0, i] + A[4 + i] * T[1, i] + A[8 + i] * T[2, i]
+    tr = 0.0 + (A[0] * T[0, 0] + A[4] * T[1, 0] + A[8] * T[2, 0])     # written out: no loop to unroll
+    tr = tr + (A[1] * T[0, 1] + A[5] * T[1, 1] + A[9] * T[2, 1])
+    tr = tr + (A[2] * T[0, 2] + A[6] * T[1, 2] + A[10] * T[2, 2])
     e01 = A[0] * T[0, 1] + A[4] * T[1, 1] + A[8] * T[2, 1]
     e10 = A[1] * T[0, 0] + A[5] * T[1, 0] + A[9] * T[2, 0]
     e02 = A[0] * T[0, 2] + A[4] * T[1, 2] + A[8] * T[2, 2]
@@ -559,7 +570,8 @@ def _solve_free(G, T, fv, tol, Q, F, B):
     status = 0
     n = int(G[1])
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     prune = tol < 0.0     # False, spelled as a run-time bool: a literal would compile `_finish_n` once more
     for t in range(T.shape[0]):   # scratch arrays allocated once per call, not per target
@@ -581,7 +593,8 @@ def _solve_free1(G, T, fval, tol, Q, F, B):
     which Numba optimises once more inside every caller), two arguments cheaper to pass than a (1,) array."""
     n = int(G[1])
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     prune = tol < 0.0     # False, spelled as a run-time bool: a literal would compile `_finish_n` once more
     status = _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8)
@@ -679,7 +692,8 @@ def _nearest_free(G, T, S, grid, level, fine, qlim, rev, limits, tol, tol_pos, t
         nlev = max(nlev, level[i] + 1)
     off = G[76 + j]
     P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
     Q1, F1, B1 = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
     missing = 0
@@ -759,7 +773,8 @@ def _solve_pieper(G, T, tol, Q, F, B):
     first compile about as much as the code below it)."""
     status = 0
     P = np.empty(12)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     w1, w2, w3, w4, w5, w6 = (G[4], G[5], G[6]), (G[7], G[8], G[9]), (G[10], G[11], G[12]), \
         (G[13], G[14], G[15]), (G[16], G[17], G[18]), (G[19], G[20], G[21])
     for t in range(T.shape[0]):
@@ -774,7 +789,7 @@ def _solve_pieper(G, T, tol, Q, F, B):
         for k in range(8):
             if k % 2 == 0:   # slots 2m and 2m + 1 differ in the wrist only: joints 1-3 (e_1 e_2 e_3) once per pair
                 A3 = _prefix3(G, V8[k], C8[k], S8[k])
-            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, A3)
+            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, A3, None)
     return status
 
 
@@ -782,7 +797,8 @@ def _solve_ur(G, T, tol, Q, F, B):
     """Kernel 2 over targets T (N, 4, 4), written out as `_solve_pieper` is."""
     status = 0
     P = np.empty(12)
-    V8, C8, S8, Z8 = np.empty((8, 6)), np.empty((8, 6)), np.empty((8, 6)), np.empty(8, dtype=np.bool_)
+    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
+    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
     for t in range(T.shape[0]):
         Tt = T[t]
         P, bad = _target_m(G[40:52], Tt, P)
@@ -790,8 +806,14 @@ def _solve_ur(G, T, tol, Q, F, B):
             status |= bad
             continue
         _ur_core(G, P, V8, C8, S8, Z8)
+        Z = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
         for k in range(8):
-            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, None)
+            if k % 2 == 0:   # slots 2m and 2m + 1 differ in the elbow only: e_5 e_6 M once per pair
+                Z = _compose(_motion_cs((G[16], G[17], G[18]), (G[34], G[35], G[36]), C8[k, 4], S8[k, 4]),
+                             _compose(_motion_cs((G[19], G[20], G[21]), (G[37], G[38], G[39]), C8[k, 5], S8[k, 5]),
+                                      (G[52], G[53], G[54], G[55], G[56], G[57], G[58], G[59], G[60], G[61],
+                                       G[62], G[63])))
+            status |= _finish(G, Tt, V8[k], C8[k], S8[k], Z8[k], tol, Q, F, B, t, k, None, Z)
     return status
 
 
@@ -799,6 +821,8 @@ def _solve_ur(G, T, tol, Q, F, B):
 # called with literal offsets (``_v(G, 4)`` compiled once per literal): first compile ~1 s shorter.
 _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
+_FORCEINLINE = ("_finish", "_pieper_core", "_ur_core", "_target_m", "_prefix3", "_free_core", "_finish_n",
+                "_free_slot", "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error")
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",
@@ -817,7 +841,19 @@ def load():
     from ..robot._jit import jit_into
 
     g = globals()
-    if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"}):
+    # the per-target parts (one call site per kernel, or one per loop) and the subproblems they call are
+    # inlined by LLVM (forceinline: LLVM IR, not Numba's IR, so no re-typing per caller): array arguments
+    # were passed field by field and reference-counted on every call, tuples of floats through memory;
+    # 10-20 % of a 6R pose, first compile not longer in interleaved runs
+    if not jit_into(g, internal=_FORCEINLINE, forceinline=True, error_model="numpy", fastmath={"contract"},
+                    no_cfunc_wrapper=True):
+        _state["kernels"] = False
+        return None
+    # no_cfunc_wrapper: no C-callable wrapper per function (kernels call each other natively and Python
+    # calls the entries through their CPython wrapper; nothing takes their address): less to build and
+    # link on a first compile
+    if not jit_into(g, inline=_INLINE, plain=_ENTRY, internal=_CALLED, error_model="numpy", fastmath={"contract"},
+                    no_cfunc_wrapper=True):
         _state["kernels"] = False
         return None
     _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],

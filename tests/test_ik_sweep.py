@@ -110,60 +110,103 @@ def test_single_target_latency_path_equals_the_batched_kernel_call(case):
     assert np.abs(got[0, :robot.n] - q[0]).max() < 1e-9                  # the generating configuration
 
 
+def _oracle(robot, T, S, qlim, limits):
+    """What robot.ik's 7-joint sweep must answer, from the public `ik_all` and the documented rule: the values
+    of the fixed joint in the sweep's order (the start's own value, the coarse values by level and nearest
+    first, then the fine values nearest first); at the first value with a usable solution (FK-checked, and
+    within `qlim` with `limits`), that solution nearest to the start (largest joint difference, revolute joints
+    turned by whole turns toward the start where the limits allow; ties to the lower slot). Returns the picks
+    (NaN rows: none) and, per target, the candidates of least limit violation over all values, clipped into
+    the limits (what a target without a usable solution is seeded with: one of these)."""
+    plan = _plan(robot.chain)
+    j = plan.data["default_free"]
+    grid, fine = _sweep._sweep_grid(plan, qlim, j), _sweep._sweep_grid(plan, qlim, j, True)
+    r = robot.with_limits(qlim=qlim)
+    N, n = len(T), robot.n
+    pick, least = np.full((N, n), np.nan), []
+    rev = ~plan.geo.prismatic
+    for t in range(N):
+        f0 = S[t, j]
+        order = np.concatenate([[f0], grid[_sweep._sweep_order(grid, f0)], fine[_sweep._sweep_order(fine, f0, None)]])
+        sol = r.ik_all(T[t], free=order)                                      # (values, 8, n)
+        cand = sol.q
+        viol = (np.maximum(qlim[:, 0] - cand, 0) + np.maximum(cand - qlim[:, 1], 0)).sum(axis=-1)
+        viol = np.where(np.isnan(cand[..., 0]), np.inf, viol)
+        least.append(np.clip(cand[np.isfinite(viol) & (viol <= viol.min() + 1e-12)], qlim[:, 0], qlim[:, 1]))
+        usable = sol.within_limits if limits else sol.valid
+        for v in range(len(order)):
+            if not usable[v].any():
+                continue
+            turned = cand[v] + 2 * np.pi * np.floor((S[t] - cand[v]) / (2 * np.pi) + 0.5)
+            ok = ~limits | ((turned >= qlim[:, 0]) & (turned <= qlim[:, 1]))
+            turned = np.where(rev & ok, turned, cand[v])
+            d = np.where(usable[v], np.abs(turned - S[t]).max(axis=-1), np.inf)
+            pick[t] = turned[np.flatnonzero(d == d.min())[0]]
+            break
+    return pick, least
+
+
 @pytest.mark.parametrize("arm", ["panda_urdf", "iiwa14"])
 def test_pruned_sweep_kernel_equals_the_enumeration(arm, case):
-    """`_sweep_kernels.sweep` (branches left at the first joint outside its limits) against the kernel that
-    enumerates all eight candidates at every value (`_analytic_kernels._nearest_free`): the same picks (to
-    FMA contraction compiled, bit for bit as plain Python), the same misses and seeds, with and without
-    joint limits, with tight limits and with unreachable targets; FK of every answer is its target."""
+    """`_sweep_kernels.sweep` (branches left at the first joint outside its limits) against the enumeration
+    of every closed-form solution at every value through the public `ik_all` (`_oracle`): the same picks, the
+    same misses, seeds of least limit violation, with and without joint limits, with tight limits and with
+    unreachable targets; FK of every answer is its target; plain Python and compiled agree."""
     import types
+    import warnings
 
     from kinchain import models
-    from kinchain.ik import _analytic_kernels, _sweep_kernels
+    from kinchain.ik import _sweep_kernels
     from kinchain.ik._plans import _kernel_params
 
     robot = case[0] if arm == "panda_urdf" else models.iiwa14()
     n, rng = robot.n, np.random.default_rng(8)
-    q = robot.random_q(300, rng=rng)
+    q = robot.random_q(120, rng=rng)
     T = robot.fk(q)
     T[:6, :3, 3] += 3.0                                       # unreachable at every value: seeds, then LM
     mid = robot.qlim.mean(axis=1)
-    S = np.ascontiguousarray(np.where(np.arange(300)[:, None] % 3 == 0, q + 0.01,
-                                      np.where(np.arange(300)[:, None] % 3 == 1, mid, robot.random_q(300, rng=rng))))
+    S = np.ascontiguousarray(np.where(np.arange(120)[:, None] % 3 == 0, q + 0.01,
+                                      np.where(np.arange(120)[:, None] % 3 == 1, mid, robot.random_q(120, rng=rng))))
     robot.ik(T[:2], q0=mid, method="analytic")               # the kernels are loaded
     plan = _plan(robot.chain)
     j = plan.data["default_free"]
-    kernels, sweep = _analytic_kernels.load(), _sweep._sweep_kernel()
-    assert kernels is not None and sweep is not None
+    sweep = _sweep._sweep_kernel()
+    assert sweep is not None
     misses = 0
     for qlim in (robot.qlim, np.clip(robot.qlim * 0.8, -2.5, 2.5)):
         G = _kernel_params(plan.data["free"][j], qlim, None)
-        _, grid, fine, H = _sweep._sweep_values(plan, qlim, j)
+        H = _sweep._sweep_values(plan, qlim, j)[3]
         for limits in (True, False):
-            ref, ref_seed, got, got_seed = (np.empty((300, k)) for k in (n + 5, n, n + 5, n))
-            m_ref = kernels["nearest_free"](G, T, S, grid, _sweep._LEVEL, fine, np.ascontiguousarray(qlim),
-                                            ~plan.geo.prismatic, limits, 1e-9, 1e-9, 1e-9, ref, ref_seed)
-            m_got = sweep(G, H, T, S, limits, 1e-9, 1e-9, got, got_seed)
-            assert m_got == m_ref
-            np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
-            none = np.isnan(ref[:, 0])                        # seeds matter only where nothing was usable
-            np.testing.assert_allclose(got_seed[none], ref_seed[none], rtol=0, atol=1e-12)
-            assert np.all(np.isnan(got_seed[~none]))
+            got, seed = np.empty((120, n + 5)), np.empty((120, n))
+            m_got = sweep(G, H, T, S, limits, 1e-9, 1e-9, got, seed)
+            pick, least = _oracle(robot, T, S, qlim, limits)
+            none = np.isnan(pick[:, 0])
+            assert m_got == int(none.sum())
+            np.testing.assert_allclose(got[:, :n], pick, rtol=0, atol=1e-9)
             ok = got[:, n + 2] > 0.5
-            assert np.abs(robot.fk(got[ok, :n]) - T[ok]).max() < 1e-9
+            assert np.array_equal(ok, ~none)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")               # (without limits answers may lie outside them)
+                assert np.abs(robot.fk(got[ok, :n]) - T[ok]).max() < 1e-9
             if limits:
                 assert np.all((got[ok, :n] >= qlim[:, 0]) & (got[ok, :n] <= qlim[:, 1]))
+                for t in np.flatnonzero(none):                # the seed: a least-violation candidate, clipped
+                    if len(least[t]):
+                        assert np.abs(least[t] - seed[t]).max(axis=-1).min() < 1e-9
+                    else:
+                        assert np.all(np.isnan(seed[t]))
+            assert np.all(np.isnan(seed[~none]))
             misses += int(none.sum())
     assert misses > 4 * 6                                     # unreachable and tightly limited targets compared
-    plain = (np.empty((40, n + 5)), np.empty((40, n)), np.empty((40, n + 5)), np.empty((40, n)))
+    out = (np.empty((40, n + 5)), np.empty((40, n)), np.empty((40, n + 5)), np.empty((40, n)))
     G = _kernel_params(plan.data["free"][j], robot.qlim, None)
-    _, grid, fine, H = _sweep._sweep_values(plan, robot.qlim, j)
-    src = _scalar._src()                                      # both kernels' source on plain floats
-    src._nearest_free(G, T[:40], S[:40], grid, _sweep._LEVEL, fine, np.ascontiguousarray(robot.qlim),
-                      ~plan.geo.prismatic, True, 1e-9, 1e-9, 1e-9, plain[0], plain[1])
+    H = _sweep._sweep_values(plan, robot.qlim, j)[3]
+    src = _scalar._src()                                      # the kernel's source on plain floats
     g = dict(vars(_sweep_kernels))
     g.update({name: getattr(src, name) for name in _sweep_kernels._BOUND})
     for name in _sweep_kernels._INTERNAL + ("sweep",):
         g[name] = types.FunctionType(getattr(_sweep_kernels, name).py_func.__code__, g)
-    g["sweep"](G, H, T[:40], S[:40], True, 1e-9, 1e-9, plain[2], plain[3])
-    np.testing.assert_array_equal(plain[2], plain[0])
+    g["sweep"](G, H, T[:40], S[:40], True, 1e-9, 1e-9, out[0], out[1])
+    sweep(G, H, T[:40], S[:40], True, 1e-9, 1e-9, out[2], out[3])
+    np.testing.assert_allclose(out[0], out[2], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[1], out[3], rtol=0, atol=1e-12)

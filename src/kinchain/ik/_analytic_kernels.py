@@ -485,7 +485,7 @@ def _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8):
 def _finish_n(G, n, T, V, C, S, sing, tol, Q, F, B, t, k, prune):
     """_finish for kernel 3's layout and n revolute joints (FK of the whole chain, the fixed joint included).
 
-    prune (robot.ik's sweep, `_nearest_free`): a candidate outside the joint limits is not re-checked;
+    prune (the NumPy tier's 7-joint sweep, `_scalar`): a candidate outside the joint limits is not re-checked;
     Q keeps its wrapped joint values (a seed for the numerical solver), F is +inf, B all False."""
     for i in range(n):
         if math.isnan(V[i]):          # no candidate in this slot (an unreachable root)
@@ -657,114 +657,6 @@ def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
     return missing
 
 
-def _near_slot(Q, B, k, n, S, st, qlim, rev, limits):
-    """Distance (largest joint difference) of usable slot k of Q (1, 8, n) to start S[st]; inf if not usable."""
-    if not (B[0, k, 1] if limits else B[0, k, 0]):
-        return math.inf
-    d = 0.0
-    for i in range(n):
-        d = max(d, abs(_toward(Q[0, k, i], S[st, i], qlim, rev, limits, i) - S[st, i]))
-    return d
-
-
-def _toward(x, s, qlim, rev, limits, i):
-    """Revolute joint i's value x turned by whole turns towards s, where that stays inside its limits."""
-    if rev[i]:
-        alt = x + 2.0 * math.pi * math.floor((s - x) / (2.0 * math.pi) + 0.5)
-        if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
-            return alt
-    return x
-
-
-def _nearest_free(G, T, S, grid, level, fine, qlim, rev, limits, tol, tol_pos, tol_rot, out, seed):
-    """robot.ik's closed form on a 7-joint arm (analytic.nearest): per target T[t], the usable solution
-    nearest to its start S[t] (or S[0]) with the fixed joint at the start's value; if there is none, the
-    values `grid` (sorted joint values q of the fixed joint) are tried coarse to fine (by `level`, 0 first)
-    and nearest to the start's value first within a level; the first value with a usable solution gives
-    the answer (its solution nearest to the start); if none has one, the values `fine` (sorted, one level:
-    narrow windows of the self-motion between coarse values) nearest to the start's value first. out
-    (N, n + 5) in IKResult's layout as `_pick` fills it; for targets without a usable solution seed[t]
-    gets the candidate of least limit violation, clipped into the limits (NaN if there was none). Returns
-    the number of targets without success, or -1 - t for a target T[t] that is not a rigid transform."""
-    N, n, j, K = T.shape[0], int(G[1]), int(G[3]), grid.shape[0]
-    nlev = 0
-    for i in range(K):
-        nlev = max(nlev, level[i] + 1)
-    off = G[76 + j]
-    P, W, R, D, idx = np.empty(12), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty(6, dtype=np.int64)
-    W8 = np.empty((3, 8, 6))      # one allocation for the three candidate tables (a latency cost per call)
-    V8, C8, S8, Z8 = W8[0], W8[1], W8[2], np.empty(8, dtype=np.bool_)
-    V, C, Sn = np.empty(n), np.empty(n), np.empty(n)
-    Q1, F1, B1 = np.empty((1, 8, n)), np.empty((1, 8, 3)), np.empty((1, 8, 3), dtype=np.bool_)
-    missing = 0
-    for t in range(N):
-        st = t if S.shape[0] > 1 else 0
-        f0 = S[st, j]
-        best, kb = math.inf, -1
-        worst = math.inf                 # least limit violation among the pruned candidates (the seed)
-        for i in range(n):
-            seed[t, i] = math.nan
-        for lev in range(-1, nlev + 1):  # level -1: the start's own value; level nlev: the fine values
-            g = fine if lev == nlev else grid
-            Kg = g.shape[0]
-            start = 0
-            while start < Kg and g[start] < f0:
-                start += 1
-            lo, hi = start - 1, start
-            while True:
-                if lev == -1:
-                    f = f0
-                elif hi >= Kg and lo < 0:
-                    break
-                elif hi >= Kg or (lo >= 0 and f0 - g[lo] <= g[hi] - f0):
-                    lo -= 1
-                    if lev < nlev and level[lo + 1] != lev:
-                        continue
-                    f = g[lo + 1]
-                else:
-                    hi += 1
-                    if lev < nlev and level[hi - 1] != lev:
-                        continue
-                    f = g[hi - 1]
-                fval = f + off     # kernel 3 on this target and value (`_solve_free`'s loop body)
-                if _free_core(G, T[t], fval, P, W, R, D, idx, V8, C8, S8, Z8):
-                    return -1 - t
-                for k in range(8):     # prune (limits): candidates outside the limits skip the FK re-check
-                    _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn)
-                    _finish_n(G, n, T[t], V, C, Sn, Z8[k], tol, Q1, F1, B1, 0, k, limits)
-                for k in range(8):
-                    d = _near_slot(Q1, B1, k, n, S, st, qlim, rev, limits)
-                    if d < best:
-                        best, kb = d, k
-                        for i in range(n):
-                            out[t, i] = _toward(Q1[0, k, i], S[st, i], qlim, rev, limits, i)
-                        out[t, n + 3], out[t, n + 4] = F1[0, k, 0], F1[0, k, 1]
-                    elif d == math.inf and limits and not math.isnan(Q1[0, k, 0]) and F1[0, k, 2] == math.inf:
-                        v = 0.0
-                        for i in range(n):
-                            v += max(qlim[i, 0] - Q1[0, k, i], 0.0) + max(Q1[0, k, i] - qlim[i, 1], 0.0)
-                        if v < worst:
-                            worst = v
-                            for i in range(n):
-                                seed[t, i] = min(max(Q1[0, k, i], qlim[i, 0]), qlim[i, 1])
-                if kb >= 0 or lev == -1:
-                    break                # found (this value is the answer), or the start's value done
-            if kb >= 0:
-                break
-        out[t, n], out[t, n + 1] = 0.0, 0.0
-        if kb < 0:
-            for i in range(n):
-                out[t, i] = math.nan
-            out[t, n + 2], out[t, n + 3], out[t, n + 4] = 0.0, math.nan, math.nan
-            missing += 1
-            continue
-        ok = out[t, n + 3] <= tol_pos and out[t, n + 4] <= tol_rot
-        out[t, n + 2] = 1.0 if ok else 0.0
-        if not ok:
-            missing += 1
-    return missing
-
-
 def _solve_pieper(G, T, tol, Q, F, B):
     """Kernel 1 over targets T (N, 4, 4); returns the OR of the status bits (1: a target not rigid).
 
@@ -820,14 +712,14 @@ def _solve_ur(G, T, tol, Q, F, B):
 # No Numba IR inlining (inline="always" compiled each helper again into every caller) and no helper
 # called with literal offsets (``_v(G, 4)`` compiled once per literal): first compile ~1 s shorter.
 _INLINE: tuple = ()
-_ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick", "_nearest_free")  # from Python
+_ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick")  # from Python
 _FORCEINLINE = ("_finish", "_pieper_core", "_ur_core", "_target_m", "_prefix3", "_free_core", "_finish_n",
                 "_free_slot", "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error")
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",
            "_unit_perp", "_wrap_pi", "_wrap1", "_pose_error", "_prefix3", "_finish_n", "_free_core",
-           "_free_slot", "_near_slot", "_toward")
+           "_free_slot")
 
 
 def load():
@@ -857,5 +749,5 @@ def load():
         _state["kernels"] = False
         return None
     _state["kernels"] = {1: g["_solve_pieper"], 2: g["_solve_ur"], 3: g["_solve_free"], 4: g["_solve_free1"],
-                        "pick": g["_pick"], "nearest_free": g["_nearest_free"]}
+                        "pick": g["_pick"]}
     return _state["kernels"]

@@ -353,8 +353,8 @@ def _nearest_all(m, code, G, Td, fval, s, n):
     """The row (q toward s, 0, 0, success placeholder, position and rotation error) of the valid in-limit
     candidate nearest to s for the fixed joint value fval; False if there is none; None if the general
     path must answer (a near miss to polish, T not rigid, fval not finite; kernel 3, the sweep's, skips
-    near misses as the compiled sweep does). The wrap and the turn toward s are the kernel's `_wrap1` and
-    `_toward` written out (the same operations in the same order)."""
+    near misses as the compiled sweep does). The wrap and the turn toward s are the kernels' `_wrap1` and
+    turn (`_sweep_kernels._distance`) written out (the same operations in the same order)."""
     if not math.isfinite(fval):
         return None
     cand = _candidates(m, code, G, Td, fval)
@@ -390,7 +390,8 @@ def _nearest_all(m, code, G, Td, fval, s, n):
 
 
 def _toward(x, s, lo, hi, rev):
-    """The kernel's `_toward`: x turned by whole turns towards s where that stays inside [lo, hi]."""
+    """The sweep kernel's turn (`_sweep_kernels._distance`): x turned by whole turns towards s where that
+    stays inside [lo, hi]."""
     if rev:
         alt = x + 2.0 * math.pi * math.floor((s - x) / (2.0 * math.pi) + 0.5)
         if lo <= alt <= hi:
@@ -454,8 +455,8 @@ def solve_all(plan, qlim, T, free=None):
 
 def _into_limits(q, lo, hi, si, rev, m):
     """Joint value q wrapped (revolute), turned by whole turns into [lo, hi] and toward the start si, as the
-    kernel's `_wrap1` and `_toward` do (the same operations in the same order; m: `_src()`); None outside the
-    limits (NaN too: an unreachable root)."""
+    kernels' `_wrap1` and `_sweep_kernels._distance` do (the same operations in the same order; m: `_src()`);
+    None outside the limits (NaN too: an unreachable root)."""
     if rev:
         if not -_PI < q <= _PI:
             q = m._wrap_pi(q)

@@ -1,16 +1,16 @@
 """Numba kernel of robot.ik's 7-joint sweep (`_sweep.py`): the closed form's branches pruned by the joint limits.
 
-`_analytic_kernels._nearest_free` computes all eight candidates of kernel 3 at every value of
-the fixed joint and then drops those outside the limits; in the sweep most values have no
-in-limit candidate at all, so most of that work is thrown away (4-5 us per value on the Panda).
+Enumerating all eight candidates of kernel 3 at every value of the fixed joint and then dropping
+those outside the limits (what this sweep's first kernel did, 4-5 us per value on the Panda) throws
+most of the work away: in the sweep most values have no in-limit candidate at all.
 `sweep` walks the same candidates as a tree of the core's two-way choices (elbow root, then the
 two shoulder roots, then the two wrist roots, then the last joint; the subproblem calls of
 `_pieper_core`, in its order, on the arrangement `_free_core` makes) and leaves a branch as soon
 as a joint it fixes is outside its limits, so a value without an in-limit candidate usually
 costs the elbow's subproblem only. Only in-limit candidates that could beat the best one so
-far are FK-checked. The answer is `_nearest_free`'s: the first value (in its order) with a
+far are FK-checked. The answer is the enumeration's: the first value (in its order) with a
 usable candidate, and of its candidates the one nearest to the start (ties to the lower slot).
-Targets without any usable candidate then get `_nearest_free`'s seed (the candidate of least
+Targets without any usable candidate then get the enumeration's seed (the candidate of least
 limit violation over all values, clipped) from a second pass without pruning.
 
 The subproblems and the other helpers are `_analytic_kernels`' functions (imported as plain
@@ -18,7 +18,7 @@ Python, so the kernel also runs uncompiled), rebound by `load()` to their compil
 before it compiles `sweep`; Numba keys the cache on this file only, so `_analytic_kernels.py`'s
 content hash joins the cache stamp (`jit_into(depends=...)`). The per-candidate steps are small
 helpers of this file (`_joint`, `_distance`, `_fk_error`, ...): written inline, the one function
-took about 2 s longer to compile than `_nearest_free`; split so, about the same.
+took about 2 s longer to compile than the enumerating kernel; split so, about the same.
 
 Packed sweep values ``H`` (float64, per robot limits, `_sweep._sweep_values`): ``H[0]`` = K,
 ``H[1]`` = KF, ``H[2:2 + K]`` the coarse values (sorted), ``H[2 + K:2 + 2 K]`` their levels,
@@ -73,7 +73,8 @@ def _arrange(G, n, j, side, inv, E, W, R, D, idx):
 
 
 def _distance(G, n, q, S, st, limits, qt):
-    """`_near_slot`'s distance of candidate q to start S[st]: qt gets q turned toward it (`_toward`)."""
+    """Distance (largest joint difference) of candidate q to start S[st]: qt gets q with each revolute joint turned
+    by whole turns toward the start where that stays inside the limits (or always, without limits)."""
     d = 0.0
     for i in range(n):
         x = q[i]
@@ -96,7 +97,7 @@ def _fk_error(G, n, C, Sn, T):
 
 
 def _violation(G, n, q):
-    """Limit violation of candidate q (the seed's measure in `_nearest_free`)."""
+    """Limit violation of candidate q (the seed's measure)."""
     v = 0.0
     for i in range(n):
         v += max(G[83 + 2 * i] - q[i], 0.0) + max(q[i] - G[84 + 2 * i], 0.0)
@@ -107,8 +108,9 @@ def sweep(G, H, T, S, limits, tol_pos, tol_rot, out, seed):
     """Per target T[t] (N, 4, 4) the usable solution nearest to its start S[t] (or S[0]) with the fixed joint
     at the start's value, else at the sweep's values (coarse by level, nearest to the start's value first
     within a level; then the fine values nearest first), the first value with one. out (N, n + 5) in
-    IKResult's layout, seed (N, n) as `_analytic_kernels._nearest_free` fills them; the same return value
-    (targets without success, or -1 - t for a target T[t] that is not a rigid transform)."""
+    IKResult's layout; seed (N, n): for targets without a usable solution the candidate of least limit
+    violation, clipped into the limits (NaN if there was none). Returns the number of targets without
+    success, or -1 - t for a target T[t] that is not a rigid transform."""
     N, n, j, K, KF = T.shape[0], int(G[1]), int(G[3]), int(H[0]), int(H[1])
     side, inv, scale = G[4], G[5] == 1.0, G[2]
     sg = -1.0 if inv else 1.0
@@ -228,7 +230,7 @@ def sweep(G, H, T, S, limits, tol_pos, tol_rot, out, seed):
                                 k = int(G[6 + 2 * e + gg]) * 2 + ff
                                 if limits and (out_j or out3 or out12 or out45 or out6):
                                     if pas == 1:   # the seed: least limit violation (a tie: the first value,
-                                        v = _violation(G, n, q)     # its lowest slot, as `_nearest_free`)
+                                        v = _violation(G, n, q)     # its lowest slot)
                                         if v < worst or (v == worst and wv == nv and k < kw):
                                             worst, wv, kw = v, nv, k
                                             for i in range(n):

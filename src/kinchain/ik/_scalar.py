@@ -472,15 +472,9 @@ def _into_limits(q, lo, hi, si, rev, m):
     return q if lo <= q <= hi else None
 
 
-def _turn(v, col):
-    """Joint value v of column col = (joint, sign, q = 0 value, lower, upper, revolute, start) as
-    `_nearest_all` turns it (`_into_limits`); None outside the limits."""
-    return _into_limits(col[1] * v - col[2], col[3], col[4], col[6], col[5], _src())
-
-
 def _child(bound, qs, pairs):
     """(bound, qs) of a node that fixes the (value, column) pairs below a node of (bound, qs); None if pruned.
-    (`_turn` written out: the same operations in the same order, without two calls per joint.)"""
+    (`_into_limits` written out: the same operations in the same order, without two calls per joint.)"""
     qs = list(qs)
     for v, (i, sign, d, lo, hi, rev, si) in pairs:
         q = sign * v - d

@@ -128,10 +128,14 @@ def test_coupled_joint_path_agrees_with_plain_joints():
     scene, _ = _random_scene(4)
     model = scene._kernel_model()
     assert model[15].tolist() == list(range(scene.robot.n))
-    coupled = model[:15] + (np.full_like(model[15], -1),)              # v = cpl @ q + qoff, the general path
+    coupled = model[:15] + (np.full_like(model[15], -1),) + model[16:]  # v = cpl @ q + qoff, the general path
     Q = np.ascontiguousarray(scene.robot.random_q(800, rng=np.random.default_rng(8)))
     a, b = np.zeros(len(Q), dtype=np.bool_), np.zeros(len(Q), dtype=np.bool_)
     k.free_batch(model, Q, a)
     k.free_batch(coupled, Q, b)
+    assert np.array_equal(a, b) and a.any() and (~a).any()
+    Q1 = np.ascontiguousarray(np.roll(Q, 1, axis=0))                    # edges (certified checks: dv = cpl dq)
+    k.motion_batch(model, Q, Q1, 0.03, a)
+    k.motion_batch(coupled, Q, Q1, 0.03, b)
     assert np.array_equal(a, b) and a.any() and (~a).any()
     assert _model._plain_joints(np.array([[0.0, 1.0], [0.5, 0.5]])).tolist() == [1, -1]

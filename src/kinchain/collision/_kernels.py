@@ -218,38 +218,58 @@ def _spheres(sph, lstart, lframe, F, W, done, l):
         done[l] = 2
 
 
-def _obstacle_hit(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, l, k):
-    """True when a sphere of link l (bound placed) touches obstacle row k: world box, the link's bound, spheres."""
+def _obstacle_gap(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, l, k, s):
+    """-1.0 when a sphere of link l (bound placed) touches obstacle row k (world box, the link's bound, then
+    its spheres), else a lower bound of their gap (the least distance minus radius) when that is below `s`,
+    and `s` or more when it is not (``s = 0``: the hit test alone, as cheap)."""
     x, y, z, r = WB[l, 0], WB[l, 1], WB[l, 2], lbs[l, 3]
-    if not _near_box(box, k, x, y, z, r) or _odist(obs, k, x, y, z) > r:
-        return False
+    if not _near_box(box, k, x, y, z, r + s):
+        return s
+    gb = _odist(obs, k, x, y, z) - r
+    if gb > 0.0 and gb >= s:
+        return s
     _spheres(sph, lstart, lframe, F, W, done, l)
-    for s in range(lstart[l], lstart[l + 1]):
-        if _near_box(box, k, W[s, 0], W[s, 1], W[s, 2], sph[s, 3]) and \
-                _odist(obs, k, W[s, 0], W[s, 1], W[s, 2]) <= sph[s, 3]:
-            return True
-    return False
+    g = s
+    for i in range(lstart[l], lstart[l + 1]):
+        rs = sph[i, 3]
+        if not _near_box(box, k, W[i, 0], W[i, 1], W[i, 2], rs + g):
+            continue
+        d = _odist(obs, k, W[i, 0], W[i, 1], W[i, 2])
+        if d <= rs:
+            return -1.0
+        if d - rs < g:
+            g = d - rs
+    return max(g, gb)
 
 
-def _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b):
-    """True when a sphere of link a touches one of link b (both bounds placed): bounds first."""
+def _spheres_gap(sph, lstart, lframe, lbs, F, W, WB, done, a, b, s):
+    """-1.0 when a sphere of link a touches one of link b (both bounds placed; bounds first), else a lower
+    bound of the least gap between their spheres when that is below `s`, and `s` or more when it is not."""
     dx, dy, dz = WB[a, 0] - WB[b, 0], WB[a, 1] - WB[b, 1], WB[a, 2] - WB[b, 2]
+    d2 = dx * dx + dy * dy + dz * dz
     rr = lbs[a, 3] + lbs[b, 3]
-    if dx * dx + dy * dy + dz * dz > rr * rr:
-        return False
+    if d2 > (rr + s) * (rr + s):
+        return s
+    gb = math.sqrt(d2) - rr if s > 0.0 else -1.0
+    if gb > 0.0 and gb >= s:
+        return s
     _spheres(sph, lstart, lframe, F, W, done, a)
     _spheres(sph, lstart, lframe, F, W, done, b)
+    g = s
     for i in range(lstart[a], lstart[a + 1]):
         dx, dy, dz = W[i, 0] - WB[b, 0], W[i, 1] - WB[b, 1], W[i, 2] - WB[b, 2]
-        rr = sph[i, 3] + lbs[b, 3]
-        if dx * dx + dy * dy + dz * dz > rr * rr:   # sphere i misses b's bounding sphere
+        rr = sph[i, 3] + lbs[b, 3] + g
+        if dx * dx + dy * dy + dz * dz > rr * rr:   # sphere i is farther than g from b's bounding sphere
             continue
         for j in range(lstart[b], lstart[b + 1]):
             dx, dy, dz = W[i, 0] - W[j, 0], W[i, 1] - W[j, 1], W[i, 2] - W[j, 2]
+            d2 = dx * dx + dy * dy + dz * dz
             rr = sph[i, 3] + sph[j, 3]
-            if dx * dx + dy * dy + dz * dz <= rr * rr:
-                return True
-    return False
+            if d2 <= rr * rr:
+                return -1.0
+            if g > 0.0 and d2 < (rr + g) * (rr + g):
+                g = math.sqrt(d2) - rr
+    return max(g, gb)
 
 
 def table_hit(trec, t, tval, q):
@@ -267,8 +287,8 @@ def table_hit(trec, t, tval, q):
     return tval[int(trec[t, 11]) + i1 * n2 + i2] - trec[t, 5] * d1 - trec[t, 9] * d2 <= trec[t, 10]
 
 
-def scan(model, q, F, W, WB, done, st, hits):
-    """True when q is free under the sphere model.
+def scan(model, q, F, W, WB, done, st, hits, lam, want):
+    """-1.0 when q collides under the sphere model, else its certified radius (0.0 when ``want`` is 0).
 
     ``hits`` empty: stop at the first colliding pair (early exit). Otherwise ``hits`` (P + L * K,) gets
     1 for every colliding self pair (first P entries, in ``pairs`` order) and link-obstacle pair
@@ -276,8 +296,21 @@ def scan(model, q, F, W, WB, done, st, hits):
     buffer's previous configuration (``st[1]``: 0 none, 1 self pair ``st[2]``, 2 link-obstacle pair
     ``st[2]``), the distance tables (q only, no frames), link-obstacle pairs link by link (frames
     computed as far as the link needs), the other self pairs. The order changes the time, never the verdict.
+
+    Certified radius (``want > 0``; ``lam`` (L, m + 1): ``lam[l, f] = sum_{r >= f} model[16][l, r] |dv_r|``
+    for an edge direction dq, dv = cpl dq: a bound on how far link l's sphere centres and bound centre
+    move per unit of the edge parameter t, relative to frame f): the largest rho <= want such that
+    every sphere pair (link-obstacle and self pairs without a distance table) stays free for |t| < rho.
+    A pair's gap g (centre distance minus radii; for a pair the broad phase skips, its bounding
+    spheres' gap, a lower bound) can shrink by at most ``lam[l, 0] |t|`` (obstacle pairs: the distance
+    to a fixed solid is 1-Lipschitz in the centre) or ``lam[b, lframe[a]] |t|`` (self pairs, b the link
+    of the later frame: the motions before a's frame move both rigidly and keep their distance; 0 on
+    one frame), so rho = min over pairs of g / speed keeps every sphere
+    centre's path shorter than its gap; g is taken ``GAP_TOL`` smaller first (far above rounding). Pairs
+    with a distance table are not covered (callers check them at every state). With ``want = 0``,
+    ``lam`` is never read (any 2-D float array will do) and the scan costs what the hit test alone costs.
     """
-    base, mot, cpl, qoff, sph, lstart, lframe, lbs, obs, pairs, lomask, ptab, trec, tval, box, qidx = model
+    base, mot, cpl, qoff, sph, lstart, lframe, lbs, obs, pairs, lomask, ptab, trec, tval, box, qidx = model[:16]
     early = hits.shape[0] == 0
     L, K, P = lbs.shape[0], obs.shape[0], pairs.shape[0]
     st[0] = 0
@@ -287,7 +320,7 @@ def scan(model, q, F, W, WB, done, st, hits):
         r = st[2]
         if st[1] == 1 and ptab[r] >= 0:
             if table_hit(trec, ptab[r], tval, q):
-                return False
+                return -1.0
         else:
             a, b = (pairs[r, 0], pairs[r, 1]) if st[1] == 1 else (r // K, r // K)
             _frames_to(base, mot, cpl, qoff, qidx, q, F, st, max(lframe[a], lframe[b]))
@@ -295,17 +328,18 @@ def scan(model, q, F, W, WB, done, st, hits):
                 if done[l] == 0:
                     _place(F, lframe[l], lbs[l, 0], lbs[l, 1], lbs[l, 2], WB, l)
                     done[l] = 1
-            if _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b) if st[1] == 1 else \
-                    _obstacle_hit(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, a, r % K):
-                return False
+            if (_spheres_gap(sph, lstart, lframe, lbs, F, W, WB, done, a, b, 0.0) if st[1] == 1 else
+                    _obstacle_gap(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, a, r % K, 0.0)) < 0.0:
+                return -1.0
     free = True
     for p in range(P):
         if ptab[p] >= 0 and table_hit(trec, ptab[p], tval, q):
             if early:
                 st[1], st[2] = 1, p
-                return False
+                return -1.0
             hits[p] = 1
             free = False
+    cur = want
     for l in range(L):       # the broad phase inline: a call passes every array as ~8 words
         if done[l] == 0:
             f = lframe[l]
@@ -313,36 +347,55 @@ def scan(model, q, F, W, WB, done, st, hits):
                 _frames_to(base, mot, cpl, qoff, qidx, q, F, st, f)
             _place(F, f, lbs[l, 0], lbs[l, 1], lbs[l, 2], WB, l)
             done[l] = 1
-        x, y, z, rr = WB[l, 0], WB[l, 1], WB[l, 2], lbs[l, 3] * lbs[l, 3]
+        x, y, z = WB[l, 0], WB[l, 1], WB[l, 2]
+        s = cur * lam[l, 0] if cur > 0.0 else 0.0         # how far link l may move within the radius so far
+        rr = lbs[l, 3] + s
         for k in range(K):
             if lomask[l, k] == 0:
                 continue
             ex = max(box[k, 0] - x, x - box[k, 3], 0.0)
             ey = max(box[k, 1] - y, y - box[k, 4], 0.0)
             ez = max(box[k, 2] - z, z - box[k, 5], 0.0)
-            if ex * ex + ey * ey + ez * ez > rr:
+            if ex * ex + ey * ey + ez * ez > rr * rr:
                 continue
-            if _obstacle_hit(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, l, k):
+            g = _obstacle_gap(sph, lstart, lframe, lbs, obs, box, F, W, WB, done, l, k, s)
+            if g < 0.0:
                 if early:
                     st[1], st[2] = 2, l * K + k
-                    return False
+                    return -1.0
                 hits[P + l * K + k] = 1
                 free = False
+            elif g < s:
+                g = max(g - GAP_TOL * (1.0 + lbs[l, 3]), 0.0)
+                cur = g / lam[l, 0]
+                s = g
+                rr = lbs[l, 3] + s
     for p in range(P):        # every bound is placed by now
         if ptab[p] >= 0:
             continue
         a, b = pairs[p, 0], pairs[p, 1]
+        v = 0.0
+        if cur > 0.0:
+            fa, fb = lframe[a], lframe[b]
+            v = lam[b, fa] if fb > fa else lam[a, fb]
+        s = cur * v
         dx, dy, dz = WB[a, 0] - WB[b, 0], WB[a, 1] - WB[b, 1], WB[a, 2] - WB[b, 2]
-        rr = lbs[a, 3] + lbs[b, 3]
+        rr = lbs[a, 3] + lbs[b, 3] + s
         if dx * dx + dy * dy + dz * dz > rr * rr:
             continue
-        if _spheres_hit(sph, lstart, lframe, lbs, F, W, WB, done, a, b):
+        g = _spheres_gap(sph, lstart, lframe, lbs, F, W, WB, done, a, b, s)
+        if g < 0.0:
             if early:
                 st[1], st[2] = 1, p
-                return False
+                return -1.0
             hits[p] = 1
             free = False
-    return free
+        elif g < s:
+            cur = max(g - GAP_TOL * (1.0 + lbs[a, 3] + lbs[b, 3]), 0.0) / v
+    return cur if free else -1.0
+
+
+GAP_TOL = 1e-9  # per model unit of the bounding radii: what a certified gap gives up for rounding (~1e-15 of it)
 
 
 def _buffers(model):
@@ -354,37 +407,130 @@ def _buffers(model):
 def config_free(model, q):
     """True when configuration q (n,) is free under the sphere model (early exit)."""
     F, W, WB, done, st = _buffers(model)
-    return scan(model, q, F, W, WB, done, st, np.zeros(0, dtype=np.uint8))
+    return scan(model, q, F, W, WB, done, st, np.zeros(0, dtype=np.uint8), model[16], 0.0) >= 0.0
 
 
-def _segment_free(model, q0, q1, step, qs, F, W, WB, done, st, none):
+END_WANT = 0.25  # the radius (edge fraction) asked of an edge's end states: the middles cover the rest, and a
+# scan's cost grows with the radius asked (more pairs pass the broad phase): 1.0 cost 8 % more on MBM edges
+QCAP = 64  # pending stretches of a certified edge check; beyond that a stretch is checked state by state
+
+
+def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, iv):
+    """The states q0 + (i / pieces) (q1 - q0), i = 0..pieces (pieces = ceil(|q1 - q0| / step)), all free
+    under the sphere model (``ends`` False: i = 1..pieces-1 only, the ends known free): the same verdict
+    as scanning each of them, found by certifying stretches (conservative advancement).
+
+    ``lam`` (L, m + 1) <- per link and frame f the bound sum_{r >= f} model[16][l, r] |dv_r| (dv = cpl
+    (q1 - q0); ``_model.link_speeds``) on how far link l's sphere centres move per unit of t relative to
+    frame f, so a scanned state's certified radius rho (`scan`)
+    proves every sphere pair free on the states within rho of it: a state that collides is never
+    certified, hence it is scanned itself and found. The distance-table pairs are not covered by rho:
+    every certified state is checked on them (``table_hit``, a few flops, no frames). Order: the ends
+    (radius up to the whole edge), then the longest unresolved stretch's middle state (radius up to
+    the stretch's ends), which splits it in at most two (bisection, early exit on the first hit).
+    """
     n = q0.shape[0]
+    cpl, qidx, lv, trec, tval = model[2], model[15], model[16], model[12], model[13]
     d = 0.0
     for j in range(n):
-        d += (q1[j] - q0[j]) ** 2
+        e = q1[j] - q0[j]
+        d += e * e
     d = math.sqrt(d)
     pieces = max(1, int(math.ceil(d / step))) if d > 0.0 else 1
-    if not scan(model, q0, F, W, WB, done, st, none) or not scan(model, q1, F, W, WB, done, st, none):
-        return False
-    stride = 1
-    while stride * 2 < pieces:
-        stride *= 2
-    while stride >= 1:                    # bisection order: every index 1..pieces-1 once, coarse first
-        for i in range(stride, pieces, 2 * stride):
-            t = i / pieces
+    m = lv.shape[1]
+    for l in range(lv.shape[0]):
+        lam[l, m] = 0.0
+    for r in range(m - 1, -1, -1):
+        j = qidx[r]
+        if j >= 0:
+            dv = abs(q1[j] - q0[j])
+        else:
+            dv = 0.0
             for j in range(n):
-                qs[j] = q0[j] + t * (q1[j] - q0[j])
-            if not scan(model, qs, F, W, WB, done, st, none):
+                dv += cpl[r, j] * (q1[j] - q0[j])
+            dv = abs(dv)
+        for l in range(lv.shape[0]):
+            lam[l, r] = lam[l, r + 1] + lv[l, r] * dv
+    lo, hi = 1, pieces - 1
+    if ends:
+        r = scan(model, q0, F, W, WB, done, st, none, lam, END_WANT)
+        if r < 0.0:
+            return False
+        k = int(r * pieces)
+        if not _tables_free(trec, tval, q0, q1, pieces, 1, min(k, pieces), qs):
+            return False
+        lo = k + 1
+        if lo <= pieces:
+            r = scan(model, q1, F, W, WB, done, st, none, lam, END_WANT)
+            if r < 0.0:
                 return False
-        stride //= 2
+            k = int(r * pieces)
+            if not _tables_free(trec, tval, q0, q1, pieces, max(lo, pieces - k), pieces - 1, qs):
+                return False
+            hi = pieces - 1 - k
+    cnt = 0
+    if lo <= hi:
+        iv[0, 0], iv[0, 1] = lo, hi
+        cnt = 1
+    while cnt > 0:
+        c = 0
+        for i in range(1, cnt):     # the longest stretch first: coarse to fine, as a bisection
+            if iv[i, 1] - iv[i, 0] > iv[c, 1] - iv[c, 0]:
+                c = i
+        a, b = iv[c, 0], iv[c, 1]
+        cnt -= 1
+        iv[c, 0], iv[c, 1] = iv[cnt, 0], iv[cnt, 1]
+        mid = (a + b) // 2
+        t = mid / pieces
+        for j in range(n):
+            qs[j] = q0[j] + t * (q1[j] - q0[j])
+        far = max(mid - a, b - mid)
+        want = far / pieces
+        r = scan(model, qs, F, W, WB, done, st, none, lam, want)
+        if r < 0.0:
+            return False
+        k = far if r >= want else int(r * pieces)    # offsets k with k / pieces <= r are certified
+        ca, cb = max(a, mid - k), min(b, mid + k)
+        if k > 0 and not (_tables_free(trec, tval, q0, q1, pieces, ca, mid - 1, qs) and
+                          _tables_free(trec, tval, q0, q1, pieces, mid + 1, cb, qs)):
+            return False
+        for x, y in ((a, ca - 1), (cb + 1, b)):
+            if x > y:
+                continue
+            if cnt < iv.shape[0]:
+                iv[cnt, 0], iv[cnt, 1] = x, y
+                cnt += 1
+                continue
+            for i in range(x, y + 1):     # no room left: this stretch state by state
+                t = i / pieces
+                for j in range(n):
+                    qs[j] = q0[j] + t * (q1[j] - q0[j])
+                if scan(model, qs, F, W, WB, done, st, none, lam, 0.0) < 0.0:
+                    return False
+    return True
+
+
+def _tables_free(trec, tval, q0, q1, pieces, a, b, qs):
+    """No distance table flags the states a..b (indices, as in `_segment_free`) of q0 -> q1."""
+    if trec.shape[0] == 0:
+        return True
+    n = q0.shape[0]
+    for i in range(a, b + 1):
+        t = i / pieces
+        for j in range(n):
+            qs[j] = q0[j] + t * (q1[j] - q0[j])
+        for r in range(trec.shape[0]):
+            if table_hit(trec, r, tval, qs):
+                return False
     return True
 
 
 def motion_free(model, q0, q1, step):
     """True when the straight joint-space segment q0 -> q1 is free at every checked state (see module doc)."""
     F, W, WB, done, st = _buffers(model)
-    return _segment_free(model, q0, q1, step, np.empty(q0.shape[0]), F, W, WB, done, st,
-                         np.zeros(0, dtype=np.uint8))
+    return _segment_free(model, q0, q1, step, True, np.empty(q0.shape[0]), F, W, WB, done, st,
+                         np.zeros(0, dtype=np.uint8), np.empty((model[7].shape[0], model[1].shape[0] + 1)),
+                         np.empty((QCAP, 2), dtype=np.int64))
 
 
 def scratch(model):
@@ -394,17 +540,24 @@ def scratch(model):
     collided last; a caller checking many states (the planner's search) keeps one and passes it on.
     """
     F, W, WB, done, st = _buffers(model)
-    return F, W, WB, done, st, np.zeros(0, dtype=np.uint8), np.empty(model[2].shape[1])
+    return (F, W, WB, done, st, np.zeros(0, dtype=np.uint8), np.empty(model[2].shape[1]),
+            np.empty((model[7].shape[0], model[1].shape[0] + 1)), np.empty((QCAP, 2), dtype=np.int64))
 
 
 def config_free_ws(model, ws, q):
     """`config_free` on the buffers `ws` of `scratch` (same verdict)."""
-    return scan(model, q, ws[0], ws[1], ws[2], ws[3], ws[4], ws[5])
+    return scan(model, q, ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], model[16], 0.0) >= 0.0
 
 
 def motion_free_ws(model, ws, q0, q1, step):
-    """`motion_free` on the buffers `ws` of `scratch` (same verdict; uses ``ws[6]``)."""
-    return _segment_free(model, q0, q1, step, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5])
+    """`motion_free` on the buffers `ws` of `scratch` (same verdict; uses ``ws[6:]``)."""
+    return _segment_free(model, q0, q1, step, True, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7], ws[8])
+
+
+def interior_free_ws(model, ws, q0, q1, step):
+    """`motion_free_ws` without its two ends (the caller knows them free): the states strictly between."""
+    return _segment_free(model, q0, q1, step, False, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7],
+                         ws[8])
 
 
 def free_batch(model, Q, out):
@@ -412,7 +565,16 @@ def free_batch(model, Q, out):
     F, W, WB, done, st = _buffers(model)
     none = np.zeros(0, dtype=np.uint8)
     for i in range(Q.shape[0]):
-        out[i] = scan(model, Q[i], F, W, WB, done, st, none)
+        out[i] = scan(model, Q[i], F, W, WB, done, st, none, model[16], 0.0) >= 0.0
+
+
+def clearance_batch(model, Q, LAM, want, out):
+    """out[i] = `scan`'s certified radius of Q[i] (-1.0: it collides) for the link speeds LAM[i] (L, m + 1),
+    up to `want` (the tests' handle on the bound)."""
+    F, W, WB, done, st = _buffers(model)
+    none = np.zeros(0, dtype=np.uint8)
+    for i in range(Q.shape[0]):
+        out[i] = scan(model, Q[i], F, W, WB, done, st, none, LAM[i], want)
 
 
 def motion_batch(model, Q0, Q1, step, out):
@@ -420,8 +582,10 @@ def motion_batch(model, Q0, Q1, step, out):
     F, W, WB, done, st = _buffers(model)
     none = np.zeros(0, dtype=np.uint8)
     qs = np.empty(Q0.shape[1])
+    lam = np.empty((model[7].shape[0], model[1].shape[0] + 1))
+    iv = np.empty((QCAP, 2), dtype=np.int64)
     for i in range(Q0.shape[0]):
-        out[i] = _segment_free(model, Q0[i], Q1[i], step, qs, F, W, WB, done, st, none)
+        out[i] = _segment_free(model, Q0[i], Q1[i], step, True, qs, F, W, WB, done, st, none, lam, iv)
 
 
 def hits_one(model, q, hits):
@@ -429,7 +593,7 @@ def hits_one(model, q, hits):
     F, W, WB, done, st = _buffers(model)
     for i in range(hits.shape[0]):
         hits[i] = 0
-    return scan(model, q, F, W, WB, done, st, hits)
+    return scan(model, q, F, W, WB, done, st, hits, model[16], 0.0) >= 0.0
 
 
 def hits_rows(model, Q, H):
@@ -438,7 +602,7 @@ def hits_rows(model, Q, H):
     for i in range(Q.shape[0]):
         for j in range(H.shape[1]):
             H[i, j] = 0
-        scan(model, Q[i], F, W, WB, done, st, H[i])
+        scan(model, Q[i], F, W, WB, done, st, H[i], model[16], 0.0)
 
 
 def hits_batch(model, Q, counts):
@@ -448,11 +612,13 @@ def hits_batch(model, Q, counts):
     for i in range(Q.shape[0]):
         for j in range(hits.shape[0]):
             hits[j] = 0
-        scan(model, Q[i], F, W, WB, done, st, hits)
+        scan(model, Q[i], F, W, WB, done, st, hits, model[16], 0.0)
         for j in range(hits.shape[0]):
             counts[j] += hits[j]
 
 
-_ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "config_free", "motion_free")
-_BARE = ("_mul", "_motion", "_frames_to", "_odist", "_place", "_near_box", "_spheres", "_obstacle_hit",
-             "_spheres_hit", "table_hit", "scan", "_segment_free", "config_free_ws", "motion_free_ws")
+_ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "config_free", "motion_free",
+          "clearance_batch")
+_BARE = ("_mul", "_motion", "_frames_to", "_odist", "_place", "_near_box", "_spheres", "_obstacle_gap",
+         "_spheres_gap", "table_hit", "scan", "_tables_free", "_segment_free", "config_free_ws", "motion_free_ws",
+         "interior_free_ws")

@@ -113,7 +113,65 @@ def kernel_model(scene, tables: bool = True) -> tuple:
                    ptab, np.ascontiguousarray(trec, dtype=float), np.ascontiguousarray(tval, dtype=float))
     # the chain's arrays (base, coupling, qoffset) and cached tables are frozen: copy those so that every kernel
     # has one compiled signature (writeable arrays), whichever arrays the other callers pass
-    return tuple(writable(a) for a in model + (_world_boxes(model[8]), _plain_joints(cpl)))
+    lo, hi = (np.asarray(scene._robot.qlim, dtype=float)[:, i] for i in (0, 1))
+    return tuple(writable(a) for a in model + (_world_boxes(model[8]), _plain_joints(cpl),
+                                               link_speeds(mot, cpl, qoff, model[4], model[5], model[6], model[7],
+                                                           lo, hi)))
+
+
+UNBOUNDED = 1e30  # a speed bound where a prismatic joint's travel is unlimited (finite: 0 x bound stays 0)
+
+
+def link_speeds(mot, cpl, qoff, sph, lstart, lframe, lbs, lo, hi) -> np.ndarray:
+    """(L, m): per link l and joint motion r a bound on how fast (model unit per unit of the motion's value
+    v_r) any sphere centre of link l, and the centre of its bounding sphere, moves relative to motion r's
+    axis when v_r changes, whatever the other joints (0 for the motions after link l's frame).
+
+    A point p fixed in frame f (link l's) is, for a motion r < f (``fk_all`` frame f follows motions 0..f-1),
+    ``A_r M_r(v_r) y_r`` with A_r the pose of motion r's axis (rigid: it keeps distances) and
+    ``y_r = post_r pre_{r+1} M_{r+1}(v_{r+1}) ... post_{f-1} p``. Its speed per unit v_r is 1 for a prismatic
+    motion (a unit translation) and its distance from the axis |P y_r| (P projects across the unit axis)
+    for a revolute one. For r = f - 1, y_r = post_r p is fixed: the bound is exact. Above it,
+    ``y_r = t + R M_{r+1}(y_{r+1})`` (t, R: the fixed part post_r pre_{r+1}) gives
+    ``|P y_r| <= |P t| + |M_{r+1}(y_{r+1})|`` and ``|y_r| <= |t| + |M_{r+1}(y_{r+1})|``, where the rotation
+    keeps |y_{r+1}| and a translation adds at most the travel |v_{r+1}| (from the limits of the q it couples).
+    Along a joint-space segment (v = cpl q + qoff moves by dv = cpl dq) the point's path is then at most
+    sum_r bound_r |dv_r| long (the line integral of its speed), and relative to a link of frame fa < f
+    at most sum_{r >= fa} bound_r |dv_r| (the motions before fa move both rigidly), which is what the
+    certified edge checks of collision/_kernels.py rely on.
+    """
+    m = cpl.shape[0]
+    L = len(lframe)
+    travel = np.abs(qoff) + np.abs(cpl) @ np.maximum(np.abs(lo), np.abs(hi))   # largest |v_r| within the limits
+    travel = np.where(np.isfinite(travel), travel, UNBOUNDED)
+    out = np.zeros((L, m))
+    for l in range(L):
+        f = int(lframe[l])
+        if f == 0:
+            continue
+        P = np.vstack([sph[lstart[l]:lstart[l + 1], :3], lbs[l:l + 1, :3]])
+        post = _rigid(mot[f - 1, 12:24])
+        y = P @ post[:3, :3].T + post[:3, 3]                                     # post_{f-1} p
+        norm = float(np.linalg.norm(y, axis=1).max())
+        out[l, f - 1] = 1.0 if mot[f - 1, 27] else _across(y, mot[f - 1, 24:27])
+        for r in range(f - 2, -1, -1):
+            A = _rigid(mot[r, 12:24]) @ _rigid(mot[r + 1, :12])
+            after = norm + (travel[r + 1] if mot[r + 1, 27] else 0.0)          # |M_{r+1}(y_{r+1})|
+            out[l, r] = 1.0 if mot[r, 27] else _across(A[None, :3, 3], mot[r, 24:27]) + after
+            norm = float(np.linalg.norm(A[:3, 3])) + after
+    return np.ascontiguousarray(np.minimum(out * (1 + 1e-12), UNBOUNDED))
+
+
+def _rigid(row12) -> np.ndarray:
+    T = np.eye(4)
+    T[:3] = np.asarray(row12, dtype=float).reshape(3, 4)
+    return T
+
+
+def _across(Y, axis) -> float:
+    """Largest distance of the points Y (k, 3) from the line through the origin along the unit `axis`."""
+    a = np.asarray(axis, dtype=float)
+    return float(np.linalg.norm(Y - np.outer(Y @ a, a), axis=1).max())
 
 
 def _world_boxes(obs: np.ndarray) -> np.ndarray:

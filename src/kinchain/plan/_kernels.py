@@ -28,6 +28,7 @@ import numpy as np
 config_free = None  # bound by the loader to collision/_kernels.py's config_free_ws
 motion_free = None  # ... and motion_free_ws
 scratch = None  # ... and scratch
+interior = None  # ... and interior_free_ws
 # the checks the search calls, by global name: the loader binds them to config_free_ws, interior_free (below)
 # and coarse_first (motion_free_ws twice); `_loader.generic` compiles copies of the search with other functions
 # in their place
@@ -247,30 +248,13 @@ def shortcut(model, path, m, step, rng, tries, patience):
 
 
 def interior_free(model, ws, q0, q1, step):
-    """The states strictly between q0 and q1 (both known free) at most `step` apart, bisection order.
+    """The states strictly between q0 and q1 (both known free) at most `step` apart: the collision kernels'
+    certified edge check without its two ends (``interior_free_ws``).
 
     The collision kernels' ``motion_free`` re-checks both ends; the planner's edges always start
     at a tree node and end at a state it has just checked, so this saves two scans per edge.
     """
-    n = q0.shape[0]
-    d = 0.0
-    for j in range(n):
-        d += (q1[j] - q0[j]) ** 2
-    d = np.sqrt(d)
-    pieces = max(1, int(np.ceil(d / step))) if d > 0.0 else 1
-    qs = ws[6]
-    stride = 1
-    while stride * 2 < pieces:
-        stride *= 2
-    while stride >= 1:
-        for i in range(stride, pieces, 2 * stride):
-            t = i / pieces
-            for j in range(n):
-                qs[j] = q0[j] + t * (q1[j] - q0[j])
-            if not config_free(model, ws, qs):
-                return False
-        stride //= 2
-    return True
+    return interior(model, ws, q0, q1, step)
 
 
 def coarse_first(model, ws, q0, q1, step):

@@ -417,7 +417,7 @@ QCAP = 64  # pending stretches of a certified edge check; beyond that a stretch 
 
 def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, iv):
     """The states q0 + (i / pieces) (q1 - q0), i = 0..pieces (pieces = ceil(|q1 - q0| / step)), all free
-    under the sphere model (``ends`` False: i = 1..pieces-1 only, the ends known free): the same verdict
+    under the sphere model (``ends`` 2; 1: i = 1..pieces, q0 known free; 0: i = 1..pieces-1): the same verdict
     as scanning each of them, found by certifying stretches (conservative advancement).
 
     ``lam`` (L, m + 1) <- per link and frame f the bound sum_{r >= f} model[16][l, r] |dv_r| (dv = cpl
@@ -452,7 +452,7 @@ def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, 
         for l in range(lv.shape[0]):
             lam[l, r] = lam[l, r + 1] + lv[l, r] * dv
     lo, hi = 1, pieces - 1
-    if ends:
+    if ends == 2:
         r = scan(model, q0, F, W, WB, done, st, none, lam, END_WANT)
         if r < 0.0:
             return False
@@ -460,14 +460,14 @@ def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, 
         if not _tables_free(trec, tval, q0, q1, pieces, 1, min(k, pieces), qs):
             return False
         lo = k + 1
-        if lo <= pieces:
-            r = scan(model, q1, F, W, WB, done, st, none, lam, END_WANT)
-            if r < 0.0:
-                return False
-            k = int(r * pieces)
-            if not _tables_free(trec, tval, q0, q1, pieces, max(lo, pieces - k), pieces - 1, qs):
-                return False
-            hi = pieces - 1 - k
+    if ends >= 1 and lo <= pieces:
+        r = scan(model, q1, F, W, WB, done, st, none, lam, END_WANT)
+        if r < 0.0:
+            return False
+        k = int(r * pieces)
+        if not _tables_free(trec, tval, q0, q1, pieces, max(lo, pieces - k), pieces - 1, qs):
+            return False
+        hi = pieces - 1 - k
     cnt = 0
     if lo <= hi:
         iv[0, 0], iv[0, 1] = lo, hi
@@ -528,7 +528,7 @@ def _tables_free(trec, tval, q0, q1, pieces, a, b, qs):
 def motion_free(model, q0, q1, step):
     """True when the straight joint-space segment q0 -> q1 is free at every checked state (see module doc)."""
     F, W, WB, done, st = _buffers(model)
-    return _segment_free(model, q0, q1, step, True, np.empty(q0.shape[0]), F, W, WB, done, st,
+    return _segment_free(model, q0, q1, step, 2, np.empty(q0.shape[0]), F, W, WB, done, st,
                          np.zeros(0, dtype=np.uint8), np.empty((model[7].shape[0], model[1].shape[0] + 1)),
                          np.empty((QCAP, 2), dtype=np.int64))
 
@@ -551,13 +551,19 @@ def config_free_ws(model, ws, q):
 
 def motion_free_ws(model, ws, q0, q1, step):
     """`motion_free` on the buffers `ws` of `scratch` (same verdict; uses ``ws[6:]``)."""
-    return _segment_free(model, q0, q1, step, True, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7], ws[8])
+    return _segment_free(model, q0, q1, step, 2, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7], ws[8])
 
 
 def interior_free_ws(model, ws, q0, q1, step):
     """`motion_free_ws` without its two ends (the caller knows them free): the states strictly between."""
-    return _segment_free(model, q0, q1, step, False, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7],
+    return _segment_free(model, q0, q1, step, 0, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7],
                          ws[8])
+
+
+def onward_free_ws(model, ws, q0, q1, step):
+    """`motion_free_ws` without q0 (the caller knows it free: OMPL's motion validators assume it): q1 and the
+    states between."""
+    return _segment_free(model, q0, q1, step, 1, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7], ws[8])
 
 
 def free_batch(model, Q, out):
@@ -585,7 +591,7 @@ def motion_batch(model, Q0, Q1, step, out):
     lam = np.empty((model[7].shape[0], model[1].shape[0] + 1))
     iv = np.empty((QCAP, 2), dtype=np.int64)
     for i in range(Q0.shape[0]):
-        out[i] = _segment_free(model, Q0[i], Q1[i], step, True, qs, F, W, WB, done, st, none, lam, iv)
+        out[i] = _segment_free(model, Q0[i], Q1[i], step, 2, qs, F, W, WB, done, st, none, lam, iv)
 
 
 def hits_one(model, q, hits):
@@ -621,4 +627,4 @@ _ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "
           "clearance_batch")
 _BARE = ("_mul", "_motion", "_frames_to", "_odist", "_place", "_near_box", "_spheres", "_obstacle_gap",
          "_spheres_gap", "table_hit", "scan", "_tables_free", "_segment_free", "config_free_ws", "motion_free_ws",
-         "interior_free_ws")
+         "interior_free_ws", "onward_free_ws")

@@ -5,9 +5,10 @@ validity checker calls the compiled sphere check of one state (and, near the sta
 goal, where the spheres flag it, the exact geometry: as `plan.motion`, whose trees live in the
 sphere-free space and reach a start or goal only the spheres flag by exactly checked states); the motion validator
 (``motion="batched"``, the default) checks a whole edge in one compiled call
-(``motion_free``: its states spread first, early exit), where OMPL's own
+(``onward_free_ws``: certified stretches instead of every state, early exit), where OMPL's own
 ``DiscreteMotionValidator`` (``motion="per_state"``) calls the Python checker once per
-state. Both check states at most `resolution` apart (joint space, rad). The callbacks read
+state. Both decide the same thing: s2 and the states between s1 and s2 at most `resolution`
+apart (joint space, rad) free in the sphere model (s1 is valid by OMPL's contract). The callbacks read
 OMPL's states through OMPL's own ``serialize`` into preallocated arrays (`_Reader`) and call
 the compiled checks bound to the model (`functools.partial`, no Python frame between): a
 batched run is then mostly the compiled checks' own work (docs/plan.md, the OMPL section).
@@ -295,11 +296,13 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
     space.setBounds(bounds)
     si = ob.SpaceInformation(space)
     sphere_free, segment_free = chk.state_free, chk.segment_free
+    onward_free = segment_free  # s1 known valid (OMPL's contract): s2 and the states between
     if chk.cf is None:  # the compiled entries themselves, bound to the model: no Python frame between
         from . import _loader
 
         k = _loader.kernels()
         sphere_free, segment_free = partial(k.state_ok, chk.model), partial(k.segment_ok, chk.model)
+        onward_free = partial(k.onward_ok, chk.model)
 
     ends: list = []  # the registered endpoints (rows), filled by OMPLSpace.solve / .endpoints
 
@@ -345,7 +348,7 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
                     a, b = qa, qb
                 else:
                     a, b = vec(s1), vec(s2)
-                return bool(segment_free(a, b, step)) or exact_segment(a, b)
+                return bool(onward_free(a, b, step)) or exact_segment(a, b)
 
         mv = BatchedMotionValidator(si)
         si.setMotionValidator(mv)

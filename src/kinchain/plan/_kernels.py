@@ -31,12 +31,11 @@ scratch = None  # ... and scratch
 interior = None  # ... and interior_free_ws
 onward = None  # ... and onward_free_ws
 # the checks the search calls, by global name: the loader binds them to config_free_ws, interior_free (below)
-# and coarse_first (motion_free_ws twice); `_loader.generic` compiles copies of the search with other functions
+# and full_free (motion_free_ws); `_loader.generic` compiles copies of the search with other functions
 # in their place
 state_free = edge_free = segment_free = None
 
 RUNNING, CONNECTED, FULL = 0, 1, 2
-COARSE = 8.0  # `coarse_first`: the spacing of its first pass, in steps
 
 
 def rand01(rng):
@@ -258,20 +257,18 @@ def interior_free(model, ws, q0, q1, step):
     return interior(model, ws, q0, q1, step)
 
 
-def coarse_first(model, ws, q0, q1, step):
-    """The collision kernels' `motion_free` at ``COARSE`` times `step` first, then at `step`.
-
-    The shortcutting's candidate segments: most of those rejected are rejected at the coarse
-    spacing already, for an eighth of the states; an accepted one is checked fully.
-    """
-    return motion_free(model, ws, q0, q1, step * COARSE) and motion_free(model, ws, q0, q1, step)
+def full_free(model, ws, q0, q1, step):
+    """The collision kernels' certified `motion_free` at `step` (both ends too): the shortcutting's candidate
+    segments and the direct segment. (A coarse pass first paid off while every state was scanned; the
+    certified check rejects a blocked segment in a few scans anyway.)"""
+    return motion_free(model, ws, q0, q1, step)
 
 
 def edges_free(model, path, m, step):
-    """True when every segment of ``path[:m]`` passes the collision kernels' motion check (`coarse_first`)."""
+    """True when every segment of ``path[:m]`` passes the collision kernels' motion check (`full_free`)."""
     ws = scratch(model)
     for i in range(m - 1):
-        if not coarse_first(model, ws, path[i], path[i + 1], step):
+        if not full_free(model, ws, path[i], path[i + 1], step):
             return False
     return True
 
@@ -304,5 +301,5 @@ def onward_ok(model, q0, q1, step):
 HELPERS = ("rand01", "nearest_soa", "steer")  # internal: no CPython entry
 PLAIN = ("extract",)
 SEARCH = ("reduce", "rrt", "shortcut")  # call the checks through state_free / edge_free / segment_free
-BOUND = ("interior_free", "coarse_first", "edges_free", "interiors_free", "state_ok", "segment_ok", "onward_ok")  # the
+BOUND = ("interior_free", "full_free", "edges_free", "interiors_free", "state_ok", "segment_ok", "onward_ok")  # the
 # collision kernels

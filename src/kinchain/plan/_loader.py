@@ -3,7 +3,7 @@
 ``kernels()`` binds ``scratch`` / ``config_free_ws`` / ``motion_free_ws`` / ``interior_free_ws`` of
 ``collision/_kernels.py`` into the planner module's globals (``scratch``; ``interior``, ``onward``; ``config_free``,
 ``state_free`` = config_free_ws;
-``motion_free`` = motion_free_ws; ``edge_free`` = interior_free, ``segment_free`` = coarse_first), then
+``motion_free`` = motion_free_ws; ``edge_free`` = interior_free, ``segment_free`` = full_free), then
 compiles everything with Numba's disk cache.
 Numba keys a cached function on its own file only, so kernels compiled against an older
 ``collision/_kernels.py`` would otherwise be loaded after that file changed: the loader
@@ -60,7 +60,7 @@ def kernels():
     g["config_free"], g["motion_free"], g["scratch"] = ck.config_free_ws, ck.motion_free_ws, ck.scratch
     g["interior"], g["onward"] = ck.interior_free_ws, ck.onward_free_ws
     stamp = _callee_hash()
-    for name in k.BOUND[:2] + k.SEARCH + k.BOUND[2:]:  # interior_free, coarse_first first: the search calls them
+    for name in k.BOUND[:2] + k.SEARCH + k.BOUND[2:]:  # interior_free, full_free first: the search calls them
         d = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
         try:
             f = d._cache._cache_file
@@ -70,7 +70,7 @@ def kernels():
         g[name] = d
         if name == "interior_free":
             g["state_free"], g["edge_free"] = ck.config_free_ws, d
-        if name == "coarse_first":
+        if name == "full_free":
             g["segment_free"] = d
     _STATE["bound"] = k
     return k

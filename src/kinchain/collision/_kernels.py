@@ -27,12 +27,16 @@ index  name        contents
 14     ``obox``    (K, 6) per obstacle row a world axis-aligned box (lo 3, hi 3) holding the solid,
                    padded by ``_model.BOX_PAD`` (far above rounding): the broad phase, no type dispatch
 15     ``qidx``    (m,) int64: j where row i of ``cpl`` is the unit vector e_j (v = q[j] + qoff), else -1
+16     ``lspeed``  (L, m) per link and motion a bound on its sphere centres' speed per unit of the motion's
+                   value, whatever the other joints (``_model.link_speeds``): the certified edge checks
 =====  ==========  ================================================================================
 
 Numba-callable from other kernels (the planner's): ``config_free(model, q) -> bool`` and
 ``motion_free(model, q0, q1, step) -> bool`` (the straight segment q0 -> q1 in joint space, cut into
-pieces no longer than ``step`` (Euclidean joint-space norm); both ends first, then the midpoints in
-bisection order, so a collision anywhere is found early; early exit); for a caller that checks many
+pieces no longer than ``step`` (Euclidean joint-space norm): True when every one of those states is
+free, the same verdict as scanning each, but found by certifying stretches: a scanned free state's
+clearance over the links' speed bounds proves its neighbours free (`scan`, `_segment_free`); both
+ends first, then the middles of what is left, longest first, early exit); for a caller that checks many
 states, ``ws = scratch(model)`` once and ``config_free_ws(model, ws, q)`` / ``motion_free_ws(model, ws,
 q0, q1, step)`` (the same verdicts without allocating per call, and the pair that collided last is
 tried first across calls). ``q`` must be finite (the

@@ -93,12 +93,13 @@ def seed_state(seed: int, stream: int) -> np.ndarray:
     return np.array(_seed_ints(int(seed), int(stream)), dtype=np.int64)
 
 
-LAZY = 1  # > 1: the search checks edges LAZY times coarser; the path it returns is then checked at full
-# resolution (an edge that fails there is repaired by a local full-resolution detour, `_repair`; only when that
-# fails is the whole search run again at full resolution). While an edge check scanned every state, 8 paid off
-# (development problems, 90: median 8.8 ms (1) -> 3.9 (8)); the certified edge checks (collision/_kernels.py)
-# cost a 0.6 rad edge at full resolution about 1.5x its 8x coarser scan, so 1 is as fast (102 MBM problems,
-# min of 10 per problem, load 3-4: median 0.85-0.87 ms vs 0.91-0.92 ms on the lazy code) without the repairs
+LAZY = 8  # the search checks edges LAZY times coarser; the path it returns is then checked at full resolution
+# (an edge that fails there is repaired by a local full-resolution detour, `_repair`; only when that fails is
+# the whole search run again at full resolution): most tree edges never make it into a path.
+# Development problems (90, 30 per MBM scenario, reach 0.6, load ~4): median 8.8 ms (1) -> 5.0 (4) -> 3.9 (8).
+# With the certified edge checks (collision/_kernels.py) a full-resolution edge costs only ~1.5x its 8x coarser
+# scan, but 8 still wins (102 MBM problems, min of 6-10 per problem, load 3-6, medians: 0.77-0.81 ms with 8,
+# 0.84-0.90 with 1, 0.80-0.90 with 4): the search kernel's time doubles at 1, more than the re-check saves
 
 
 def search(chk: Checker, start: np.ndarray, goals: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, reach: float,

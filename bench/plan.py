@@ -380,7 +380,7 @@ def ompl_split(scene, prob, seed) -> tuple:
     for q in QV:
         k.state_ok(model, q)
     for a, b in zip(QA, QB):
-        k.segment_ok(model, 1, a, b, sp.resolution)
+        k.segment_ok(model, a, b, sp.resolution)
     t_calls = time.thread_time() - c0
     ov, om = np.zeros(len(QV), dtype=np.bool_), np.zeros(len(QA), dtype=np.bool_)
     c0 = time.thread_time()

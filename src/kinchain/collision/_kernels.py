@@ -35,8 +35,8 @@ Numba-callable from other kernels (the planner's): ``config_free(model, q) -> bo
 ``motion_free(model, q0, q1, step) -> bool`` (the straight segment q0 -> q1 in joint space, cut into
 pieces no longer than ``step`` (Euclidean joint-space norm): True when every one of those states is
 free, the same verdict as scanning each, but found by certifying stretches: a scanned free state's
-clearance over the links' speed bounds proves its neighbours free (`scan`, `_segment_free`); the
-middle first, then the middles of what is left, longest first, early exit); for a caller that checks many
+clearance over the links' speed bounds proves its neighbours free (`scan`, `_segment_free`); both
+ends first, then the middles of what is left, longest first, early exit); for a caller that checks many
 states, ``ws = scratch(model)`` once and ``config_free_ws(model, ws, q)`` / ``motion_free_ws(model, ws,
 q0, q1, step)`` (the same verdicts without allocating per call, and the pair that collided last is
 tried first across calls). ``q`` must be finite (the
@@ -414,8 +414,9 @@ def config_free(model, q):
     return scan(model, q, F, W, WB, done, st, np.zeros(0, dtype=np.uint8), model[16], 0.0) >= 0.0
 
 
-QCAP = 64  # pending stretches of a certified edge check picked longest first; beyond, the newest (depth first:
-# the buffer, 2 x QCAP, then holds every stretch for up to 2^63 states)
+END_WANT = 0.25  # the radius (edge fraction) asked of an edge's end states: the middles cover the rest, and a
+# scan's cost grows with the radius asked (more pairs pass the broad phase): 1.0 cost 8 % more on MBM edges
+QCAP = 64  # pending stretches of a certified edge check; beyond that a stretch is checked state by state
 
 
 def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, iv):
@@ -425,13 +426,12 @@ def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, 
 
     ``lam`` (L, m + 1) <- per link and frame f the bound sum_{r >= f} model[16][l, r] |dv_r| (dv = cpl
     (q1 - q0); ``_model.link_speeds``) on how far link l's sphere centres move per unit of t relative to
-    frame f, so a scanned state's certified radius rho (`scan`) proves every sphere pair free on the
-    states within rho of it: a state that collides is never certified, hence it is scanned itself and
-    found. The distance-table pairs are not covered by rho: every certified state is checked on them
-    (``table_hit``, a few flops, no frames). Order: the middle state of the longest unresolved stretch
-    (radius asked: up to the stretch's ends), which splits it in at most two (a bisection, early exit
-    on the first hit). One call site of `scan` and of `_tables_free` (compile time: Numba inlines
-    every call site).
+    frame f, so a scanned state's certified radius rho (`scan`)
+    proves every sphere pair free on the states within rho of it: a state that collides is never
+    certified, hence it is scanned itself and found. The distance-table pairs are not covered by rho:
+    every certified state is checked on them (``table_hit``, a few flops, no frames). Order: the ends
+    (radius up to the whole edge), then the longest unresolved stretch's middle state (radius up to
+    the stretch's ends), which splits it in at most two (bisection, early exit on the first hit).
     """
     n = q0.shape[0]
     cpl, qidx, lv, trec, tval = model[2], model[15], model[16], model[12], model[13]
@@ -455,17 +455,32 @@ def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, 
             dv = abs(dv)
         for l in range(lv.shape[0]):
             lam[l, r] = lam[l, r + 1] + lv[l, r] * dv
+    lo, hi = 1, pieces - 1
+    if ends == 2:
+        r = scan(model, q0, F, W, WB, done, st, none, lam, END_WANT)
+        if r < 0.0:
+            return False
+        k = int(r * pieces)
+        if not _tables_free(trec, tval, q0, q1, pieces, 1, min(k, pieces), qs):
+            return False
+        lo = k + 1
+    if ends >= 1 and lo <= pieces:
+        r = scan(model, q1, F, W, WB, done, st, none, lam, END_WANT)
+        if r < 0.0:
+            return False
+        k = int(r * pieces)
+        if not _tables_free(trec, tval, q0, q1, pieces, max(lo, pieces - k), pieces - 1, qs):
+            return False
+        hi = pieces - 1 - k
     cnt = 0
-    lo, hi = (0 if ends == 2 else 1), (pieces if ends >= 1 else pieces - 1)
     if lo <= hi:
         iv[0, 0], iv[0, 1] = lo, hi
         cnt = 1
     while cnt > 0:
-        c = cnt - 1
-        if cnt < QCAP:
-            for i in range(cnt - 1):     # the longest stretch first: coarse to fine, as a bisection
-                if iv[i, 1] - iv[i, 0] > iv[c, 1] - iv[c, 0]:
-                    c = i
+        c = 0
+        for i in range(1, cnt):     # the longest stretch first: coarse to fine, as a bisection
+            if iv[i, 1] - iv[i, 0] > iv[c, 1] - iv[c, 0]:
+                c = i
         a, b = iv[c, 0], iv[c, 1]
         cnt -= 1
         iv[c, 0], iv[c, 1] = iv[cnt, 0], iv[cnt, 1]
@@ -480,25 +495,31 @@ def _segment_free(model, q0, q1, step, ends, qs, F, W, WB, done, st, none, lam, 
             return False
         k = far if r >= want else int(r * pieces)    # offsets k with k / pieces <= r are certified
         ca, cb = max(a, mid - k), min(b, mid + k)
-        if k > 0 and not _tables_free(trec, tval, q0, q1, pieces, ca, cb, mid, qs):
+        if k > 0 and not (_tables_free(trec, tval, q0, q1, pieces, ca, mid - 1, qs) and
+                          _tables_free(trec, tval, q0, q1, pieces, mid + 1, cb, qs)):
             return False
-        if ca > a:
-            iv[cnt, 0], iv[cnt, 1] = a, ca - 1
-            cnt += 1
-        if cb < b:
-            iv[cnt, 0], iv[cnt, 1] = cb + 1, b
-            cnt += 1
+        for x, y in ((a, ca - 1), (cb + 1, b)):
+            if x > y:
+                continue
+            if cnt < iv.shape[0]:
+                iv[cnt, 0], iv[cnt, 1] = x, y
+                cnt += 1
+                continue
+            for i in range(x, y + 1):     # no room left: this stretch state by state
+                t = i / pieces
+                for j in range(n):
+                    qs[j] = q0[j] + t * (q1[j] - q0[j])
+                if scan(model, qs, F, W, WB, done, st, none, lam, 0.0) < 0.0:
+                    return False
     return True
 
 
-def _tables_free(trec, tval, q0, q1, pieces, a, b, skip, qs):
-    """No distance table flags the states a..b but `skip` (indices, as in `_segment_free`) of q0 -> q1."""
+def _tables_free(trec, tval, q0, q1, pieces, a, b, qs):
+    """No distance table flags the states a..b (indices, as in `_segment_free`) of q0 -> q1."""
     if trec.shape[0] == 0:
         return True
     n = q0.shape[0]
     for i in range(a, b + 1):
-        if i == skip:
-            continue
         t = i / pieces
         for j in range(n):
             qs[j] = q0[j] + t * (q1[j] - q0[j])
@@ -513,7 +534,7 @@ def motion_free(model, q0, q1, step):
     F, W, WB, done, st = _buffers(model)
     return _segment_free(model, q0, q1, step, 2, np.empty(q0.shape[0]), F, W, WB, done, st,
                          np.zeros(0, dtype=np.uint8), np.empty((model[7].shape[0], model[1].shape[0] + 1)),
-                         np.empty((2 * QCAP, 2), dtype=np.int64))
+                         np.empty((QCAP, 2), dtype=np.int64))
 
 
 def scratch(model):
@@ -524,7 +545,7 @@ def scratch(model):
     """
     F, W, WB, done, st = _buffers(model)
     return (F, W, WB, done, st, np.zeros(0, dtype=np.uint8), np.empty(model[2].shape[1]),
-            np.empty((model[7].shape[0], model[1].shape[0] + 1)), np.empty((2 * QCAP, 2), dtype=np.int64))
+            np.empty((model[7].shape[0], model[1].shape[0] + 1)), np.empty((QCAP, 2), dtype=np.int64))
 
 
 def config_free_ws(model, ws, q):
@@ -543,11 +564,10 @@ def interior_free_ws(model, ws, q0, q1, step):
                          ws[8])
 
 
-def edge_free_ws(model, ws, q0, q1, step, ends):
-    """`motion_free_ws` with ``ends`` 2 (both ends), 1 (q1 and the states between: q0 known free, as OMPL's
-    motion validators assume) or 0 (the states between)."""
-    return _segment_free(model, q0, q1, step, ends, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7],
-                         ws[8])
+def onward_free_ws(model, ws, q0, q1, step):
+    """`motion_free_ws` without q0 (the caller knows it free: OMPL's motion validators assume it): q1 and the
+    states between."""
+    return _segment_free(model, q0, q1, step, 1, ws[6], ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[7], ws[8])
 
 
 def free_batch(model, Q, out):
@@ -573,7 +593,7 @@ def motion_batch(model, Q0, Q1, step, out):
     none = np.zeros(0, dtype=np.uint8)
     qs = np.empty(Q0.shape[1])
     lam = np.empty((model[7].shape[0], model[1].shape[0] + 1))
-    iv = np.empty((2 * QCAP, 2), dtype=np.int64)
+    iv = np.empty((QCAP, 2), dtype=np.int64)
     for i in range(Q0.shape[0]):
         out[i] = _segment_free(model, Q0[i], Q1[i], step, 2, qs, F, W, WB, done, st, none, lam, iv)
 
@@ -611,4 +631,4 @@ _ENTRY = ("free_batch", "motion_batch", "hits_one", "hits_rows", "hits_batch", "
           "clearance_batch")
 _BARE = ("_mul", "_motion", "_frames_to", "_odist", "_place", "_near_box", "_spheres", "_obstacle_gap",
          "_spheres_gap", "table_hit", "scan", "_tables_free", "_segment_free", "config_free_ws", "motion_free_ws",
-         "interior_free_ws", "edge_free_ws")
+         "interior_free_ws", "onward_free_ws")

@@ -29,7 +29,7 @@ config_free = None  # bound by the loader to collision/_kernels.py's config_free
 motion_free = None  # ... and motion_free_ws
 scratch = None  # ... and scratch
 interior = None  # ... and interior_free_ws
-edge = None  # ... and edge_free_ws
+onward = None  # ... and onward_free_ws
 # the checks the search calls, by global name: the loader binds them to config_free_ws, interior_free (below)
 # and full_free (motion_free_ws); `_loader.generic` compiles copies of the search with other functions
 # in their place
@@ -287,15 +287,19 @@ def state_ok(model, q):
     return config_free(model, scratch(model), q)
 
 
-def segment_ok(model, ends, q0, q1, step):
-    """The collision kernels' certified edge check with a CPython entry: ``ends`` 2 both ends (pieces of
-    edges near OMPL's endpoints, `Checker.segment_free`), 1 q1 and the states between (OMPL's batched
-    motion validator, which checks what OMPL's ``DiscreteMotionValidator`` does)."""
-    return edge(model, scratch(model), q0, q1, step, ends)
+def segment_ok(model, q0, q1, step):
+    """The collision kernels' `motion_free` with a CPython entry (pieces of edges near OMPL's endpoints)."""
+    return motion_free(model, scratch(model), q0, q1, step)
+
+
+def onward_ok(model, q0, q1, step):
+    """The collision kernels' `onward_free_ws` (q0 known free) with a CPython entry: OMPL's batched motion
+    validator, which checks what OMPL's ``DiscreteMotionValidator`` does (s2 and the states between)."""
+    return onward(model, scratch(model), q0, q1, step)
 
 
 HELPERS = ("rand01", "nearest_soa", "steer")  # internal: no CPython entry
 PLAIN = ("extract",)
 SEARCH = ("reduce", "rrt", "shortcut")  # call the checks through state_free / edge_free / segment_free
-BOUND = ("interior_free", "full_free", "edges_free", "interiors_free", "state_ok", "segment_ok")  # the
+BOUND = ("interior_free", "full_free", "edges_free", "interiors_free", "state_ok", "segment_ok", "onward_ok")  # the
 # collision kernels

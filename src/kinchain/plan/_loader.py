@@ -1,7 +1,7 @@
 """Compiling the planner kernels (`plan/_kernels.py`) against the collision kernels, or against any checks.
 
-``kernels()`` binds ``scratch`` / ``config_free_ws`` / ``motion_free_ws`` / ``interior_free_ws`` / ``edge_free_ws`` of
-``collision/_kernels.py`` into the planner module's globals (``scratch``; ``interior``, ``edge``; ``config_free``,
+``kernels()`` binds ``scratch`` / ``config_free_ws`` / ``motion_free_ws`` / ``interior_free_ws`` of
+``collision/_kernels.py`` into the planner module's globals (``scratch``; ``interior``, ``onward``; ``config_free``,
 ``state_free`` = config_free_ws;
 ``motion_free`` = motion_free_ws; ``edge_free`` = interior_free, ``segment_free`` = full_free), then
 compiles everything with Numba's disk cache.
@@ -58,7 +58,7 @@ def kernels():
         raise ImportError("the planner needs numba (pip install kinchain[fast]).")
     g = vars(k)
     g["config_free"], g["motion_free"], g["scratch"] = ck.config_free_ws, ck.motion_free_ws, ck.scratch
-    g["interior"], g["edge"] = ck.interior_free_ws, ck.edge_free_ws
+    g["interior"], g["onward"] = ck.interior_free_ws, ck.onward_free_ws
     stamp = _callee_hash()
     for name in k.BOUND[:2] + k.SEARCH + k.BOUND[2:]:  # interior_free, full_free first: the search calls them
         d = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])

@@ -5,7 +5,7 @@ validity checker calls the compiled sphere check of one state (and, near the sta
 goal, where the spheres flag it, the exact geometry: as `plan.motion`, whose trees live in the
 sphere-free space and reach a start or goal only the spheres flag by exactly checked states); the motion validator
 (``motion="batched"``, the default) checks a whole edge in one compiled call
-(``edge_free_ws``: certified stretches instead of every state, early exit), where OMPL's own
+(``onward_free_ws``: certified stretches instead of every state, early exit), where OMPL's own
 ``DiscreteMotionValidator`` (``motion="per_state"``) calls the Python checker once per
 state. Both decide the same thing: s2 and the states between s1 and s2 at most `resolution`
 apart (joint space, rad) free in the sphere model (s1 is valid by OMPL's contract). The callbacks read
@@ -301,8 +301,8 @@ def build(n: int, lo: np.ndarray, hi: np.ndarray, chk: _search.Checker, step: fl
         from . import _loader
 
         k = _loader.kernels()
-        sphere_free = partial(k.state_ok, chk.model)
-        segment_free, onward_free = partial(k.segment_ok, chk.model, 2), partial(k.segment_ok, chk.model, 1)
+        sphere_free, segment_free = partial(k.state_ok, chk.model), partial(k.segment_ok, chk.model)
+        onward_free = partial(k.onward_ok, chk.model)
 
     ends: list = []  # the registered endpoints (rows), filled by OMPLSpace.solve / .endpoints
 

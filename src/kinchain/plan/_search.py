@@ -57,7 +57,7 @@ class Checker:
         from . import _loader
 
         if self.cf is None:
-            return bool(_loader.kernels().segment_ok(self.model, 2, q0, q1, step))
+            return bool(_loader.kernels().segment_ok(self.model, q0, q1, step))
         return bool(self.mf(self.model, q0, q1, step))
 
     def first_blocked(self, path: np.ndarray, step: float) -> int:

@@ -28,13 +28,14 @@ import numpy as np
 config_free = None  # bound by the loader to collision/_kernels.py's config_free_ws
 motion_free = None  # ... and motion_free_ws
 scratch = None  # ... and scratch
+interior = None  # ... and interior_free_ws
+onward = None  # ... and onward_free_ws
 # the checks the search calls, by global name: the loader binds them to config_free_ws, interior_free (below)
-# and coarse_first (motion_free_ws twice); `_loader.generic` compiles copies of the search with other functions
+# and full_free (motion_free_ws); `_loader.generic` compiles copies of the search with other functions
 # in their place
 state_free = edge_free = segment_free = None
 
 RUNNING, CONNECTED, FULL = 0, 1, 2
-COARSE = 8.0  # `coarse_first`: the spacing of its first pass, in steps
 
 
 def rand01(rng):
@@ -247,46 +248,27 @@ def shortcut(model, path, m, step, rng, tries, patience):
 
 
 def interior_free(model, ws, q0, q1, step):
-    """The states strictly between q0 and q1 (both known free) at most `step` apart, bisection order.
+    """The states strictly between q0 and q1 (both known free) at most `step` apart: the collision kernels'
+    certified edge check without its two ends (``interior_free_ws``).
 
     The collision kernels' ``motion_free`` re-checks both ends; the planner's edges always start
     at a tree node and end at a state it has just checked, so this saves two scans per edge.
     """
-    n = q0.shape[0]
-    d = 0.0
-    for j in range(n):
-        d += (q1[j] - q0[j]) ** 2
-    d = np.sqrt(d)
-    pieces = max(1, int(np.ceil(d / step))) if d > 0.0 else 1
-    qs = ws[6]
-    stride = 1
-    while stride * 2 < pieces:
-        stride *= 2
-    while stride >= 1:
-        for i in range(stride, pieces, 2 * stride):
-            t = i / pieces
-            for j in range(n):
-                qs[j] = q0[j] + t * (q1[j] - q0[j])
-            if not config_free(model, ws, qs):
-                return False
-        stride //= 2
-    return True
+    return interior(model, ws, q0, q1, step)
 
 
-def coarse_first(model, ws, q0, q1, step):
-    """The collision kernels' `motion_free` at ``COARSE`` times `step` first, then at `step`.
-
-    The shortcutting's candidate segments: most of those rejected are rejected at the coarse
-    spacing already, for an eighth of the states; an accepted one is checked fully.
-    """
-    return motion_free(model, ws, q0, q1, step * COARSE) and motion_free(model, ws, q0, q1, step)
+def full_free(model, ws, q0, q1, step):
+    """The collision kernels' certified `motion_free` at `step` (both ends too): the shortcutting's candidate
+    segments and the direct segment. (A coarse pass first paid off while every state was scanned; the
+    certified check rejects a blocked segment in a few scans anyway.)"""
+    return motion_free(model, ws, q0, q1, step)
 
 
 def edges_free(model, path, m, step):
-    """True when every segment of ``path[:m]`` passes the collision kernels' motion check (`coarse_first`)."""
+    """True when every segment of ``path[:m]`` passes the collision kernels' motion check (`full_free`)."""
     ws = scratch(model)
     for i in range(m - 1):
-        if not coarse_first(model, ws, path[i], path[i + 1], step):
+        if not full_free(model, ws, path[i], path[i + 1], step):
             return False
     return True
 
@@ -306,12 +288,18 @@ def state_ok(model, q):
 
 
 def segment_ok(model, q0, q1, step):
-    """The collision kernels' `motion_free` with a CPython entry (OMPL's batched motion validator)."""
+    """The collision kernels' `motion_free` with a CPython entry (pieces of edges near OMPL's endpoints)."""
     return motion_free(model, scratch(model), q0, q1, step)
+
+
+def onward_ok(model, q0, q1, step):
+    """The collision kernels' `onward_free_ws` (q0 known free) with a CPython entry: OMPL's batched motion
+    validator, which checks what OMPL's ``DiscreteMotionValidator`` does (s2 and the states between)."""
+    return onward(model, scratch(model), q0, q1, step)
 
 
 HELPERS = ("rand01", "nearest_soa", "steer")  # internal: no CPython entry
 PLAIN = ("extract",)
 SEARCH = ("reduce", "rrt", "shortcut")  # call the checks through state_free / edge_free / segment_free
-BOUND = ("interior_free", "coarse_first", "edges_free", "interiors_free", "state_ok", "segment_ok")  # the
+BOUND = ("interior_free", "full_free", "edges_free", "interiors_free", "state_ok", "segment_ok", "onward_ok")  # the
 # collision kernels

@@ -42,12 +42,13 @@ def _steps():
         ("closed-form IK (ik_all)", lambda: arm.ik_all(T[:2])),
         ("closed-form IK, 7 joints (ik_all, ik)", lambda: _seven()),
         ("collision (sphere checks)", lambda: _collision()),
+        ("planning (plan.motion)", lambda: _planning()),
         ("timing (time_optimal, jerk_limited)", lambda: _timing()),
     ]
 
 
-def _collision():
-    """Every sphere kernel entry on a two-sphere arm (the signatures do not depend on the robot)."""
+def _small_scene(box_x=1.5):
+    """A two-sphere planar arm beside a box (the kernels' signatures do not depend on the robot)."""
     import numpy as np
 
     from kinchain import SerialRobot, collision, models
@@ -57,10 +58,29 @@ def _collision():
                       size=(0.1,), mesh=None, mesh_found=False, parent="l0" if i else None) for i in range(3)]
     arm = SerialRobot.from_chain(models.planar(2).chain, qlim=[[-3, 3], [-3, 3]], collisions=cols)
     scene = collision.Scene(arm, tables=False)
-    scene.add_box("box", [1.5, 0.0, 0.0], (0.2, 0.2, 0.2))
+    scene.add_box("box", [box_x, 0.0, 0.0], (0.2, 0.2, 0.2))
+    return arm, scene
+
+
+def _collision():
+    """Every sphere kernel entry on the small scene."""
+    from kinchain import collision
+
+    arm, scene = _small_scene()
     q = arm.random_q(8, rng=0)
     scene.in_collision(q), scene.check_motion(q[:4], q[4:]), scene._sphere_hits(q)
     collision.allowed_collisions(arm, samples=64)
+
+
+def _planning():
+    """The planner's kernels (search, path checks, shortcutting) on the small scene: a plan around a box where
+    the straight line's stretched arm would put its tip."""
+    from kinchain import plan
+
+    _, scene = _small_scene(2.0)
+    res = plan.motion(scene, [-1.0, 0.5], [1.0, -0.5], seed=0, time_limit=120.0)   # compiling counts
+    if not res.success:          # the kernels are compiled either way; a failure here is a bug worth saying
+        raise RuntimeError(f"kinchain compile: the planning step did not find its plan ({res.message})")
 
 
 def _timing():

@@ -389,16 +389,6 @@ def _nearest_all(m, code, G, Td, fval, s, n):
     return False
 
 
-def _toward(x, s, lo, hi, rev):
-    """The sweep kernel's turn (`_sweep_kernels._distance`): x turned by whole turns towards s where that
-    stays inside [lo, hi]."""
-    if rev:
-        alt = x + 2.0 * math.pi * math.floor((s - x) / (2.0 * math.pi) + 0.5)
-        if lo <= alt <= hi:
-            return alt
-    return x
-
-
 def solve_all(plan, qlim, T, free=None):
     """Every candidate of one target T (4, 4) as the kernel fills them: (Q, F, B) arrays (1, 8, n), (1, 8, 3),
     (1, 8, 3); `free` the fixed joint's q for a 7-joint arm (default: as `ik_all`). None if T is not rigid.

@@ -606,6 +606,23 @@ def _solve_free1(G, T, fval, tol, Q, F, B):
     return status
 
 
+def _turned(x, s, lo, hi, rev, limits):
+    """Joint value x turned by whole turns toward s (a revolute joint) where that stays inside [lo, hi], or
+    always without `limits`: how robot.ik's pick and the 7-joint sweep measure and report a candidate."""
+    if rev:
+        alt = x + 2.0 * math.pi * math.floor((s - x) / (2.0 * math.pi) + 0.5)
+        if not limits or (lo <= alt <= hi):
+            return alt
+    return x
+
+
+def _no_pick(out, t, n):
+    """Row t of `out` (IKResult's layout) for a target without a usable solution: NaN joints and errors."""
+    for i in range(n):
+        out[t, i] = math.nan
+    out[t, n + 2], out[t, n + 3], out[t, n + 4] = 0.0, math.nan, math.nan
+
+
 def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
     """robot.ik's closed-form pick (analytic.nearest): per target the usable slot nearest to its start.
 
@@ -628,28 +645,17 @@ def _pick(Q, F, B, S, qlim, rev, limits, tol_pos, tol_rot, out):
                 continue
             d = 0.0
             for i in range(n):
-                x = Q[t, kk, i]
-                if rev[i]:
-                    alt = x + 2.0 * math.pi * math.floor((S[st, i] - x) / (2.0 * math.pi) + 0.5)
-                    if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
-                        x = alt
+                x = _turned(Q[t, kk, i], S[st, i], qlim[i, 0], qlim[i, 1], rev[i], limits)
                 d = max(d, abs(x - S[st, i]))
             if d < best:
                 best, kb = d, kk
         out[t, n], out[t, n + 1] = 0.0, 0.0
         if kb < 0:
-            for i in range(n):
-                out[t, i] = math.nan
-            out[t, n + 2], out[t, n + 3], out[t, n + 4] = 0.0, math.nan, math.nan
+            _no_pick(out, t, n)
             missing += 1
             continue
         for i in range(n):
-            x = Q[t, kb, i]
-            if rev[i]:
-                alt = x + 2.0 * math.pi * math.floor((S[st, i] - x) / (2.0 * math.pi) + 0.5)
-                if not limits or (qlim[i, 0] <= alt <= qlim[i, 1]):
-                    x = alt
-            out[t, i] = x
+            out[t, i] = _turned(Q[t, kb, i], S[st, i], qlim[i, 0], qlim[i, 1], rev[i], limits)
         ok = F[t, kb, 0] <= tol_pos and F[t, kb, 1] <= tol_rot
         out[t, n + 2], out[t, n + 3], out[t, n + 4] = 1.0 if ok else 0.0, F[t, kb, 0], F[t, kb, 1]
         if not ok:
@@ -714,7 +720,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick")  # from Python
 _FORCEINLINE = ("_finish", "_pieper_core", "_ur_core", "_target_m", "_prefix3", "_free_core", "_finish_n",
-                "_free_slot", "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error")
+                "_free_slot", "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error", "_turned", "_no_pick")
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",

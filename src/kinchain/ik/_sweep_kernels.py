@@ -34,14 +34,16 @@ import numpy as np
 
 __all__ = ["load"]
 
-from ._analytic_kernels import (_add, _closest, _compose, _dot, _inv12, _motion, _motion_cs, _mv, _pk1cs, _pk2cs,
-                                _pk3cs, _pose_error, _pt, _rotcs, _sub, _target_m, _unit_perp, _v, _wrap1)
+from ._analytic_kernels import (_add, _closest, _compose, _dot, _inv12, _motion, _motion_cs, _mv, _no_pick, _pk1cs,
+                                _pk2cs, _pk3cs, _pose_error, _pt, _rotcs, _sub, _target_m, _turned, _unit_perp, _v,
+                                _wrap1)
 
 _state: dict = {"kernels": None}
 # the `_analytic_kernels` functions `sweep` calls: imported above as plain Python, rebound by `load()` to their
 # compiled dispatchers (which Numba then links into this module's kernel)
-_BOUND = ("_add", "_closest", "_compose", "_dot", "_inv12", "_motion", "_motion_cs", "_mv", "_pk1cs", "_pk2cs",
-          "_pk3cs", "_pose_error", "_pt", "_rotcs", "_sub", "_target_m", "_unit_perp", "_v", "_wrap1")
+_BOUND = ("_add", "_closest", "_compose", "_dot", "_inv12", "_motion", "_motion_cs", "_mv", "_no_pick", "_pk1cs",
+          "_pk2cs", "_pk3cs", "_pose_error", "_pt", "_rotcs", "_sub", "_target_m", "_turned", "_unit_perp", "_v",
+          "_wrap1")
 _INTERNAL = ("_joint", "_arrange", "_distance", "_fk_error", "_violation")
 
 
@@ -77,11 +79,7 @@ def _distance(G, n, q, S, st, limits, qt):
     by whole turns toward the start where that stays inside the limits (or always, without limits)."""
     d = 0.0
     for i in range(n):
-        x = q[i]
-        if G[97 + i] == 1.0:
-            alt = x + 2.0 * math.pi * math.floor((S[st, i] - x) / (2.0 * math.pi) + 0.5)
-            if not limits or (G[83 + 2 * i] <= alt <= G[84 + 2 * i]):
-                x = alt
+        x = _turned(q[i], S[st, i], G[83 + 2 * i], G[84 + 2 * i], G[97 + i] == 1.0, limits)
         qt[i] = x
         d = max(d, abs(x - S[st, i]))
     return d
@@ -253,9 +251,7 @@ def sweep(G, H, T, S, limits, tol_pos, tol_rot, out, seed):
                     break
         out[t, n], out[t, n + 1] = 0.0, 0.0
         if kb < 0:
-            for i in range(n):
-                out[t, i] = math.nan
-            out[t, n + 2], out[t, n + 3], out[t, n + 4] = 0.0, math.nan, math.nan
+            _no_pick(out, t, n)
             missing += 1
             continue
         for i in range(n):

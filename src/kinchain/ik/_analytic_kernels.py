@@ -438,6 +438,25 @@ def _free_slot(G, V8, C8, S8, k, idx, fval, V, C, Sn):
         Sn[idx[i]] = -S8[k, i] if rev else S8[k, i]
 
 
+def _arrange(G, n, j, side, inv, E, W, R, D, idx):
+    """Kernel 3's arrangement of the six joints other than j into the core's order (axes W, points R, joint
+    values meaning q = 0 D, joint indices idx; reversed for the inverse chain, `inv`), the axes the fixed joint
+    moves carried by its motion E (`_free_core`; the 7-joint sweep once per value or per robot)."""
+    m = 0
+    for i in range(n):
+        if i == j:
+            continue
+        wi, ri = _v(G, 10 + 3 * i), _v(G, 31 + 3 * i)
+        if j >= 0 and ((side == 0.0 and i > j) or (side == 1.0 and i < j)):
+            wi, ri = _mv(E, wi), _pt(E, ri)
+        mm = 5 - m if inv else m
+        W[mm, 0], W[mm, 1], W[mm, 2] = wi
+        R[mm, 0], R[mm, 1], R[mm, 2] = ri
+        D[mm] = -G[76 + i] if inv else G[76 + i]
+        idx[mm] = i
+        m += 1
+
+
 def _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8):
     """The 8 candidates of kernel 3 (six-joint ordering, see `_free_slot`); status bit 1: T not rigid.
 
@@ -458,19 +477,7 @@ def _free_core(G, T, fval, P, W, R, D, idx, V8, C8, S8, Z8):
         else:
             E = _inv12(E)
             Pt = _compose(E, Pt)
-    m = 0
-    for i in range(n):
-        if i == j:
-            continue
-        wi, ri = _v(G, 10 + 3 * i), _v(G, 31 + 3 * i)
-        if j >= 0 and ((side == 0.0 and i > j) or (side == 1.0 and i < j)):
-            wi, ri = _mv(E, wi), _pt(E, ri)
-        mm = 5 - m if rev else m
-        W[mm, 0], W[mm, 1], W[mm, 2] = wi
-        R[mm, 0], R[mm, 1], R[mm, 2] = ri
-        D[mm] = -G[76 + i] if rev else G[76 + i]
-        idx[mm] = i
-        m += 1
+    _arrange(G, n, j, side, rev, E, W, R, D, idx)
     if rev:
         Pt = _inv12(Pt)
     w0, w1, w2 = (W[0, 0], W[0, 1], W[0, 2]), (W[1, 0], W[1, 1], W[1, 2]), (W[2, 0], W[2, 1], W[2, 2])
@@ -720,7 +727,7 @@ def _solve_ur(G, T, tol, Q, F, B):
 _INLINE: tuple = ()
 _ENTRY = ("_solve_pieper", "_solve_ur", "_solve_free", "_solve_free1", "_pick")  # from Python
 _FORCEINLINE = ("_finish", "_pieper_core", "_ur_core", "_target_m", "_prefix3", "_free_core", "_finish_n",
-                "_free_slot", "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error", "_turned", "_no_pick")
+                "_free_slot", "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error", "_turned", "_no_pick", "_arrange")
 _CALLED = ("_v", "_dot", "_cross", "_add", "_sub", "_mul", "_perp", "_rot", "_rotcs", "_mv", "_mtv", "_pt",
            "_compose", "_motion", "_motion_cs", "_pk1cs", "_pk2cs", "_pk3cs", "_pk1", "_pk3", "_pk4",
            "_finish", "_target_m", "_target", "_pieper_core", "_ur_core", "_inv12", "_closest",

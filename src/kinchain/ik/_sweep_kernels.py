@@ -34,17 +34,17 @@ import numpy as np
 
 __all__ = ["load"]
 
-from ._analytic_kernels import (_add, _closest, _compose, _dot, _inv12, _motion, _motion_cs, _mv, _no_pick, _pk1cs,
-                                _pk2cs, _pk3cs, _pose_error, _pt, _rotcs, _sub, _target_m, _turned, _unit_perp, _v,
-                                _wrap1)
+from ._analytic_kernels import (_add, _arrange, _closest, _compose, _dot, _inv12, _motion, _motion_cs, _mv,
+                                _no_pick, _pk1cs, _pk2cs, _pk3cs, _pose_error, _pt, _rotcs, _sub, _target_m,
+                                _turned, _unit_perp, _v, _wrap1)
 
 _state: dict = {"kernels": None}
 # the `_analytic_kernels` functions `sweep` calls: imported above as plain Python, rebound by `load()` to their
 # compiled dispatchers (which Numba then links into this module's kernel)
-_BOUND = ("_add", "_closest", "_compose", "_dot", "_inv12", "_motion", "_motion_cs", "_mv", "_no_pick", "_pk1cs",
-          "_pk2cs", "_pk3cs", "_pose_error", "_pt", "_rotcs", "_sub", "_target_m", "_turned", "_unit_perp", "_v",
-          "_wrap1")
-_INTERNAL = ("_joint", "_arrange", "_distance", "_fk_error", "_violation")
+_BOUND = ("_add", "_arrange", "_closest", "_compose", "_dot", "_inv12", "_motion", "_motion_cs", "_mv", "_no_pick",
+          "_pk1cs", "_pk2cs", "_pk3cs", "_pose_error", "_pt", "_rotcs", "_sub", "_target_m", "_turned", "_unit_perp",
+          "_v", "_wrap1")
+_INTERNAL = ("_joint", "_distance", "_fk_error", "_violation")
 
 
 def _joint(G, V, C, Sn, q, i, v, c, s, sg):
@@ -55,23 +55,6 @@ def _joint(G, V, C, Sn, q, i, v, c, s, sg):
     lo, hi = G[83 + 2 * i], G[84 + 2 * i]
     q[i] = x = _wrap1(V[i] - G[76 + i], lo, hi, G[97 + i] == 1.0)
     return not (lo <= x <= hi)
-
-
-def _arrange(G, n, j, side, inv, E, W, R, D, idx):
-    """`_free_core`'s arrangement of the six joints other than j (E: the fixed joint's motion as it applies)."""
-    m = 0
-    for i in range(n):
-        if i == j:
-            continue
-        wi, ri = _v(G, 10 + 3 * i), _v(G, 31 + 3 * i)
-        if (side == 0.0 and i > j) or (side == 1.0 and i < j):
-            wi, ri = _mv(E, wi), _pt(E, ri)
-        mm = 5 - m if inv else m
-        W[mm, 0], W[mm, 1], W[mm, 2] = wi
-        R[mm, 0], R[mm, 1], R[mm, 2] = ri
-        D[mm] = -G[76 + i] if inv else G[76 + i]
-        idx[mm] = i
-        m += 1
 
 
 def _distance(G, n, q, S, st, limits, qt):

@@ -142,8 +142,10 @@ def link_speeds(mot, cpl, qoff, sph, lstart, lframe, lbs, lo, hi) -> np.ndarray:
     """
     m = cpl.shape[0]
     L = len(lframe)
-    travel = np.abs(qoff) + np.abs(cpl) @ np.maximum(np.abs(lo), np.abs(hi))   # largest |v_r| within the limits
-    travel = np.where(np.isfinite(travel), travel, UNBOUNDED)
+    lim = np.maximum(np.abs(lo), np.abs(hi))
+    free = ~np.isfinite(lim)                                      # an unlimited joint counts where it is coupled
+    travel = np.abs(qoff) + np.abs(cpl) @ np.where(free, 0.0, lim)   # largest |v_r| within the limits
+    travel = np.where(((cpl != 0.0) & free).any(axis=1) | ~np.isfinite(travel), UNBOUNDED, travel)
     out = np.zeros((L, m))
     for l in range(L):
         f = int(lframe[l])

@@ -67,7 +67,8 @@ def allowed_collisions(robot, *, samples: int = 100_000, seed: int = 0, default_
     pairs: dict = {p: "Adjacent" for p in scene.adjacent_pairs}
     if default_q is None:
         lo, hi = robot.qlim[:, 0], robot.qlim[:, 1]
-        default_q = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, 0.0)
+        finite = np.isfinite(lo) & np.isfinite(hi)
+        default_q = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
     for a, b in scene.colliding_pairs(default_q):
         if b in scene.links:
             pairs[(a, b)] = "Default"
